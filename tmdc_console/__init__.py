@@ -1,0 +1,12 @@
+"""TMDC Console: tune, dry-run and review the TMDC quadrotor controller.
+
+The controller core (``tmdc_console.core``) is importable on its own; everything heavy
+(PyBullet, viser, FastAPI, pymavlink, rosbags) lives in other subpackages and is imported only
+when used.
+"""
+
+from .core import AxisMode, Command, Controller, Estimate, GainError, Gains, Setpoint, make_controller
+
+__version__ = "0.1.0"
+
+__all__ = ["AxisMode", "Command", "Controller", "Estimate", "GainError", "Gains", "Setpoint", "make_controller", "__version__"]

@@ -1,0 +1,55 @@
+"""The TMDC controller core: pure numbers in, numbers out -- no I/O, no globals, no wall clock.
+
+The same core runs in the simulator, against hardware over MAVLink, in log replay, and in a
+user's own simulator::
+
+    from tmdc_console.core import make_controller, Estimate, Setpoint
+
+    ctrl = make_controller("tmdc", {"tmaf.alpha_z": 0.5})
+    cmd = ctrl.update(Estimate(t=0.0, p=(0, 0, 0.5)), Setpoint.hover(z=0.5))
+    cmd.thrust, cmd.roll, cmd.pitch, cmd.yaw_rate   # %, rad, rad, rad/s
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .controller import PRESETS, Controller, Preset, preset_for
+from .gains import GRAVITY, GainError, Gains, GainSpec, block_names, spec, specs
+from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
+
+__all__ = [
+    "GRAVITY",
+    "PRESETS",
+    "AxisMode",
+    "Command",
+    "Controller",
+    "Diagnostics",
+    "Estimate",
+    "GainError",
+    "GainSpec",
+    "Gains",
+    "Preset",
+    "Setpoint",
+    "block_names",
+    "make_controller",
+    "preset_for",
+    "spec",
+    "specs",
+]
+
+
+def make_controller(preset: str = "tmdc", gains: Gains | dict[str, Any] | None = None) -> Controller:
+    """Build a controller by preset name (``tmdc``, ``tmaf-gt``, ``da``, ``mi``).
+
+    ``gains`` is a :class:`Gains` or a mapping of dotted keys to values
+    (``{"tmaf.alpha_z": 0.5}``) applied over the paper's defaults; refused values raise
+    :class:`GainError` naming the field and its range.
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    if gains is None or isinstance(gains, Gains):
+        g = gains or Gains()
+    else:
+        g = Gains.from_flat(dict(gains))
+    return Controller(preset, g)

@@ -1,0 +1,354 @@
+"""The cascade: PID_p (30 Hz) -> PID_v (60 Hz) -> thrust law + attitude law (80 Hz), PID_omega.
+
+One class runs every preset. A preset pairs a thrust law {TMAF, DA, MI} with an attitude law
+{DMC, GT}; the paper's TMDC is TMAF on z + DMC. The controller is pure: numbers in, numbers
+out, time only from the caller's timestamps, no I/O.
+
+Behaviour where the paper is silent (each covered by a test in tests/core):
+- On the ground (``Estimate.on_ground``) with no climb demand (a*_z <= 0) the command is idle
+  thrust and every state is held at its flight-start value, so sensor bias integrates nowhere.
+  With a climb demand the thrust law spools up from Gamma_0 (only its vertical state
+  accumulates); the PID integrators stay frozen until lift-off.
+- Integrators stop growing into a saturation: the PID_v z integral while thrust is at a limit,
+  the PID_v x/y integral while the tilt is at its limit, TMAF's accumulator at the thrust range.
+- Gain changes, profile loads and preset switches are bumpless: integrators and accumulators
+  take over the difference so the next command continues from the last one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .attitude import Dmc, Gt, force_from_attitude
+from .baselines import DaLaw, MiLaw
+from .frames import rot_z, wrap_angle
+from .gains import Gains
+from .pid import Pid
+from .schedule import LoopClock
+from .tmaf import TmafLaw
+from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
+
+LOOPS = ("pos", "vel", "thrust", "yaw")
+A_SMOOTH_TAU = 0.3  # s, averaging of the measured acceleration used when switching thrust law
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named pairing of thrust law and attitude law."""
+
+    name: str
+    thrust_law: str  # "tmaf" | "da" | "mi"
+    attitude_law: str  # "dmc" | "gt"
+    description: str
+
+
+PRESETS: dict[str, Preset] = {
+    "tmdc": Preset("tmdc", "tmaf", "dmc", "TMDC: TMAF on z + decoupled motion control (the paper's controller)."),
+    "tmaf-gt": Preset("tmaf-gt", "tmaf", "gt", "TMAF on three axes + geometric tracking attitude (the paper's TMAF+GT)."),
+    "da": Preset("da", "da", "dmc", "Direct acceleration feedback on z + DMC: isolates the thrust law."),
+    "mi": Preset("mi", "mi", "gt", "Model inversion + geometric tracking: the classic cascade."),
+}
+
+
+def preset_for(thrust_law: str, attitude_law: str) -> Preset:
+    """Any thrust law with any attitude law; a named preset when one matches."""
+    for p in PRESETS.values():
+        if (p.thrust_law, p.attitude_law) == (thrust_law, attitude_law):
+            return p
+    if thrust_law not in ("tmaf", "da", "mi") or attitude_law not in ("dmc", "gt"):
+        raise ValueError(f"unknown pairing {thrust_law!r} + {attitude_law!r}")
+    return Preset(f"{thrust_law}-{attitude_law}", thrust_law, attitude_law, "custom pairing")
+
+
+def _axes(attitude_law: str) -> int:
+    return 1 if attitude_law == "dmc" else 3
+
+
+def _make_thrust_law(name: str, axes: int, gains: Gains) -> TmafLaw | DaLaw | MiLaw:
+    return {"tmaf": TmafLaw, "da": DaLaw, "mi": MiLaw}[name](axes, gains)
+
+
+class Controller:
+    """The multi-rate cascade. Build one with :func:`tmdc_console.make_controller`.
+
+    Call :meth:`update` with an :class:`Estimate` and a :class:`Setpoint` at whatever rate
+    you run; each loop ticks when its period has elapsed on ``estimate.t``.
+    """
+
+    def __init__(self, preset: str | Preset = "tmdc", gains: Gains | None = None) -> None:
+        self.gains = gains or Gains()
+        self.preset = PRESETS[preset] if isinstance(preset, str) else preset
+        g = self.gains
+        w, z = int(g.filter.window), g.filter.zeta_m_deg
+        self.pid_p = Pid(3, w, z)
+        self.pid_v = Pid(3, w, z)
+        self.pid_yaw = Pid(1, w, z)
+        self.clocks = {
+            "pos": LoopClock(g.rates.pos_hz, g.rates.max_dt_factor),
+            "vel": LoopClock(g.rates.vel_hz, g.rates.max_dt_factor),
+            "thrust": LoopClock(g.rates.thrust_hz, g.rates.max_dt_factor),
+            "yaw": LoopClock(g.rates.yaw_hz, g.rates.max_dt_factor),
+        }
+        self._build_laws()
+        self.reset()
+
+    # ---- configuration ----------------------------------------------------------------------
+    def _build_laws(self) -> None:
+        axes = _axes(self.preset.attitude_law)
+        self.thrust_law = _make_thrust_law(self.preset.thrust_law, axes, self.gains)
+        self.attitude_law = Dmc() if self.preset.attitude_law == "dmc" else Gt()
+
+    def reset(self) -> None:
+        """Back to flight start: every integrator, accumulator and clock cleared."""
+        for pid in (self.pid_p, self.pid_v, self.pid_yaw):
+            pid.reset()
+        for clock in self.clocks.values():
+            clock.reset()
+        self.thrust_law.reset(self.gains)
+        self.v_sp = np.zeros(3)
+        self.q = np.zeros(3)  # a*, x/y in the heading frame under DMC
+        self.force = np.array([0.0, 0.0, self.gains.limits.thrust_min])
+        self.thrust = self.gains.limits.thrust_min
+        self.roll_sp = 0.0
+        self.pitch_sp = 0.0
+        self.yaw_rate_sp = 0.0
+        self._yaw_unwrapped: float | None = None
+        self._yaw_raw = 0.0
+        self._yaw_err_cont: float | None = None
+        self._yaw_err_prev = 0.0
+        self._thrust_hold = 0  # +1 at the thrust ceiling, -1 at the floor
+        self._tilt_hold = np.zeros(2)
+        self._last_yaw = 0.0
+        self._a_smooth = np.zeros(3)  # slow average of the measured a, for bumpless switching
+
+    def set_gains(self, gains: Gains) -> None:
+        """Apply new gains between ticks, bumplessly (the next command continues the last)."""
+        old, new = self.gains, gains
+        kv = lambda g, b, k: np.array([getattr(getattr(g, b), f"{k}_{a}") for a in "xyz"])  # noqa: E731
+        self.pid_p.retune(
+            kv(old, "pid_p", "kp"), kv(new, "pid_p", "kp"), kv(old, "pid_p", "kd"), kv(new, "pid_p", "kd"), new.limits.pid_p_i_max
+        )
+        self.pid_v.retune(
+            kv(old, "pid_v", "kp"), kv(new, "pid_v", "kp"), kv(old, "pid_v", "kd"), kv(new, "pid_v", "kd"), new.limits.pid_v_i_max
+        )
+        self.pid_yaw.retune(
+            np.array([old.yaw.kp]), np.array([new.yaw.kp]), np.array([old.yaw.kd]), np.array([new.yaw.kd]), new.limits.yaw_i_max
+        )
+        if isinstance(self.thrust_law, DaLaw):
+            self.thrust_law.retune(old, new, self._world_q())
+        if isinstance(self.thrust_law, MiLaw) and (old.mi != new.mi):
+            self._absorb_q(self.thrust_law.seed(self.force.copy(), self._world_q(), new))
+        if old.filter != new.filter:
+            for f in (self.pid_p.deriv, self.pid_v.deriv, self.pid_yaw.deriv):
+                f.avg.configure(int(new.filter.window), new.filter.zeta_m_deg)
+            if hasattr(self.thrust_law, "jerk"):
+                self.thrust_law.jerk.avg.configure(int(new.filter.window), new.filter.zeta_m_deg)
+        r = new.rates
+        for name, hz in (("pos", r.pos_hz), ("vel", r.vel_hz), ("thrust", r.thrust_hz), ("yaw", r.yaw_hz)):
+            self.clocks[name].set_rate(hz, r.max_dt_factor)
+        self.gains = new
+
+    def set_preset(self, preset: str | Preset) -> None:
+        """Switch thrust/attitude law in flight without a thrust or tilt jump."""
+        new = PRESETS[preset] if isinstance(preset, str) else preset
+        if new == self.preset:
+            return
+        f_world = force_from_attitude(self.thrust, self.roll_sp, self.pitch_sp, self._last_yaw)
+        q_world = self._world_q()
+        was_heading = self.attitude_law.heading_frame
+        self.preset = new
+        self._build_laws()
+        # PID_v's x/y state lives in the heading frame under DMC and in the world frame under GT.
+        if was_heading != self.attitude_law.heading_frame:
+            r = rot_z(self._last_yaw) if was_heading else rot_z(self._last_yaw).T
+            self.pid_v.integral[:2] = r @ self.pid_v.integral[:2]
+            self.q[:2] = r @ self.q[:2]
+        self.thrust_law.reset(self.gains)
+        if not isinstance(self.thrust_law, MiLaw):
+            # An acceleration-feedback law makes a follow a*. Under MI the velocity integral may
+            # hold a* far from the acceleration actually flown (it compensates MI's wrong mass);
+            # carrying that over would make the new law accelerate. Start from a* = a instead.
+            shift = self._a_smooth - q_world
+            if self.thrust_law.axes == 1:
+                shift[:2] = 0.0
+            self._absorb_q(shift)
+            q_world = q_world + shift
+        self._absorb_q(self.thrust_law.seed(f_world, q_world, self.gains))
+        if isinstance(self.attitude_law, Dmc):
+            need = self.attitude_law.q_for(self.roll_sp, self.pitch_sp, self.gains)
+            self._shift_pid_v(np.array([need[0] - self.q[0], need[1] - self.q[1], 0.0]))
+        self.force = f_world
+
+    def _world_q(self) -> np.ndarray:
+        q = self.q.copy()
+        if self.attitude_law.heading_frame:
+            q[:2] = rot_z(self._last_yaw) @ q[:2]
+        return q
+
+    def _absorb_q(self, shift_world: np.ndarray) -> None:
+        shift = np.array(shift_world, dtype=float)
+        if self.attitude_law.heading_frame:
+            shift[:2] = rot_z(self._last_yaw).T @ shift[:2]
+        self._shift_pid_v(shift)
+
+    def _shift_pid_v(self, shift: np.ndarray) -> None:
+        lim = self.gains.limits.pid_v_i_max
+        self.pid_v.integral = np.clip(self.pid_v.integral + shift, -lim, lim)
+        self.q = self.q + shift
+
+    # ---- the loop -----------------------------------------------------------------------------
+    def update(self, est: Estimate, sp: Setpoint) -> Command:
+        """Run every loop that is due at ``est.t`` and return the command in force."""
+        g = self.gains
+        t = est.t
+        ticked = set()
+        yaw = est.yaw
+        self._last_yaw = yaw
+        on_ground = est.on_ground
+        flying = not on_ground
+        pos_mode = np.array([m is AxisMode.POSITION for m in sp.modes])
+        dmeas = g.options.d_on_measurement
+
+        dt = self.clocks["pos"].poll(t)
+        if dt is not None:
+            ticked.add("pos")
+            e_p = np.where(pos_mode, sp.p - est.p, 0.0)
+            pp = g.pid_p
+            out = self.pid_p.step(
+                e_p,
+                -est.p if dmeas else e_p,
+                dt,
+                np.array([pp.kp_x, pp.kp_y, pp.kp_z]),
+                np.array([pp.ki_x, pp.ki_y, pp.ki_z]),
+                np.array([pp.kd_x, pp.kd_y, pp.kd_z]),
+                g.limits.pid_p_i_max,
+                np.array([g.limits.max_vel_xy, g.limits.max_vel_xy, g.limits.max_vel_z]),
+                integrate=pos_mode & flying,
+            )
+            self.pid_p.integral = np.where(pos_mode, self.pid_p.integral, 0.0)
+            v_sp = np.where(pos_mode, out, 0.0) + sp.v
+            vxy = math.hypot(v_sp[0], v_sp[1])
+            if vxy > g.limits.max_vel_xy:
+                v_sp[:2] *= g.limits.max_vel_xy / vxy
+            v_sp[2] = min(max(v_sp[2], -g.limits.max_vel_z), g.limits.max_vel_z)
+            self.v_sp = v_sp
+
+        dt = self.clocks["vel"].poll(t)
+        if dt is not None:
+            ticked.add("vel")
+            e_v = self.v_sp - est.v
+            v_meas = est.v.copy()
+            if self.attitude_law.heading_frame:
+                r_t = rot_z(yaw).T
+                e_v[:2] = r_t @ e_v[:2]
+                v_meas[:2] = r_t @ v_meas[:2]
+            pv = g.pid_v
+            hold = np.array([self._tilt_hold[0], self._tilt_hold[1], self._thrust_hold])
+            self.q = self.pid_v.step(
+                e_v,
+                -v_meas if dmeas else e_v,
+                dt,
+                np.array([pv.kp_x, pv.kp_y, pv.kp_z]),
+                np.array([pv.ki_x, pv.ki_y, pv.ki_z]),
+                np.array([pv.kd_x, pv.kd_y, pv.kd_z]),
+                g.limits.pid_v_i_max,
+                np.array([g.limits.max_acc_xy, g.limits.max_acc_xy, g.limits.max_acc_z]),
+                integrate=flying,
+                hold=hold,
+            )
+
+        dt = self.clocks["thrust"].poll(t)
+        if dt is not None:
+            ticked.add("thrust")
+            self._thrust_tick(est, dt, on_ground)
+
+        dt = self.clocks["yaw"].poll(t)
+        if dt is not None:
+            ticked.add("yaw")
+            self._yaw_tick(est, sp, dt, flying)
+
+        law = self.thrust_law
+        diag = Diagnostics(
+            v_sp=self.v_sp.copy(),
+            a_sp=self.q.copy(),
+            e_a=law.last_e.copy(),
+            d_gamma=float(law.last_step[2]),
+            gamma=float(self.force[2]),
+            ticked=frozenset(ticked),
+        )
+        return Command(
+            t=float(t),
+            thrust=float(self.thrust),
+            roll=float(self.roll_sp),
+            pitch=float(self.pitch_sp),
+            yaw_rate=float(self.yaw_rate_sp),
+            diag=diag,
+        )
+
+    def _thrust_tick(self, est: Estimate, dt: float, on_ground: bool) -> None:
+        g = self.gains
+        lim = g.limits
+        q_world = self._world_q()
+        self._a_smooth = self._a_smooth + (est.a - self._a_smooth) * (dt / (A_SMOOTH_TAU + dt))
+        if on_ground and q_world[2] <= 0.0:
+            # Ground idle: nothing to estimate yet; hold every state at its flight-start value.
+            self.thrust_law.reset(g)
+            self.pid_p.reset()
+            self.pid_v.reset()
+            self.pid_yaw.reset()
+            self.force = np.array([0.0, 0.0, lim.thrust_min])
+            self.thrust, self.roll_sp, self.pitch_sp = lim.thrust_min, 0.0, 0.0
+            self._thrust_hold, self._tilt_hold = 0, np.zeros(2)
+            self.thrust_law.last_e = q_world - est.a
+            return
+        c = max(math.cos(est.roll) * math.cos(est.pitch), 0.5)
+        fz_max = lim.thrust_max * c if self.attitude_law.heading_frame else lim.thrust_max
+        self.force = self.thrust_law.tick(q_world, est.a, dt, g, fz_max, spool=on_ground)
+        q_att = self.q if self.attitude_law.heading_frame else q_world
+        thrust, roll_sp, pitch_sp = self.attitude_law.command(q_att, self.force, est.roll, est.pitch, est.yaw, g)
+        if on_ground:
+            roll_sp = pitch_sp = 0.0  # never tip over while still resting on the ground
+        self.thrust, self.roll_sp, self.pitch_sp = thrust, roll_sp, pitch_sp
+        eps = 1e-9
+        self._thrust_hold = 1 if thrust >= lim.thrust_max - eps else (-1 if thrust <= lim.thrust_min + eps else 0)
+        # Tilt saturation, expressed as the sign of the q axis it blocks (x -> pitch, y -> -roll).
+        self._tilt_hold = np.array(
+            [
+                np.sign(pitch_sp) if abs(pitch_sp) >= lim.max_tilt - eps else 0.0,
+                -np.sign(roll_sp) if abs(roll_sp) >= lim.max_tilt - eps else 0.0,
+            ]
+        )
+
+    def _yaw_tick(self, est: Estimate, sp: Setpoint, dt: float, flying: bool) -> None:
+        g = self.gains
+        # Unwrap the measured yaw so its rate is continuous across +-pi.
+        if self._yaw_unwrapped is None:
+            self._yaw_unwrapped = est.yaw
+        else:
+            self._yaw_unwrapped += wrap_angle(est.yaw - self._yaw_raw)
+        self._yaw_raw = est.yaw
+        e = np.array([wrap_angle(sp.yaw - est.yaw)])
+        if g.options.d_on_measurement:
+            d_sig = np.array([-self._yaw_unwrapped])
+        else:
+            # The error, made continuous across +-pi the same way.
+            self._yaw_err_cont = (
+                e[0] if self._yaw_err_cont is None else self._yaw_err_cont + wrap_angle(e[0] - self._yaw_err_prev)
+            )
+            self._yaw_err_prev = e[0]
+            d_sig = np.array([self._yaw_err_cont])
+        out = self.pid_yaw.step(
+            e,
+            d_sig,
+            dt,
+            np.array([g.yaw.kp]),
+            np.array([g.yaw.ki]),
+            np.array([g.yaw.kd]),
+            g.limits.yaw_i_max,
+            np.array([g.limits.max_yaw_rate]),
+            integrate=flying,
+        )
+        self.yaw_rate_sp = float(out[0]) if flying else 0.0

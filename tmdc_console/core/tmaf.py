@@ -1,0 +1,81 @@
+"""TMAF: Thrust Microstepping via Acceleration Feedback (the paper's Sec. III).
+
+    e_a        = a* - a                                  (m/s^2)
+    dGamma     = alpha e_a + beta de_a/dt                (% of max thrust, once per tick)
+    Gamma_t    = Gamma_{t-1} + dGamma,  Gamma_0 at flight start
+
+No mass, no gravity, no dt in the accumulation. de_a/dt is an Euler backward difference with dt
+from timestamps, through the cosine-weighted filter; by default it differentiates the measured
+acceleration (-da/dt, the paper's "jerk on the accelerometer") so a* steps do not kick.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .filters import BackwardDerivative
+from .gains import Gains
+
+#: Reference rate of the paper's table (Hz): with rate compensation on, a microstep is scaled
+#: by dt * REFERENCE_RATE so the same alpha gives the same bandwidth at any loop rate.
+REFERENCE_RATE_HZ = 80.0
+
+
+class TmafLaw:
+    """TMAF on z only (``axes=1``, TMDC) or on x, y, z (``axes=3``, the TMAF + GT variant).
+
+    ``gamma`` is the accumulated thrust vector (% of max thrust, world frame); under one axis
+    its x and y stay zero.
+    """
+
+    name = "tmaf"
+
+    def __init__(self, axes: int, gains: Gains) -> None:
+        if axes not in (1, 3):
+            raise ValueError(f"TMAF runs on 1 (z) or 3 axes, got {axes}")
+        self.axes = axes
+        self.jerk = BackwardDerivative(3, int(gains.filter.window), gains.filter.zeta_m_deg)
+        self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
+        self.last_e = np.zeros(3)
+        self.last_step = np.zeros(3)
+
+    def reset(self, gains: Gains) -> None:
+        """Back to flight start: Gamma = Gamma_0 on z, zero on x and y."""
+        self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
+        self.jerk.reset()
+        self.last_step = np.zeros(3)
+
+    def seed(self, force: np.ndarray, q: np.ndarray, gains: Gains) -> np.ndarray:
+        """Bumpless start: take over ``force`` (%, world) as the accumulated thrust."""
+        self.gamma = np.array(force, dtype=float) if self.axes == 3 else np.array([0.0, 0.0, force[2]])
+        return np.zeros(3)
+
+    def tick(self, q: np.ndarray, a: np.ndarray, dt: float, gains: Gains, fz_max: float, spool: bool) -> np.ndarray:
+        """One TMAF tick.
+
+        q: desired acceleration a* (m/s^2, world). a: measured acceleration, gravity removed
+        (m/s^2, world, IMU rate). dt: s since the last tick. fz_max: ceiling of the vertical
+        accumulator (%), so it never winds past what the thrust range can deliver. spool: the
+        vehicle is still on the ground, climbing from rest -- only z accumulates.
+        Returns the thrust vector Gamma (%, world).
+        """
+        t, lim = gains.tmaf, gains.limits
+        e = q - a
+        d_sig = -a if gains.options.d_on_measurement else e
+        de = self.jerk(d_sig, dt)
+        alpha = np.array([t.alpha_x, t.alpha_y, t.alpha_z])
+        beta = np.array([t.beta_x, t.beta_y, t.beta_z])
+        step = alpha * e + beta * de
+        if gains.options.tmaf_rate_compensation:
+            step *= dt * REFERENCE_RATE_HZ
+        step = np.clip(step, -t.max_step, t.max_step)
+        if self.axes == 1 or spool:
+            step[:2] = 0.0
+        self.gamma = self.gamma + step
+        self.gamma[2] = min(max(self.gamma[2], lim.thrust_min), fz_max)
+        if self.axes == 3:
+            fxy = np.hypot(self.gamma[0], self.gamma[1])
+            if fxy > gains.gt.max_fxy:
+                self.gamma[:2] *= gains.gt.max_fxy / fxy
+        self.last_e, self.last_step = e, step
+        return self.gamma.copy()

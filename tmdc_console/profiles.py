@@ -1,0 +1,72 @@
+"""Gain profiles as YAML files: ``{block: {field: value}}``, partial files allowed.
+
+A profile lists only what it changes or everything; missing fields take the paper's defaults.
+Files carry an optional ``meta`` mapping (name, note, preset) that is not a gain.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .core.gains import GainError, Gains
+
+
+class ProfileError(ValueError):
+    """A profile file could not be read; the message names the file and the problem."""
+
+
+def gains_from_mapping(data: Any, source: str = "<profile>") -> tuple[Gains, dict[str, Any]]:
+    """Validate a parsed profile; returns (gains, meta)."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ProfileError(f"{source}: a profile must be a mapping of gain blocks, got {type(data).__name__}")
+    data = dict(data)
+    meta = data.pop("meta", {}) or {}
+    if not isinstance(meta, dict):
+        raise ProfileError(f"{source}: 'meta' must be a mapping")
+    try:
+        return Gains.from_nested(data), meta
+    except GainError as exc:
+        raise ProfileError(f"{source}: {exc}") from None
+
+
+def load_profile(path: str | Path) -> tuple[Gains, dict[str, Any]]:
+    """Read a YAML profile; :class:`ProfileError` naming the file on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProfileError(f"{path}: cannot read profile ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ProfileError(f"{path}: not valid YAML ({exc})") from None
+    return gains_from_mapping(data, str(path))
+
+
+def dump_profile(gains: Gains, meta: dict[str, Any] | None = None, only_changes: bool = False) -> str:
+    """YAML text of a profile. ``only_changes`` writes just the fields that differ from the paper."""
+    nested = gains.nested()
+    if only_changes:
+        changed = gains.diff()
+        nested = {b: {f: v for f, v in fields.items() if f"{b}.{f}" in changed} for b, fields in nested.items()}
+        nested = {b: f for b, f in nested.items() if f}
+    doc: dict[str, Any] = {}
+    if meta:
+        doc["meta"] = dict(meta)
+    doc.update(nested)
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+def save_profile(path: str | Path, gains: Gains, meta: dict[str, Any] | None = None, only_changes: bool = False) -> Path:
+    """Write a profile atomically (temp file + rename), creating the folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(dump_profile(gains, meta, only_changes), encoding="utf-8")
+    tmp.replace(path)
+    return path
