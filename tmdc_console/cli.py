@@ -5,6 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .core import PRESETS
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
 
 def _demo(args: argparse.Namespace) -> int:
     from .demo import main
@@ -12,17 +18,48 @@ def _demo(args: argparse.Namespace) -> int:
     return main()
 
 
+def _run(args: argparse.Namespace) -> int:
+    from .loop.headless import run_headless, summary_lines
+
+    result = run_headless(args.scenario, args.controller, args.seed, args.out, args.vehicle, args.gains, progress=not args.quiet)
+    for line in summary_lines(result):
+        print(line)
+    if result.out_dir is not None:
+        for name, path in result.files.items():
+            print(f"{name:>9}: {path}")
+    return 1 if result.metrics.crash else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tmdc-console", description="Tune, dry-run and review the TMDC quadrotor controller.")
     sub = parser.add_subparsers(dest="command", required=True)
+
     p = sub.add_parser("demo", help="headless closed-loop demo of every preset on a point mass")
     p.set_defaults(func=_demo)
+
+    p = sub.add_parser("run", help="fly one scenario headless: metrics.json, plots and a recording")
+    p.add_argument("scenario", help="a scenario file, or a name in sim/scenarios/ (e.g. hover_push)")
+    p.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS), help="controller preset (default: tmdc)")
+    p.add_argument("--seed", type=int, default=None, help="noise seed (default: the scenario's)")
+    p.add_argument("--out", "-o", default=None, help="folder for metrics.json, run.png and the recording")
+    p.add_argument("--vehicle", default=None, help="a vehicle file or a name in sim/vehicles/ (default: the scenario's)")
+    p.add_argument("--gains", default=None, help="a gain profile (YAML) applied over the paper's defaults")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileExistsError, FileNotFoundError, CliError) as exc:
+        # every loader raises a ValueError subclass naming the file and key: one clean line
+        print(f"tmdc-console {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

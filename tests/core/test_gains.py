@@ -99,3 +99,11 @@ def test_json_schema_carries_the_declarations():
     assert alpha["minimum"] == 0.0 and alpha["maximum"] == 3.0 and alpha["unit"] == "%/(m/s^2)/tick"
     assert set(block_names()) == {k for k in schema["properties"]}
     assert spec("tmaf.alpha_z").step == 0.01
+
+
+def test_a_changed_copy_never_reuses_the_cached_per_axis_vectors():
+    g = Gains()
+    assert g.vectors.kp_p[0] == 3.0  # computed and cached on g
+    changed = g.with_updates({"pid_p.kp_x": 5.0})
+    assert changed.vectors.kp_p[0] == 5.0 and g.vectors.kp_p[0] == 3.0
+    assert g == Gains()  # the cache is not part of equality

@@ -62,12 +62,11 @@ class DaLaw:
             self.lowpass.cutoff_hz = d.accel_cutoff_hz
             a = self.lowpass(a, dt)
         e = q - a
-        lam = np.array([d.lambda_x, d.lambda_y, d.lambda_z])
-        inc = lam * e * dt
+        inc = gains.vectors.lam * e * dt
         if self.axes == 1 or spool:
             inc[:2] = 0.0
         ff = self._feedforward(q, gains)
-        integral = np.clip(self.integral + inc, -d.integral_max, d.integral_max)
+        integral = np.minimum(np.maximum(self.integral + inc, -d.integral_max), d.integral_max)
         # Anti-windup: stop integrating upward at the thrust ceiling, downward at the floor.
         fz = ff[2] + integral[2]
         if (fz > fz_max and inc[2] > 0) or (fz < gains.limits.thrust_min and inc[2] < 0):

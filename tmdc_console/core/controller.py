@@ -5,10 +5,11 @@ One class runs every preset. A preset pairs a thrust law {TMAF, DA, MI} with an 
 out, time only from the caller's timestamps, no I/O.
 
 Behaviour where the paper is silent (each covered by a test in tests/core):
-- On the ground (``Estimate.on_ground``) with no climb demand (a*_z <= 0) the command is idle
-  thrust and every state is held at its flight-start value, so sensor bias integrates nowhere.
-  With a climb demand the thrust law spools up from Gamma_0 (only its vertical state
-  accumulates); the PID integrators stay frozen until lift-off.
+- On the ground (``Estimate.on_ground``) the command is idle thrust and every state is held at
+  its flight-start value, so sensor bias integrates nowhere -- until a climb demand (v*_z above
+  0.05 m/s). Then the thrust law spools up from Gamma_0 (only its vertical state accumulates),
+  the PID integrators staying frozen until lift-off; spool-up ends only on lift-off or on a
+  descent demand (v*_z below -0.05 m/s), which is how a landing returns to idle.
 - Integrators stop growing into a saturation: the PID_v z integral while thrust is at a limit,
   the PID_v x/y integral while the tilt is at its limit, TMAF's accumulator at the thrust range.
 - Gain changes, profile loads and preset switches are bumpless: integrators and accumulators
@@ -32,6 +33,9 @@ from .tmaf import TmafLaw
 from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
 
 LOOPS = ("pos", "vel", "thrust", "yaw")
+#: v*_z (m/s) beyond which a landed vehicle is asked to climb (above +) or to stay down (below -).
+#: Judged on v*, not on a*, because a* carries the velocity loop's D term and sensor noise.
+CLIMB_DEMAND = 0.05
 A_SMOOTH_TAU = 0.3  # s, averaging of the measured acceleration used when switching thrust law
 
 
@@ -120,7 +124,8 @@ class Controller:
         self._yaw_err_cont: float | None = None
         self._yaw_err_prev = 0.0
         self._thrust_hold = 0  # +1 at the thrust ceiling, -1 at the floor
-        self._tilt_hold = np.zeros(2)
+        self._spooling = False  # on the ground and asked to climb: the thrust law spools up
+        self._tilt_hold = (0.0, 0.0)
         self._last_yaw = 0.0
         self._a_smooth = np.zeros(3)  # slow average of the measured a, for bumpless switching
 
@@ -216,16 +221,16 @@ class Controller:
         if dt is not None:
             ticked.add("pos")
             e_p = np.where(pos_mode, sp.p - est.p, 0.0)
-            pp = g.pid_p
+            gv = g.vectors
             out = self.pid_p.step(
                 e_p,
                 -est.p if dmeas else e_p,
                 dt,
-                np.array([pp.kp_x, pp.kp_y, pp.kp_z]),
-                np.array([pp.ki_x, pp.ki_y, pp.ki_z]),
-                np.array([pp.kd_x, pp.kd_y, pp.kd_z]),
+                gv.kp_p,
+                gv.ki_p,
+                gv.kd_p,
                 g.limits.pid_p_i_max,
-                np.array([g.limits.max_vel_xy, g.limits.max_vel_xy, g.limits.max_vel_z]),
+                gv.vel_max,
                 integrate=pos_mode & flying,
             )
             self.pid_p.integral = np.where(pos_mode, self.pid_p.integral, 0.0)
@@ -245,17 +250,17 @@ class Controller:
                 r_t = rot_z(yaw).T
                 e_v[:2] = r_t @ e_v[:2]
                 v_meas[:2] = r_t @ v_meas[:2]
-            pv = g.pid_v
+            gv = g.vectors
             hold = np.array([self._tilt_hold[0], self._tilt_hold[1], self._thrust_hold])
             self.q = self.pid_v.step(
                 e_v,
                 -v_meas if dmeas else e_v,
                 dt,
-                np.array([pv.kp_x, pv.kp_y, pv.kp_z]),
-                np.array([pv.ki_x, pv.ki_y, pv.ki_z]),
-                np.array([pv.kd_x, pv.kd_y, pv.kd_z]),
+                gv.kp_v,
+                gv.ki_v,
+                gv.kd_v,
                 g.limits.pid_v_i_max,
-                np.array([g.limits.max_acc_xy, g.limits.max_acc_xy, g.limits.max_acc_z]),
+                gv.acc_max,
                 integrate=flying,
                 hold=hold,
             )
@@ -293,7 +298,15 @@ class Controller:
         lim = g.limits
         q_world = self._world_q()
         self._a_smooth = self._a_smooth + (est.a - self._a_smooth) * (dt / (A_SMOOTH_TAU + dt))
-        if on_ground and q_world[2] <= 0.0:
+        # Spool-up latches on a climb demand and ends only on a descent demand, so a vehicle that
+        # is lifting off slowly (v* shrinking as it nears a low set point) is never dropped.
+        if not on_ground:
+            self._spooling = False
+        elif self.v_sp[2] > CLIMB_DEMAND:
+            self._spooling = True
+        elif self.v_sp[2] < -CLIMB_DEMAND:
+            self._spooling = False
+        if on_ground and not self._spooling:
             # Ground idle: nothing to estimate yet; hold every state at its flight-start value.
             self.thrust_law.reset(g)
             self.pid_p.reset()
@@ -301,7 +314,7 @@ class Controller:
             self.pid_yaw.reset()
             self.force = np.array([0.0, 0.0, lim.thrust_min])
             self.thrust, self.roll_sp, self.pitch_sp = lim.thrust_min, 0.0, 0.0
-            self._thrust_hold, self._tilt_hold = 0, np.zeros(2)
+            self._thrust_hold, self._tilt_hold = 0, (0.0, 0.0)
             self.thrust_law.last_e = q_world - est.a
             return
         c = max(math.cos(est.roll) * math.cos(est.pitch), 0.5)
@@ -315,11 +328,9 @@ class Controller:
         eps = 1e-9
         self._thrust_hold = 1 if thrust >= lim.thrust_max - eps else (-1 if thrust <= lim.thrust_min + eps else 0)
         # Tilt saturation, expressed as the sign of the q axis it blocks (x -> pitch, y -> -roll).
-        self._tilt_hold = np.array(
-            [
-                np.sign(pitch_sp) if abs(pitch_sp) >= lim.max_tilt - eps else 0.0,
-                -np.sign(roll_sp) if abs(roll_sp) >= lim.max_tilt - eps else 0.0,
-            ]
+        self._tilt_hold = (
+            math.copysign(1.0, pitch_sp) if abs(pitch_sp) >= lim.max_tilt - eps else 0.0,
+            -math.copysign(1.0, roll_sp) if abs(roll_sp) >= lim.max_tilt - eps else 0.0,
         )
 
     def _yaw_tick(self, est: Estimate, sp: Setpoint, dt: float, flying: bool) -> None:
@@ -344,11 +355,11 @@ class Controller:
             e,
             d_sig,
             dt,
-            np.array([g.yaw.kp]),
-            np.array([g.yaw.ki]),
-            np.array([g.yaw.kd]),
+            g.vectors.yaw_kp,
+            g.vectors.yaw_ki,
+            g.vectors.yaw_kd,
             g.limits.yaw_i_max,
-            np.array([g.limits.max_yaw_rate]),
+            g.vectors.yaw_rate_max,
             integrate=flying,
         )
         self.yaw_rate_sp = float(out[0]) if flying else 0.0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 
@@ -29,29 +28,33 @@ class CosineAverage:
 
     def __init__(self, dim: int, window: int = 4, zeta_m_deg: float = 80.0) -> None:
         self.dim = dim
+        self._ring = np.zeros((0, dim))
+        self._n = 0
         self.configure(window, zeta_m_deg)
 
     def configure(self, window: int, zeta_m_deg: float) -> None:
         """Change the window or spread; keeps the newest samples that still fit."""
         self.window = int(window)
-        self._w = cosine_weights(self.window, zeta_m_deg)
-        old = list(getattr(self, "_buf", ()))
-        self._buf: deque[np.ndarray] = deque(old[-self.window :], maxlen=self.window)
+        w = cosine_weights(self.window, zeta_m_deg)
+        # weights for a partly filled window, renormalised once here rather than per sample
+        self._w_by_n = [w[:n] / w[:n].sum() for n in range(1, self.window + 1)]
+        ring = np.zeros((self.window, self.dim))
+        keep = min(self._n, self.window)
+        ring[:keep] = self._ring[:keep]
+        self._ring, self._n = ring, keep
 
     def reset(self) -> None:
         """Forget every sample."""
-        self._buf.clear()
+        self._n = 0
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Push a sample (newest) and return the weighted average."""
-        self._buf.append(np.asarray(x, dtype=float).copy())
-        n = len(self._buf)
-        w = self._w[:n] / self._w[:n].sum()
-        # _buf[-1] is the newest sample and takes w[0]
-        acc = np.zeros(self.dim)
-        for i in range(n):
-            acc += w[i] * self._buf[-1 - i]
-        return acc
+        ring = self._ring
+        ring[1:] = ring[:-1]  # row 0 is the newest sample and takes w[0]
+        ring[0] = x
+        if self._n < self.window:
+            self._n += 1
+        return self._w_by_n[self._n - 1] @ ring[: self._n]
 
 
 class BackwardDerivative:

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 GRAVITY = 9.81  # m/s^2, the value every gravity-compensating law (DA, MI) uses
@@ -352,10 +354,31 @@ def _describe(exc: ValidationError, block: str) -> str:
     return "; ".join(parts)
 
 
+@dataclass(frozen=True)
+class AxisVectors:
+    """Per-axis gains as numpy vectors (x, y, z), built once per Gains for the control loop."""
+
+    kp_p: np.ndarray
+    ki_p: np.ndarray
+    kd_p: np.ndarray
+    kp_v: np.ndarray
+    ki_v: np.ndarray
+    kd_v: np.ndarray
+    vel_max: np.ndarray
+    acc_max: np.ndarray
+    yaw_kp: np.ndarray
+    yaw_ki: np.ndarray
+    yaw_kd: np.ndarray
+    yaw_rate_max: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    lam: np.ndarray
+
+
 class Gains(BaseModel):
     """The complete, validated set of gains in force. Immutable: changes make a new object."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", ignored_types=(cached_property,))
 
     pid_p: PidPosition = PidPosition()
     pid_v: PidVelocity = PidVelocity()
@@ -417,9 +440,39 @@ class Gains(BaseModel):
                 updates[block] = _BLOCKS[block](**merged)
             except ValidationError as exc:
                 raise GainError(_describe(exc, block)) from None
-        return self.model_copy(update=updates)
+        new = self.model_copy(update=updates)
+        new.__dict__.pop("vectors", None)  # the copy must not inherit the cached per-axis view
+        return new
 
     # ---- views ----------------------------------------------------------------------------
+    @cached_property
+    def vectors(self) -> AxisVectors:
+        """The per-axis gains as arrays (cached: a Gains never changes)."""
+
+        def v(block: BaseModel, name: str) -> np.ndarray:
+            arr = np.array([getattr(block, f"{name}_{a}") for a in "xyz"])
+            arr.flags.writeable = False
+            return arr
+
+        lim = self.limits
+        return AxisVectors(
+            kp_p=v(self.pid_p, "kp"),
+            ki_p=v(self.pid_p, "ki"),
+            kd_p=v(self.pid_p, "kd"),
+            kp_v=v(self.pid_v, "kp"),
+            ki_v=v(self.pid_v, "ki"),
+            kd_v=v(self.pid_v, "kd"),
+            vel_max=np.array([lim.max_vel_xy, lim.max_vel_xy, lim.max_vel_z]),
+            acc_max=np.array([lim.max_acc_xy, lim.max_acc_xy, lim.max_acc_z]),
+            yaw_kp=np.array([self.yaw.kp]),
+            yaw_ki=np.array([self.yaw.ki]),
+            yaw_kd=np.array([self.yaw.kd]),
+            yaw_rate_max=np.array([lim.max_yaw_rate]),
+            alpha=v(self.tmaf, "alpha"),
+            beta=v(self.tmaf, "beta"),
+            lam=v(self.da, "lambda"),
+        )
+
     def get(self, key: str) -> float | bool:
         """Value of one field by dotted key."""
         s = spec(key)

@@ -57,7 +57,7 @@ class Pid:
         d = self.deriv(d_signal, dt)
         p_term = kp * error
         d_term = kd * d
-        candidate = np.clip(self.integral + ki * error * dt, -i_max, i_max)
+        candidate = np.minimum(np.maximum(self.integral + ki * error * dt, -i_max), i_max)
         unsat = p_term + candidate + d_term
         # Conditional integration: do not grow the integral while the output (or what it
         # drives) is saturated in the direction the error pushes.
@@ -66,7 +66,7 @@ class Pid:
             pushing_out |= (hold != 0) & (np.sign(error) == hold)
         allow = np.asarray(integrate, dtype=bool) & ~pushing_out
         self.integral = np.where(allow, candidate, self.integral)
-        out = np.clip(p_term + self.integral + d_term, -out_max, out_max)
+        out = np.minimum(np.maximum(p_term + self.integral + d_term, -out_max), out_max)
         self.last_error, self.last_d, self.last_out = error, d, out
         return out
 

@@ -63,12 +63,11 @@ class TmafLaw:
         e = q - a
         d_sig = -a if gains.options.d_on_measurement else e
         de = self.jerk(d_sig, dt)
-        alpha = np.array([t.alpha_x, t.alpha_y, t.alpha_z])
-        beta = np.array([t.beta_x, t.beta_y, t.beta_z])
-        step = alpha * e + beta * de
+        gv = gains.vectors
+        step = gv.alpha * e + gv.beta * de
         if gains.options.tmaf_rate_compensation:
             step *= dt * REFERENCE_RATE_HZ
-        step = np.clip(step, -t.max_step, t.max_step)
+        step = np.minimum(np.maximum(step, -t.max_step), t.max_step)
         if self.axes == 1 or spool:
             step[:2] = 0.0
         self.gamma = self.gamma + step

@@ -1,0 +1,79 @@
+"""A run that dies in the loop still leaves a readable bag holding everything written before."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tmdc_console.recording import Recorder, RecordingError, load_recording
+
+from .synthetic import Run
+
+STOP = 120  # t = 1.5 s: events at 0.5 and 1.25 s and gains at 0 and 1 s are in
+
+
+@pytest.fixture(scope="module")
+def run() -> Run:
+    return Run(200)
+
+
+@pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
+def test_exception_in_with_block_keeps_everything_written(run: Run, tmp_path: Path, exc: type[BaseException]) -> None:
+    path = tmp_path / "crashed"
+    with pytest.raises(exc, match="simulated crash"):
+        run.record(path, stop_after=STOP, exc=exc)
+    assert (path / "metadata.yaml").is_file()
+    r = load_recording(path)
+    assert r.topics["/truth/odom"] == r.topics["/tmdc/command"] == r.topics["/setpoint/modes"] == STOP
+    assert r.topics["/tmdc/events"] == 2 and r.topics["/tmdc/gains"] == 2
+    np.testing.assert_array_equal(r.truth["p"], [s.p for s in run.truth[:STOP]])
+    np.testing.assert_array_equal(r.command["thrust"], [c.thrust for c in run.command[:STOP]])
+    assert r.estimate["t"][-1] == pytest.approx(run.t[STOP - 1])
+    assert r.notes == []
+
+
+def test_interrupt_between_the_writes_of_one_call(run: Run, tmp_path: Path) -> None:
+    """Ctrl-C can land between /truth/odom and /truth/accel: the half sample is dropped, and said so."""
+    path = tmp_path / "half"
+    with pytest.raises(KeyboardInterrupt), Recorder(path, {"k": 1}) as rec:
+        for i in range(10):
+            rec.truth(run.truth[i])
+        write, calls = rec._write, []
+
+        def flaky(conn: object, ns: int, data: object) -> None:
+            calls.append(conn)
+            if len(calls) == 2:  # odom of step 10 is written, accel is not
+                raise KeyboardInterrupt
+            write(conn, ns, data)
+
+        rec._write = flaky
+        rec.truth(run.truth[10])
+    r = load_recording(path)
+    assert r.topics["/truth/odom"] == 11 and r.topics["/truth/accel"] == 10
+    assert len(r.truth["t"]) == len(r.truth["a"]) == len(r.truth["mass"]) == 10
+    np.testing.assert_array_equal(r.truth["p"], [s.p for s in run.truth[:10]])
+    assert len(r.notes) == 1 and "/truth/odom" in r.notes[0] and "dropped" in r.notes[0]
+
+
+KILLED = r"""
+import os, sys
+import numpy as np
+from tmdc_console.recording import Recorder
+rec = Recorder(sys.argv[1], {"k": 1})
+for i in range(20000):  # > one 1 MiB chunk reaches the disk
+    rec.imu(i / 80, np.array([0.0, 0.0, 9.81]), np.zeros(3))
+os._exit(0)  # killed: no close
+"""
+
+
+def test_killed_writer_gives_a_clear_error(tmp_path: Path) -> None:
+    path = tmp_path / "killed"
+    subprocess.run([sys.executable, "-c", KILLED, str(path)], check=True)
+    with pytest.raises(RecordingError, match=r"killed: folder has no metadata.yaml.*never closed"):
+        load_recording(path)
+    with pytest.raises(RecordingError, match=r"killed.mcap: truncated or unfinished MCAP"):
+        load_recording(path / "killed.mcap")

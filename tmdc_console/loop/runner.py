@@ -1,0 +1,295 @@
+"""The loop that owns time: plant <-> controller, scenario events, recording.
+
+A run calls the controller at the fastest declared loop rate (the TMAF rate by default) --
+like a companion computer woken by each IMU sample -- optionally with execution jitter; the
+controller's own clocks decide which loops tick. Between calls the plant advances (physics,
+flight controller, sensors, EKF). Everything random comes from the seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.metrics import Metrics, Trace, compute_metrics
+from ..core import Controller, Gains, make_controller
+from ..core.types import AxisMode, Command, Estimate, Setpoint
+from ..plants.pybullet_plant import PyBulletPlant, Workspace
+from ..scenarios.engine import FlightPlan
+from ..scenarios.model import Event, Scenario
+from ..vehicle import VehicleSpec
+
+
+@dataclass
+class RunResult:
+    """What a finished run hands back: metrics, the sampled trace, and where files went."""
+
+    metrics: Metrics
+    trace: Trace
+    plan: FlightPlan
+    out_dir: Path | None = None
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> None:
+    """Carry out one scenario event on the plant (and on the run, for rate changes)."""
+    p = ev.params
+    kind = ev.kind
+    if kind == "grasp":
+        offset = p.offset
+        if offset is None:
+            spec = plant.spec
+            if p.where == "jaw":
+                if spec.gripper is None:
+                    raise ValueError("a 'jaw' grasp needs a vehicle with a gripper")
+                offset = spec.gripper.jaw
+            else:  # centre: hanging below the frame's centre
+                offset = (0.0, 0.0, -0.25)
+        plant.grasp(p.name, p.mass, offset, p.size)
+    elif kind == "release":
+        plant.release(p.name)
+    elif kind == "push":
+        plant.push(p.force, p.duration)
+    elif kind == "fan":
+        plant.set_fan(p.enabled, p.strength, p.turbulence, p.center, p.radius)
+    elif kind == "gusts":
+        plant.set_gusts(p.rms, p.tau)
+    elif kind == "battery":
+        plant.set_battery(p.level)
+    elif kind == "sensor":
+        plant.set_sensor(latency=p.latency, dropout=p.dropout)
+    elif kind == "rates":
+        if run is None:
+            raise ValueError("rate events need a run")
+        run.set_rates(p.scale, p.jitter_ms)
+    else:  # pragma: no cover - the model refuses unknown kinds
+        raise ValueError(f"unknown event {kind!r}")
+
+
+class SimRun:
+    """One simulated flight of a scenario with one controller. Step it, or :meth:`run` it."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        vehicle: VehicleSpec,
+        preset: str = "tmdc",
+        gains: Gains | None = None,
+        seed: int | None = None,
+        recorder: Any | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.vehicle = vehicle
+        self.seed = scenario.seed if seed is None else seed
+        ws = scenario.workspace
+        self.plant = PyBulletPlant(
+            vehicle, Workspace(kind=ws.kind, ceiling=ws.ceiling, wall_clearance=ws.wall_clearance), seed=self.seed
+        )
+        self.base_gains = gains or Gains()
+        self.controller: Controller = make_controller(preset, self.base_gains)
+        self.preset = preset
+        self.plan = FlightPlan(scenario)
+        self.recorder = recorder
+        self.rate_scale = 1.0
+        self.jitter_s = 0.0
+        ss = np.random.SeedSequence([self.seed, 7])
+        self._jitter_rng = np.random.default_rng(ss)
+        self._call_k = 0
+        self._t_grid = 0.0
+        self._rows: list[tuple] = []
+        self.last_command: Command | None = None
+        self.last_estimate: Estimate | None = None
+        self.last_setpoint: Setpoint | None = None
+        self.on_event: Callable[[float, Event], None] | None = None
+        if recorder is not None:
+            recorder.gains(0.0, self.controller.gains, preset)
+
+    # ---- controls -----------------------------------------------------------------------
+    @property
+    def call_period(self) -> float:
+        r = self.controller.gains.rates
+        return 1.0 / max(r.pos_hz, r.vel_hz, r.thrust_hz, r.yaw_hz)
+
+    def set_rates(self, scale: float, jitter_ms: float) -> None:
+        """Scale every declared loop rate of the controller and jitter its execution."""
+        self.rate_scale, self.jitter_s = scale, jitter_ms / 1000.0
+        r = self.base_gains.rates
+        g = self.controller.gains.with_updates(
+            {
+                "rates.pos_hz": r.pos_hz * scale,
+                "rates.vel_hz": r.vel_hz * scale,
+                "rates.thrust_hz": r.thrust_hz * scale,
+                "rates.yaw_hz": r.yaw_hz * scale,
+            }
+        )
+        self.controller.set_gains(g)
+        if self.recorder is not None:
+            self.recorder.gains(self.plant.time, g, self.preset)
+
+    def set_gains(self, gains: Gains) -> None:
+        """Apply new gains between ticks (bumpless) and record them."""
+        self.base_gains = gains
+        self.controller.set_gains(gains)
+        if self.recorder is not None:
+            self.recorder.gains(self.plant.time, gains, self.preset)
+
+    def set_preset(self, preset: str) -> None:
+        self.controller.set_preset(preset)
+        self.preset = preset
+        if self.recorder is not None:
+            self.recorder.gains(self.plant.time, self.controller.gains, preset)
+
+    def inject(self, ev: Event) -> None:
+        """Apply an event now (from the console), recorded like a scheduled one."""
+        apply_event(ev, self.plant, self)
+        self._log_event(self.plant.time, ev)
+
+    def _log_event(self, t: float, ev: Event) -> None:
+        if self.recorder is not None:
+            self.recorder.event(t, ev.kind, ev.params.model_dump())
+        if self.on_event is not None:
+            self.on_event(t, ev)
+
+    # ---- stepping -----------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        end = self.scenario.duration
+        return bool(self.plant.crash) or self.plan.done or (end is not None and self.plant.time >= end)
+
+    def step(self) -> Command:
+        """Advance to the next controller call, run it, hand the command to the plant."""
+        self._call_k += 1
+        self._t_grid += self.call_period
+        t_call = self._t_grid
+        if self.jitter_s > 0:
+            t_call += float(self._jitter_rng.uniform(-self.jitter_s, self.jitter_s))
+        t_call = max(t_call, self.plant.time + self.plant.dt)
+        self.plant.advance(t_call)
+        t = self.plant.time
+        est = self.plant.estimate()
+        sp = self.plan.setpoint(t, est)
+        for ev in self.plan.due_events(t):
+            apply_event(ev, self.plant, self)
+            self._log_event(t, ev)
+        cmd = self.controller.update(est, sp)
+        self.plant.command(cmd)
+        self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
+        self._sample(t, est, sp, cmd)
+        return cmd
+
+    def _sample(self, t: float, est: Estimate, sp: Setpoint, cmd: Command) -> None:
+        pl = self.plant
+        tr = pl.truth()
+        self._rows.append(
+            (
+                t,
+                tr.p,
+                tr.v,
+                tr.rpy,
+                sp.p.copy(),
+                sp.yaw,
+                tuple(m is AxisMode.POSITION for m in sp.modes),
+                cmd.thrust,
+                cmd.diag.gamma,
+                cmd.diag.d_gamma,
+                float(cmd.diag.e_a[2]),
+                est.p.copy(),
+                len(self.plan.phases) - 1,
+                not est.on_ground,
+            )
+        )
+        rec = self.recorder
+        if rec is not None:
+            rec.truth(tr)
+            rec.estimate(est)
+            rec.setpoint(t, sp)
+            rec.command(cmd, self.preset)
+            for t_imu, acc, gyro in pl.drain_imu():
+                rec.imu(t_imu, acc, gyro)
+        else:
+            pl.drain_imu()
+
+    def trace(self) -> Trace:
+        rows = self._rows
+        if not rows:
+            z = np.zeros((0, 3))
+            return Trace(
+                np.zeros(0),
+                z,
+                z,
+                z,
+                z,
+                np.zeros(0),
+                np.zeros((0, 3), bool),
+                *(np.zeros(0) for _ in range(4)),
+                z,
+                np.zeros(0, int),
+                np.zeros(0, bool),
+            )
+        cols = list(zip(*rows, strict=True))
+        return Trace(
+            t=np.array(cols[0]),
+            p=np.array(cols[1]),
+            v=np.array(cols[2]),
+            rpy=np.array(cols[3]),
+            p_sp=np.array(cols[4]),
+            yaw_sp=np.array(cols[5]),
+            pos_mode=np.array(cols[6], dtype=bool),
+            thrust=np.array(cols[7]),
+            gamma=np.array(cols[8]),
+            d_gamma=np.array(cols[9]),
+            e_a=np.array(cols[10]),
+            p_est=np.array(cols[11]),
+            phase=np.array(cols[12], dtype=int),
+            flying=np.array(cols[13], dtype=bool),
+        )
+
+    def metrics(self) -> Metrics:
+        lim = self.controller.gains.limits
+        return compute_metrics(
+            self.trace(), self.plan.phases, self.plan.fired, self.plant.crash, (lim.thrust_min, lim.thrust_max)
+        )
+
+    def run(self, progress: Callable[[float, float], None] | None = None, max_time: float = 600.0) -> RunResult:
+        """Fly until the plan is done, the scenario's duration passes, or a crash.
+
+        progress(t, expected_total) is called about ten times per simulated second.
+        """
+        expected = self.expected_duration()
+        next_report = 0.0
+        while not self.finished and self.plant.time < max_time:
+            self.step()
+            if progress is not None and self.plant.time >= next_report:
+                progress(self.plant.time, expected)
+                next_report = self.plant.time + 0.1
+        if progress is not None:
+            progress(self.plant.time, expected)
+        if self.plan.phases and self.plan.phases[-1].end is None:
+            self.plan.phases[-1].end = self.plant.time
+        return RunResult(self.metrics(), self.trace(), self.plan)
+
+    def expected_duration(self) -> float:
+        """A guess of the run length (s) for progress bars: the phases' nominal durations."""
+        if self.scenario.duration:
+            return self.scenario.duration
+        total = 0.0
+        for ph in self.scenario.phases:
+            prm = ph.params
+            if ph.kind == "takeoff":
+                total += prm.z / prm.vz + 4.0
+            elif ph.kind == "land":
+                total += 0.5 / abs(prm.vz) + 2.0
+            elif ph.kind == "circle":
+                total += prm.laps * prm.period
+            else:
+                total += getattr(prm, "duration", 0.0)
+        return max(total, 1.0)
+
+    def close(self) -> None:
+        self.plant.close()
+        if self.recorder is not None:
+            self.recorder.close()

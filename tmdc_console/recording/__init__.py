@@ -1,0 +1,23 @@
+"""Recordings: a run as a ROS 2 bag (MCAP) that rosbags, PlotJuggler and Foxglove open.
+
+Write with :class:`Recorder`, read back as numpy arrays with :func:`load_recording`; the topics
+and their frames are listed in :data:`TOPICS`.
+"""
+
+from .reader import Recording, RecordingError, load_recording
+from .schema import MSG_DEFINITIONS, TOPICS, TopicInfo, make_typestore, topics_markdown
+from .writer import Recorder, RecorderError, specific_force_body
+
+__all__ = [
+    "MSG_DEFINITIONS",
+    "TOPICS",
+    "Recorder",
+    "RecorderError",
+    "Recording",
+    "RecordingError",
+    "TopicInfo",
+    "load_recording",
+    "make_typestore",
+    "specific_force_body",
+    "topics_markdown",
+]

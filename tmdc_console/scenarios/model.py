@@ -1,0 +1,342 @@
+"""Scenario files (YAML in ``sim/scenarios/``): flight phases plus timed or triggered events.
+
+A scenario is data: the same file and seed give the same run, so two controllers can be
+compared on exactly the same disturbance. Layout::
+
+    name: push_hover
+    description: ...
+    vehicle: paper_quad          # optional (the CLI's --vehicle wins)
+    workspace: open              # open | constrained | {kind: ..., ceiling: ..., wall_clearance: ...}
+    seed: 0
+    phases:
+      - takeoff: {z: 0.5}        # x, y position mode; v_z* = 0.2 m/s until z >= 0.5
+      - hover: {z: 0.5, duration: 20}
+      - land: {}                 # v_z* = -0.10 m/s until the land detector says landed
+    events:
+      - at: {phase: hover, after: 8}     # or at: 12.5 (s from the start)
+        push: {force: [0, 0, -15], duration: 0.3}
+
+Units SI, world frame ENU/FLU; payload offsets in body FLU coordinates.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "sim" / "scenarios"
+
+Vec3 = tuple[float, float, float]
+
+
+class ScenarioError(ValueError):
+    """A scenario file was refused; the message names the file, the key and what is wrong."""
+
+
+class _M(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# ---- phases -------------------------------------------------------------------------------
+class Takeoff(_M):
+    """x, y position mode at (x, y); z velocity mode at ``vz`` until z >= ``z - handover``, then
+    hover at z.
+
+    ``handover`` (m) is where position mode takes over: at vz / Kp_p,z (0.2 m with the paper's
+    Kp_p,z = 1.0) the position loop asks for exactly the climb rate, so v* does not step and
+    the vehicle eases into the hover instead of overshooting it.
+    """
+
+    z: float = Field(0.5, gt=0, le=3.0)
+    vz: float = Field(0.20, gt=0, le=2.0)
+    handover: float = Field(0.2, ge=0, le=2.0)
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+    timeout: float = Field(30.0, gt=0)
+
+
+class Hover(_M):
+    """Position mode on all axes for ``duration`` s."""
+
+    z: float = Field(0.5, ge=0, le=3.0)
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+    duration: float = Field(10.0, gt=0)
+
+
+class Step(_M):
+    """A set-point step on one axis (position, or yaw in rad), held for ``duration`` s."""
+
+    axis: Literal["x", "y", "z", "yaw"]
+    by: float | None = None
+    to: float | None = None
+    duration: float = Field(5.0, gt=0)
+
+    @model_validator(mode="after")
+    def _one(self) -> Step:
+        if (self.by is None) == (self.to is None):
+            raise ValueError("give exactly one of 'by' (relative) or 'to' (absolute)")
+        return self
+
+
+class Circle(_M):
+    """Position set points on a horizontal circle with velocity feed-forward, counter-clockwise.
+
+    Without ``center`` the circle starts where the vehicle's set point is (center = start - (radius, 0)).
+    """
+
+    radius: float = Field(0.7, gt=0, le=5.0)
+    period: float = Field(20.0, gt=1.0)
+    laps: float = Field(1.0, gt=0)
+    z: float = Field(0.5, gt=0, le=3.0)
+    center: tuple[float, float] | None = None
+
+
+class Velocity(_M):
+    """Velocity mode on all axes (visual servoing, a planner): v* (m/s, world) for ``duration`` s."""
+
+    v: Vec3
+    duration: float = Field(2.0, gt=0)
+
+
+class Land(_M):
+    """x, y position mode; z velocity mode at ``vz`` (< 0) until landed."""
+
+    vz: float = Field(-0.10, lt=0, ge=-2.0)
+    timeout: float = Field(30.0, gt=0)
+
+
+PHASES: dict[str, type[_M]] = {
+    "takeoff": Takeoff,
+    "hover": Hover,
+    "step": Step,
+    "circle": Circle,
+    "velocity": Velocity,
+    "land": Land,
+}
+
+
+# ---- events -------------------------------------------------------------------------------
+class Grasp(_M):
+    """Attach a payload: ``mass`` kg with its centre at ``offset`` (m, body) or at a named place."""
+
+    mass: float = Field(gt=0, le=20.0)
+    offset: Vec3 | None = None
+    where: Literal["centre", "jaw"] | None = None
+    name: str = "payload"
+    size: float = Field(0.08, gt=0, le=1.0)
+
+    @model_validator(mode="after")
+    def _place(self) -> Grasp:
+        if (self.offset is None) == (self.where is None):
+            raise ValueError("give exactly one of 'offset' (body coordinates, m) or 'where' (centre | jaw)")
+        return self
+
+
+class Release(_M):
+    name: str | None = None
+
+
+class PushEvent(_M):
+    force: Vec3 = (0.0, 0.0, -15.0)
+    duration: float = Field(0.3, gt=0, le=60.0)
+
+
+class FanEvent(_M):
+    enabled: bool = True  # not "on": YAML 1.1 reads a bare on as the boolean true
+    strength: float = Field(10.0, ge=0, le=200.0)
+    turbulence: float = Field(2.0, ge=0, le=100.0)
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = Field(0.6, gt=0, le=10.0)
+
+
+class Gusts(_M):
+    rms: float = Field(0.4, ge=0, le=50.0, description="N per horizontal axis")
+    tau: float = Field(0.5, gt=0, le=60.0, description="correlation time (s)")
+
+
+class BatteryEvent(_M):
+    level: Literal["full", "half", "aged"] | float
+
+
+class RatesEvent(_M):
+    """Scale every declared controller rate and jitter its execution times (uniform +- ms)."""
+
+    scale: float = Field(1.0, gt=0.05, le=5.0)
+    jitter_ms: float = Field(0.0, ge=0, le=50.0)
+
+
+class SensorEvent(_M):
+    latency: float | None = Field(None, ge=0, le=1.0, description="position latency (s)")
+    dropout: float | None = Field(None, gt=0, le=600.0, description="lose position fixes for this long (s)")
+
+
+EVENTS: dict[str, type[_M]] = {
+    "grasp": Grasp,
+    "release": Release,
+    "push": PushEvent,
+    "fan": FanEvent,
+    "gusts": Gusts,
+    "battery": BatteryEvent,
+    "rates": RatesEvent,
+    "sensor": SensorEvent,
+}
+
+
+class PhaseRef(_M):
+    """Trigger: ``after`` s after the start of the ``index``-th phase named ``phase``."""
+
+    phase: str
+    after: float = Field(0.0, ge=0)
+    index: int = Field(0, ge=0, description="which occurrence of that phase (0 = first)")
+
+    @field_validator("phase")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        if v not in PHASES:
+            raise ValueError(f"unknown phase {v!r}; phases are {', '.join(PHASES)}")
+        return v
+
+
+class Event(_M):
+    at: float | PhaseRef
+    kind: str
+    params: Any
+
+    @property
+    def label(self) -> str:
+        return self.kind
+
+
+class Phase(_M):
+    kind: str
+    params: Any
+
+
+class Workspace(_M):
+    kind: Literal["open", "constrained"] = "open"
+    ceiling: float = Field(2.5, gt=0.5, le=50.0)
+    wall_clearance: float = Field(0.10, gt=0, le=5.0)
+
+
+class Scenario(_M):
+    name: str
+    description: str = ""
+    vehicle: str | None = None
+    workspace: Workspace = Workspace()
+    seed: int = 0
+    duration: float | None = Field(None, gt=0)
+    phases: list[Phase]
+    events: list[Event] = []
+    source: str = Field("", exclude=True)
+
+
+def _one_key(item: Any, table: dict[str, type[_M]], where: str, extra: tuple[str, ...] = ()) -> tuple[str, Any]:
+    if not isinstance(item, dict):
+        raise ScenarioError(f"{where}: expected a mapping like {{{next(iter(table))}: {{...}}}}, got {item!r}")
+    keys = [k for k in item if k not in extra]
+    if len(keys) != 1:
+        raise ScenarioError(f"{where}: expected exactly one of {', '.join(table)}, got {', '.join(keys) or 'nothing'}")
+    kind = keys[0]
+    if kind not in table:
+        raise ScenarioError(f"{where}: unknown {'event' if extra else 'phase'} {kind!r}; known: {', '.join(table)}")
+    body = item[kind] if item[kind] is not None else {}
+    if not isinstance(body, dict):
+        raise ScenarioError(f"{where}.{kind}: expected a mapping of parameters, got {body!r}")
+    bad = [k for k in body if not isinstance(k, str)]
+    if bad:
+        raise ScenarioError(
+            f"{where}.{kind}: parameter names must be text, got {bad!r} (YAML reads bare on/off/yes/no as booleans)"
+        )
+    try:
+        return kind, table[kind](**body)
+    except ValidationError as exc:
+        raise ScenarioError(f"{where}.{kind}: {_errors(exc)}") from None
+
+
+def _errors(exc: ValidationError) -> str:
+    out = []
+    for err in exc.errors():
+        key = ".".join(str(x) for x in err["loc"]) or "(value)"
+        msg = err["msg"].removeprefix("Value error, ")
+        out.append(f"{key}: {msg}" + ("" if err["type"] == "missing" else f" (got {err.get('input')!r})"))
+    return "; ".join(out)
+
+
+def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
+    """Validate a parsed scenario, naming ``source`` and the offending key in any error."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
+    data = dict(data)
+    for req in ("name", "phases"):
+        if req not in data:
+            raise ScenarioError(f"{source}: missing required key '{req}'")
+    raw_phases = data.pop("phases")
+    if not isinstance(raw_phases, list) or not raw_phases:
+        raise ScenarioError(f"{source}: phases: expected a non-empty list")
+    phases = []
+    for i, item in enumerate(raw_phases):
+        kind, params = _one_key(item, PHASES, f"{source}: phases[{i}]")
+        phases.append(Phase(kind=kind, params=params))
+    events = []
+    raw_events = data.pop("events", None) or []
+    if not isinstance(raw_events, list):
+        raise ScenarioError(f"{source}: events: expected a list")
+    for i, item in enumerate(raw_events):
+        where = f"{source}: events[{i}]"
+        if not isinstance(item, dict) or "at" not in item:
+            raise ScenarioError(f"{where}: missing 'at' (seconds from the start, or {{phase: NAME, after: SECONDS}})")
+        kind, params = _one_key(item, EVENTS, where, extra=("at",))
+        at = item["at"]
+        try:
+            at = PhaseRef(**at) if isinstance(at, dict) else float(at)
+        except (ValidationError, TypeError, ValueError) as exc:
+            detail = _errors(exc) if isinstance(exc, ValidationError) else f"expected seconds or {{phase, after}}, got {at!r}"
+            raise ScenarioError(f"{where}.at: {detail}") from None
+        if isinstance(at, float) and at < 0:
+            raise ScenarioError(f"{where}.at: must be >= 0 s, got {at}")
+        if isinstance(at, PhaseRef):
+            count = sum(1 for p in phases if p.kind == at.phase)
+            if at.index >= count:
+                raise ScenarioError(
+                    f"{where}.at: the scenario has {count} '{at.phase}' phase(s), index {at.index} does not exist"
+                )
+        events.append(Event(at=at, kind=kind, params=params))
+    ws = data.pop("workspace", "open")
+    try:
+        workspace = Workspace(kind=ws) if isinstance(ws, str) else Workspace(**ws)
+    except (ValidationError, TypeError) as exc:
+        detail = _errors(exc) if isinstance(exc, ValidationError) else str(exc)
+        raise ScenarioError(f"{source}: workspace: {detail}") from None
+    try:
+        return Scenario(**data, workspace=workspace, phases=phases, events=events, source=source)
+    except ValidationError as exc:
+        raise ScenarioError(f"{source}: {_errors(exc)}") from None
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.exists() and p.is_file():
+        return p
+    for candidate in (SCENARIO_DIR / f"{name_or_path}.yaml", SCENARIO_DIR / str(name_or_path)):
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(sorted(x.stem for x in SCENARIO_DIR.glob("*.yaml")))
+    raise ScenarioError(f"{name_or_path}: no such scenario file (shipped scenarios: {known})")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario file (a path, or a name in ``sim/scenarios/``)."""
+    path = resolve_scenario_path(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML ({exc})") from None
+    return scenario_from_mapping(data, str(path))
