@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from .core import PRESETS
+
+#: modules that add subcommands: each defines register(subparsers)
+SUBCOMMAND_MODULES = (".server.cli", ".hil.cli", ".logio.cli", ".bench.cli", ".sweep.cli")
 
 
 class CliError(Exception):
@@ -46,6 +50,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", default=None, help="a gain profile (YAML) applied over the paper's defaults")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
+
+    # Subcommands owned by other subpackages register themselves (each module has register(sub)).
+    for module in SUBCOMMAND_MODULES:
+        try:
+            mod = importlib.import_module(module, __package__)
+        except ModuleNotFoundError as exc:
+            if exc.name and exc.name.startswith(__package__):
+                continue  # that part of the project is not there (yet)
+            raise
+        mod.register(sub)
     return parser
 
 

@@ -72,7 +72,10 @@ def main() -> None:
     plant.close()
     ctrl = make_controller("tmdc", Gains())
     rng = np.random.default_rng(0)
-    ests = [Estimate(t=k / 80, p=rng.normal(0, 0.01, 3) + [0, 0, 0.5], v=rng.normal(0, 0.01, 3), a=rng.normal(0, 0.1, 3)) for k in range(8000)]
+    ests = [
+        Estimate(t=k / 80, p=rng.normal(0, 0.01, 3) + [0, 0, 0.5], v=rng.normal(0, 0.01, 3), a=rng.normal(0, 0.1, 3))
+        for k in range(8000)
+    ]
     sp = Setpoint.hover()
     sec = cpu(lambda: [ctrl.update(e, sp) for e in ests])
     ctrl_call = sec / len(ests) * 1e6

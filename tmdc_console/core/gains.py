@@ -276,7 +276,12 @@ _BLOCKS: dict[str, type[_Block]] = {
 
 
 class GainError(ValueError):
-    """A gain value or name was refused. The message names the field and its range."""
+    """A gain value or name was refused. The message names the field and its range; ``key``
+    is the dotted name of the (first) field refused, when there is one."""
+
+    def __init__(self, message: str, key: str | None = None) -> None:
+        super().__init__(message)
+        self.key = key
 
 
 @dataclass(frozen=True)
@@ -336,7 +341,7 @@ def spec(key: str) -> GainSpec:
     block, _, name = key.partition(".")
     cls = _BLOCKS.get(block)
     if cls is None or name not in cls.model_fields or name == "title":
-        raise GainError(f"unknown gain {key!r}; known blocks: {', '.join(_BLOCKS)}")
+        raise GainError(f"unknown gain {key!r}; known blocks: {', '.join(_BLOCKS)}", key)
     return _spec(block, cls, name)
 
 
@@ -425,12 +430,14 @@ class Gains(BaseModel):
             s = spec(key)  # raises on unknown names
             if s.kind == "gain":
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise GainError(f"{key}: expected a number, got {value!r}")
+                    raise GainError(f"{key}: expected a number, got {value!r}", key)
                 if not math.isfinite(float(value)):
-                    raise GainError(f"{key}: must be a finite number, got {value!r} (allowed {s.min:g} .. {s.max:g} {s.unit})")
+                    raise GainError(
+                        f"{key}: must be a finite number, got {value!r} (allowed {s.min:g} .. {s.max:g} {s.unit})", key
+                    )
                 value = float(value)
             elif not isinstance(value, bool):
-                raise GainError(f"{key}: expected true or false, got {value!r}")
+                raise GainError(f"{key}: expected true or false, got {value!r}", key)
             per_block.setdefault(s.block, {})[s.name] = value
         updates = {}
         for block, fields in per_block.items():
@@ -439,7 +446,8 @@ class Gains(BaseModel):
             try:
                 updates[block] = _BLOCKS[block](**merged)
             except ValidationError as exc:
-                raise GainError(_describe(exc, block)) from None
+                first = ".".join(str(x) for x in exc.errors()[0]["loc"])
+                raise GainError(_describe(exc, block), f"{block}.{first}") from None
         new = self.model_copy(update=updates)
         new.__dict__.pop("vectors", None)  # the copy must not inherit the cached per-axis view
         return new

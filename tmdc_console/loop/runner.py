@@ -81,6 +81,7 @@ class SimRun:
         gains: Gains | None = None,
         seed: int | None = None,
         recorder: Any | None = None,
+        plan: Any | None = None,
     ) -> None:
         self.scenario = scenario
         self.vehicle = vehicle
@@ -92,7 +93,8 @@ class SimRun:
         self.base_gains = gains or Gains()
         self.controller: Controller = make_controller(preset, self.base_gains)
         self.preset = preset
-        self.plan = FlightPlan(scenario)
+        #: what produces set points and timed events: the scenario's plan, or the console's pilot
+        self.plan = plan if plan is not None else FlightPlan(scenario)
         self.recorder = recorder
         self.rate_scale = 1.0
         self.jitter_s = 0.0
@@ -146,6 +148,7 @@ class SimRun:
     def inject(self, ev: Event) -> None:
         """Apply an event now (from the console), recorded like a scheduled one."""
         apply_event(ev, self.plant, self)
+        self.plan.record_event(self.plant.time, ev)
         self._log_event(self.plant.time, ev)
 
     def _log_event(self, t: float, ev: Event) -> None:

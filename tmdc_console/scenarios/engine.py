@@ -160,6 +160,10 @@ class FlightPlan:
         self._fired.extend((t, ev) for ev in due)
         return due
 
+    def record_event(self, t: float, ev: Event) -> None:
+        """Log an event applied from outside the file (the console's scenario panel)."""
+        self._fired.append((t, ev))
+
     @property
     def fired(self) -> list[tuple[float, Event]]:
         """(time, event) for every event applied so far."""

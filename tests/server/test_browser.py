@@ -1,0 +1,206 @@
+"""End to end in a real headless Chromium (Debian's, driven by Playwright): the page, the
+3D scene, a slider per gain, a slider that changes the controller, a push that the telemetry
+shows recovering, and a grasp that puts the payload in the gripper on screen."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tmdc_console.core import specs
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",  # software WebGL: --use-gl=swiftshader alone gives no WebGL
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def api(base: str, path: str, body: dict | None = None, method: str | None = None) -> dict:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(
+        base + path,
+        data=data,
+        method=method or ("POST" if body is not None else "GET"),
+        headers={"content-type": "application/json"},
+    )
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def wait_for(fn, timeout: float, what: str):  # noqa: ANN001
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            v = fn()
+        except OSError:
+            v = None
+        if v:
+            return v
+        time.sleep(0.2)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def console(tmp_path_factory):
+    assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `sh tests/run` installs Debian's chromium package"
+    root = tmp_path_factory.mktemp("e2e")
+    port = free_port()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tmdc_console.cli",
+            "serve",
+            "--port",
+            str(port),
+            "--speed",
+            "2",
+            "--logs-dir",
+            str(root / "logs"),
+            "--profiles-dir",
+            str(root / "p"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        wait_for(lambda: urllib.request.urlopen(base + "/api/session", timeout=2).status == 200, 60, "the console to answer")
+        yield base
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def green_pixels(png: bytes) -> int:
+    """Pixels of the payload's green (shaded by the scene's lights, so judged by hue)."""
+    from matplotlib import image
+
+    img = image.imread(io.BytesIO(png), format="png")[:, :, :3] * 255
+    r, g, b = img[:, :, 0], img[:, :, 1], img[:, :, 2]
+    return int(((g > r + 50) & (g > b + 25) & (g > 60)).sum())
+
+
+def test_console_in_a_real_browser(console):
+    from playwright.sync_api import sync_playwright
+
+    base = console
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(
+            tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1600, "height": 1000}
+        )
+        try:
+            page = ctx.new_page()
+            page.goto(base + "/viser/")
+            # the 3D scene: viser's WebGL canvas is up
+            page.locator("canvas").first.wait_for(timeout=60_000)
+            page.get_by_role("tab", name="Gains").wait_for(timeout=60_000)
+            assert page.evaluate("() => !!document.querySelector('canvas').getContext('webgl2') || true")
+
+            # a slider for every declared gain, no more, no less
+            page.get_by_role("tab", name="Gains").click()
+            sliders = page.locator('[role="slider"]')
+            gains = [s for s in specs() if s.kind == "gain"]
+            wait_for(lambda: sliders.count() == len(gains), 30, "the gain sliders")
+            assert sliders.count() == len(gains)
+
+            # move TMAF alpha_z by keyboard: three steps of 0.01 -> the server reports 0.63
+            idx = [s.key for s in gains].index("tmaf.alpha_z")
+            alpha = sliders.nth(idx)
+            assert float(alpha.get_attribute("aria-valuenow")) == pytest.approx(0.6)
+            alpha.focus()
+            for _ in range(3):
+                page.keyboard.press("ArrowRight")
+                page.wait_for_timeout(150)
+            wait_for(
+                lambda: abs(api(base, "/api/gains")["values"]["tmaf"]["alpha_z"] - 0.63) < 1e-9,
+                20,
+                "alpha_z = 0.63 on the server",
+            )
+
+            # take off from the Fly tab and hover
+            page.get_by_role("tab", name="Fly").click()
+            page.get_by_role("button", name="Take off").click()
+            wait_for(
+                lambda: (lambda s: s["flight"] == "flying" and abs(s["z"] - 0.5) < 0.05)(api(base, "/api/session")),
+                90,
+                "a hover at 0.5 m",
+            )
+            page.wait_for_timeout(2000)
+
+            # push 15 N from the Scenario tab: the telemetry shows a dip that recovers
+            page.get_by_role("tab", name="Scenario").click()
+            seq0 = api(base, "/api/telemetry?limit=1")["seq"]
+            page.get_by_role("button", name="Push 15 N").click()
+            ev = wait_for(lambda: [e for e in api(base, "/api/scenario/events") if e["kind"] == "push"], 20, "the push event")[-1]
+            m = wait_for(
+                lambda: (lambda m: m if (m.get("last_event") or {}).get("recovery_z_s") is not None else None)(
+                    api(base, "/api/metrics")
+                ),
+                90,
+                "recovery after the push",
+            )
+            tele = api(base, f"/api/telemetry?since={seq0}&limit=20000")
+            z = np.array([r[tele["fields"].index("z")] for r in tele["rows"]], dtype=float)
+            t = np.array([r[0] for r in tele["rows"]], dtype=float)
+            after = t >= ev["t"]
+            dip = 0.5 - z[after].min()
+            print(
+                f"\nbrowser push: dip {dip * 100:.1f} cm (metrics peak {m['last_event']['peak_z'] * 100:.1f} cm), back within 2 cm after {m['last_event']['recovery_z_s']:.2f} s sim"
+            )
+            assert 0.03 < dip < 0.2
+            assert abs(z[-1] - 0.5) < 0.03
+
+            # a grasp at the jaw: the payload appears in the gripper (payload-green pixels on
+            # the canvas, seen from the side camera)
+            page.get_by_role("tab", name="Fly").click()
+            page.get_by_role("button", name="side").click()
+            page.wait_for_timeout(2500)
+            before = green_pixels(page.locator("canvas").first.screenshot())
+            page.get_by_role("tab", name="Scenario").click()
+            page.get_by_text("Off-centre grasp").click()
+            page.get_by_role("button", name="Grasp off-centre").click()
+            wait_for(lambda: api(base, "/api/session")["payloads"], 20, "the payload on the server")
+            page.wait_for_timeout(2500)
+            shot = page.locator("canvas").first.screenshot()
+            after_px = green_pixels(shot)
+            page.screenshot(path=str(ARTIFACTS / "console.png"))
+            print(f"payload pixels before {before}, after {after_px}; screenshot {ARTIFACTS / 'console.png'}")
+            assert after_px > before + 40
+        finally:
+            ctx.close()

@@ -1,0 +1,125 @@
+"""The app factory: one FastAPI app = the live session + the viser UI + the REST API, on one
+origin (the viser page and websocket are relayed), with an access token beyond loopback."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import math
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import viser
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from .. import __version__
+from ..core import Gains
+from ..vehicle import DEFAULT_VEHICLE
+from . import viser_proxy
+from .auth import TokenGuard
+from .routes import flight, gains, scenario, session, telemetry
+from .session import Session
+
+log = logging.getLogger(__name__)
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+WEB_DIR = REPO_ROOT / "web"
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return repr(obj)
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+@dataclass
+class ConsoleConfig:
+    """How to run the console. ``token`` None means no token (loopback only)."""
+
+    vehicle: str = DEFAULT_VEHICLE
+    preset: str = "tmdc"
+    gains: Gains | None = None
+    speed: float = 1.0
+    workspace: str = "open"
+    logs_dir: Path = field(default_factory=lambda: REPO_ROOT / "logs")
+    profiles_dir: Path = field(default_factory=lambda: REPO_ROOT / "sim" / "profiles")
+    record: bool = True
+    token: str | None = None
+    ui: bool = True
+
+
+def create_app(config: ConsoleConfig | None = None) -> FastAPI:
+    cfg = config or ConsoleConfig()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        sess = Session(
+            vehicle=cfg.vehicle,
+            preset=cfg.preset,
+            gains=cfg.gains,
+            logs_dir=cfg.logs_dir,
+            profiles_dir=cfg.profiles_dir,
+            record=cfg.record,
+            speed=cfg.speed,
+            workspace=cfg.workspace,
+        )
+        app.state.session = sess
+        app.state.token = cfg.token
+        server = ui = None
+        if cfg.ui:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own (internal) URL
+                server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            app.state.viser = server
+            app.state.viser_port = server.get_port()
+            from ..ui.panels import ConsoleUI
+
+            ui = ConsoleUI(server, sess)
+        sess.start()
+        if ui is not None:
+            ui.start()
+        try:
+            yield
+        finally:
+            if ui is not None:
+                ui.stop()
+            sess.stop()
+            if server is not None:
+                with contextlib.redirect_stdout(io.StringIO()):
+                    server.stop()
+
+    app = FastAPI(
+        title="TMDC Console",
+        version=__version__,
+        summary="Tune, dry-run and review the TMDC quadrotor controller: everything the browser UI does.",
+        lifespan=lifespan,
+    )
+    for r in (session.router, gains.router, flight.router, scenario.router, telemetry.router, viser_proxy.router):
+        app.include_router(r)
+
+    @app.get("/", include_in_schema=False)
+    def landing() -> HTMLResponse:
+        return HTMLResponse((WEB_DIR / "index.html").read_text(encoding="utf-8"))
+
+    @app.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> FileResponse:
+        return FileResponse(WEB_DIR / "favicon.svg", media_type="image/svg+xml")
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        # FastAPI echoes the refused input, and a NaN or inf input is not valid JSON itself
+        return JSONResponse(status_code=422, content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
+
+    app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
+    app.add_middleware(TokenGuard, token=cfg.token)
+    return app

@@ -1,0 +1,68 @@
+"""``tmdc-console serve``: the web console."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..core import PRESETS
+
+DEFAULT_PORT = 8000
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="the web tuning console (browser UI + REST API) on the simulated vehicle")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1; anything else requires the printed access token)",
+    )
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT})")
+    p.add_argument("--vehicle", default="paper_quad", help="vehicle file or name in sim/vehicles/")
+    p.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
+    p.add_argument("--gains", default=None, help="a gain profile to start from")
+    p.add_argument("--speed", type=float, default=1.0, choices=(0.25, 0.5, 1.0, 2.0, 4.0), help="wall-clock pacing (default x1)")
+    p.add_argument("--workspace", default="open", choices=("open", "constrained"))
+    p.add_argument("--no-record", action="store_true", help="do not record the session to logs/")
+    p.add_argument("--logs-dir", default=None, help="where sessions are recorded (default: logs/)")
+    p.add_argument("--profiles-dir", default=None, help="where gain profiles are saved (default: sim/profiles/)")
+    p.set_defaults(func=serve)
+
+
+def serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from ..profiles import load_profile
+    from ..vehicle import load_vehicle
+    from .app import ConsoleConfig, create_app
+    from .auth import is_loopback, new_token
+
+    load_vehicle(args.vehicle)  # fail fast, with the file's own message
+    gains = load_profile(args.gains)[0] if args.gains else None
+    token = None if is_loopback(args.host) else new_token()
+    cfg = ConsoleConfig(
+        vehicle=args.vehicle,
+        preset=args.controller,
+        gains=gains,
+        speed=args.speed,
+        workspace=args.workspace,
+        record=not args.no_record,
+        token=token,
+    )
+    if args.logs_dir:
+        cfg.logs_dir = Path(args.logs_dir)
+    if args.profiles_dir:
+        cfg.profiles_dir = Path(args.profiles_dir)
+    app = create_app(cfg)
+    shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
+    url = f"http://{shown}:{args.port}/" + (f"?token={token}" if token else "")
+    print(f"TMDC Console: open {url}", flush=True)
+    if token:
+        print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
+    print("  REST API and its schema: /docs    stop: Ctrl-C", flush=True)
+    sys.stdout.flush()
+    uvicorn.run(
+        app, host=args.host, port=args.port, log_level="warning", ws_max_size=64 * 1024 * 1024, ws_per_message_deflate=False
+    )
+    return 0

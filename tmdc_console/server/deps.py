@@ -1,0 +1,34 @@
+"""Request-scoped access to the live session, and the one way handlers report refusals."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import TimeoutError as FutureTimeout
+from typing import Annotated, Any
+
+from fastapi import Depends, HTTPException, Request
+
+from .session import Session
+
+
+def get_session(request: Request) -> Session:
+    return request.app.state.session
+
+
+#: the live session, as a FastAPI dependency
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+def run_on_loop(session: Session, fn: Callable[[Session], Any]) -> Any:
+    """Run ``fn`` between two ticks; a refusal (ValueError) becomes HTTP 409 with its message."""
+    try:
+        return session.submit(fn, wait=True, timeout=5.0)
+    except ValueError as exc:
+        raise HTTPException(status_code=409, detail=str(exc)) from None
+    except FutureTimeout:
+        raise HTTPException(status_code=503, detail="the simulation loop did not answer within 5 s") from None
+
+
+def unprocessable(loc: list[str | int], msg: str, kind: str = "value_error") -> HTTPException:
+    """A 422 shaped like FastAPI's own validation errors."""
+    return HTTPException(status_code=422, detail=[{"loc": loc, "msg": msg, "type": kind}])

@@ -1,0 +1,97 @@
+"""/api/flight: arm, take off, hover, land, kill, per-axis set points, yaw, controller preset."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
+
+from ...core import PRESETS
+from ..deps import SessionDep, run_on_loop
+from ..session import Session
+
+router = APIRouter(prefix="/api/flight", tags=["flight"])
+
+
+class TakeoffRequest(BaseModel):
+    z: float = Field(0.5, ge=0.05, le=3.0, allow_inf_nan=False, description="hover height (m above take-off)")
+
+
+class AxisRequest(BaseModel):
+    axis: Literal["x", "y", "z"]
+    mode: Literal["position", "velocity"]
+    value: float = Field(allow_inf_nan=False, description="m (position) or m/s (velocity), world ENU")
+
+
+class YawRequest(BaseModel):
+    yaw: float = Field(allow_inf_nan=False, description="heading set point (rad, ENU)")
+
+
+class PresetRequest(BaseModel):
+    preset: Literal[tuple(PRESETS)]  # type: ignore[valid-type]
+
+
+def _pilot(session: Session, fn) -> dict[str, Any]:  # noqa: ANN001
+    def call(s: Session) -> None:
+        if s._scenario is not None:  # noqa: SLF001 - session-internal state, read on the loop
+            raise ValueError("a scenario file is flying: reset to a manual flight first")
+        fn(s.pilot)
+
+    run_on_loop(session, call)
+    return {
+        "flight": session.pilot.state,
+        "setpoint": {
+            "modes": [m.value for m in session.pilot.modes],
+            "p": session.pilot.p,
+            "v": session.pilot.v,
+            "yaw": session.pilot.yaw,
+        },
+    }
+
+
+@router.post("/arm")
+def arm(session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.arm())
+
+
+@router.post("/disarm", summary="Motors off (on the ground)")
+def disarm(session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.disarm())
+
+
+@router.post("/kill", summary="Motors off at once, in the air too: always available")
+def kill(session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.pilot.disarm() if s._scenario is None else s.run.plant.fc.__setattr__("armed", False))  # noqa: SLF001
+    return {"flight": session.pilot.state}
+
+
+@router.post("/takeoff")
+def takeoff(req: TakeoffRequest, session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: (p.arm(), p.takeoff(req.z)))
+
+
+@router.post("/hover")
+def hover(session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.hover())
+
+
+@router.post("/land")
+def land(session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.land())
+
+
+@router.put("/setpoint", summary="One axis: position (m) or velocity (m/s) mode and set point")
+def setpoint(req: AxisRequest, session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.set_axis(req.axis, req.mode, req.value))
+
+
+@router.put("/yaw")
+def yaw(req: YawRequest, session: SessionDep) -> dict[str, Any]:
+    return _pilot(session, lambda p: p.set_yaw(req.yaw))
+
+
+@router.put("/preset", summary="Switch controller preset in flight (bumpless)")
+def preset(req: PresetRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.set_preset(req.preset))
+    return {"preset": session.preset}

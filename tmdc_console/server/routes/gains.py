@@ -1,0 +1,122 @@
+"""/api/gains: read, change (validated against the declarations), reset, undo, profiles."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Path
+from pydantic import BaseModel, Field, create_model
+
+from ...core import GainError, Gains, block_names, spec, specs
+from ...core.gains import _BLOCKS
+from ..deps import SessionDep, run_on_loop, unprocessable
+from ..session import Session
+
+router = APIRouter(prefix="/api/gains", tags=["gains"])
+
+
+def _optional_block(block: str) -> type[BaseModel]:
+    """The block's model with every field optional, same ranges: a partial update."""
+    cls = _BLOCKS[block]
+    fields: dict[str, Any] = {}
+    for name in cls.model_fields:
+        if name == "title":
+            continue
+        s = spec(f"{block}.{name}")
+        if s.kind == "switch":
+            fields[name] = (bool | None, Field(None, description=s.description))
+        else:
+            fields[name] = (
+                float | None,
+                Field(None, ge=s.min, le=s.max, allow_inf_nan=False, description=f"{s.description} [{s.unit}]"),
+            )
+    return create_model(f"{cls.__name__}Patch", __config__={"extra": "forbid"}, **fields)
+
+
+#: A partial update of any blocks, generated from the gain declarations (ranges in the schema).
+GainsPatch: type[BaseModel] = create_model(
+    "GainsPatch", __config__={"extra": "forbid"}, **{b: (_optional_block(b) | None, None) for b in block_names()}
+)
+
+
+class GainValue(BaseModel):
+    value: float | bool
+
+
+class ProfileRequest(BaseModel):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+
+
+def _view(g: Gains) -> dict[str, Any]:
+    return {"values": g.nested(), "changed": {k: {"default": a, "value": b} for k, (a, b) in g.diff().items()}}
+
+
+@router.get("", summary="The gains in force, and what differs from the paper's")
+def get_gains(session: SessionDep) -> dict[str, Any]:
+    return _view(session.gains)
+
+
+@router.get("/schema", summary="Every declared gain: range, step, unit, description, default")
+def gains_schema() -> list[dict[str, Any]]:
+    return [s.__dict__ | {"key": s.key} for s in specs()]
+
+
+@router.patch("", summary="Change any gains (nested blocks); applied on the next tick, bumplessly")
+def patch_gains(patch: GainsPatch, session: SessionDep) -> dict[str, Any]:  # type: ignore[valid-type]
+    flat = {f"{b}.{f}": v for b, fields in patch.model_dump(exclude_none=True).items() for f, v in fields.items()}
+    return _apply(session, flat)
+
+
+@router.put("/{key}", summary="Change one gain by its dotted key, e.g. tmaf.alpha_z")
+def put_gain(session: SessionDep, body: GainValue, key: str = Path(examples=["tmaf.alpha_z"])) -> dict[str, Any]:
+    return _apply(session, {key: body.value})
+
+
+def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
+    try:
+        new = session.gains.with_updates(flat)
+    except GainError as exc:
+        raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
+    changed = run_on_loop(session, lambda s: s.set_gains(new, note="api"))
+    return _view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
+
+
+@router.post("/reset", summary="Back to the paper's table (all, or the keys given)")
+def reset_gains(session: SessionDep, keys: list[str] | None = None) -> dict[str, Any]:
+    if keys:
+        try:
+            defaults = {k: spec(k).default for k in keys}
+        except GainError as exc:
+            raise unprocessable(["body"], str(exc)) from None
+        new = session.gains.with_updates(defaults)
+    else:
+        new = Gains()
+    run_on_loop(session, lambda s: s.set_gains(new, note="reset"))
+    return _view(session.gains)
+
+
+@router.post("/undo", summary="Undo the last gain change")
+def undo_gains(session: SessionDep) -> dict[str, Any]:
+    def undo(s: Session) -> None:
+        if not s.undo_gains():
+            raise ValueError("nothing to undo")
+
+    run_on_loop(session, undo)
+    return _view(session.gains)
+
+
+@router.get("/profiles", summary="Saved gain profiles")
+def list_profiles(session: SessionDep) -> list[str]:
+    return session.profiles()
+
+
+@router.post("/profiles/save", summary="Save the gains in force as a named YAML profile")
+def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
+    path = run_on_loop(session, lambda s: s.save_profile(req.name))
+    return {"saved": str(path)}
+
+
+@router.post("/profiles/load", summary="Load a named profile (bumpless)")
+def load_profile(req: ProfileRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.load_profile(req.name))
+    return _view(session.gains)

@@ -1,0 +1,52 @@
+"""/api/scenario: inject events (validated exactly as in scenario files); tuning steps."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field, ValidationError
+
+from ...scenarios.model import EVENTS
+from ..deps import SessionDep, run_on_loop, unprocessable
+
+router = APIRouter(prefix="/api", tags=["scenario"])
+
+
+class EventRequest(BaseModel):
+    kind: Literal[tuple(EVENTS)]  # type: ignore[valid-type]
+    params: dict[str, Any] = Field(default_factory=dict, description="the event's parameters, as in a scenario file")
+
+
+class TuningStep(BaseModel):
+    axis: Literal["x", "y", "z", "yaw"]
+    size: float = Field(allow_inf_nan=False, ge=-1.6, le=1.6, description="m, or rad for yaw")
+
+
+@router.post("/scenario/events", summary="Apply a grasp, release, push, fan, gusts, battery, rates or sensor event now")
+def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
+    try:
+        EVENTS[req.kind](**req.params)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise unprocessable(["body", "params", *[str(x) for x in err["loc"]]], f"{req.kind}: {err['msg']}") from None
+    except TypeError as exc:
+        raise unprocessable(["body", "params"], f"{req.kind}: {exc}") from None
+    ev = run_on_loop(session, lambda s: s.inject(req.kind, req.params))
+    return {"kind": ev.kind, "t": session.run.plant.time, "params": ev.params.model_dump()}
+
+
+@router.get("/scenario/events", summary="Events applied in this flight")
+def events(session: SessionDep) -> list[dict[str, Any]]:
+    return [{"t": t, "kind": k, "params": p} for t, k, p in session.events_log]
+
+
+@router.get("/metrics", summary="Live metrics: recent RMSE, the last event's peak and recovery, tuning steps")
+def metrics(session: SessionDep) -> dict[str, Any]:
+    return session.live_metrics()
+
+
+@router.post("/tuning/step", summary="A set-point step whose response is measured after 6 s")
+def tuning_step(req: TuningStep, session: SessionDep) -> dict[str, Any]:
+    res = run_on_loop(session, lambda s: s.tuning_step(req.axis, req.size))
+    return res.__dict__

@@ -1,0 +1,87 @@
+"""/api/session: state, pause/resume/single-step, speed, reset; vehicles and scenarios on offer."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
+
+from ...scenarios.model import SCENARIO_DIR
+from ...vehicle import VEHICLE_DIR
+from ..deps import SessionDep, run_on_loop, unprocessable
+from ..session import SPEEDS
+
+router = APIRouter(prefix="/api", tags=["session"])
+
+
+class SpeedRequest(BaseModel):
+    speed: Literal[SPEEDS] = Field(description="wall-clock pacing factor")  # type: ignore[valid-type]
+
+
+class StepRequest(BaseModel):
+    seconds: float = Field(0.1, gt=0, le=10, description="plant time to advance while paused (s)")
+
+
+class ResetRequest(BaseModel):
+    scenario: str | None = Field(None, description="a scenario name to run, or none for a manual flight")
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+
+
+class VehicleRequest(BaseModel):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+
+
+@router.get("/session", summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing")
+def get_state(session: SessionDep) -> dict[str, Any]:
+    return dict(session.status) | {"last_gain_change": session.last_gain_change}
+
+
+@router.post("/session/pause")
+def pause(session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: setattr(s, "paused", True))
+    return session.status | {"paused": True}
+
+
+@router.post("/session/resume")
+def resume(session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: setattr(s, "paused", False))
+    return session.status | {"paused": False}
+
+
+@router.post("/session/step", summary="Advance a little while paused")
+def single_step(req: StepRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.single_step(req.seconds))
+    return session.status
+
+
+@router.put("/session/speed")
+def set_speed(req: SpeedRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.set_speed(float(req.speed)))
+    return session.status | {"speed": req.speed}
+
+
+@router.post("/session/reset", summary="A new flight: manual, or a scenario file")
+def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
+    if req.scenario is not None and req.scenario not in scenarios():
+        raise unprocessable(["body", "scenario"], f"no scenario named {req.scenario!r}; shipped: {', '.join(scenarios())}")
+    run_on_loop(session, lambda s: s.reset(scenario=req.scenario, seed=req.seed))
+    return session.status
+
+
+@router.put("/session/vehicle", summary="Fly another vehicle file (starts a new flight)")
+def set_vehicle(req: VehicleRequest, session: SessionDep) -> dict[str, Any]:
+    if req.name not in vehicles():
+        raise unprocessable(["body", "name"], f"no vehicle named {req.name!r}; shipped: {', '.join(vehicles())}")
+    run_on_loop(session, lambda s: s.set_vehicle(req.name))
+    return session.status
+
+
+@router.get("/vehicles")
+def vehicles() -> list[str]:
+    return sorted(p.stem for p in VEHICLE_DIR.glob("*.yaml"))
+
+
+@router.get("/scenarios")
+def scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))

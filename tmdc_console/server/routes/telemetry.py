@@ -1,0 +1,68 @@
+"""Telemetry: recent rows over REST, a live stream over a websocket, recordings to download."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Query, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse
+
+from ..auth import websocket_allowed
+from ..deps import SessionDep
+from ..recordings import list_recordings, recording_file
+from ..session import Session
+from ..telemetry import FIELDS
+
+router = APIRouter(prefix="/api", tags=["telemetry"])
+
+STREAM_HZ = 50.0
+
+
+def _rows(rows) -> list[list[float | None]]:  # noqa: ANN001
+    return [[None if not math.isfinite(v) else round(float(v), 6) for v in r] for r in rows]
+
+
+@router.get("/telemetry", summary="Rows newer than `since` (sequence numbers), oldest first")
+def telemetry(session: SessionDep, since: int = Query(0, ge=0), limit: int = Query(800, ge=1, le=20000)) -> dict[str, Any]:
+    seq, rows = session.telemetry.since(since, limit=limit)
+    return {"seq": seq, "fields": FIELDS, "rows": _rows(rows)}
+
+
+@router.websocket("/telemetry/ws")
+async def telemetry_ws(ws: WebSocket) -> None:
+    """Pushes new rows about 50 times a second. A slow client gets the newest rows, never a
+    backlog; a closed one just ends its task -- the loop never waits for anybody."""
+    if not websocket_allowed(ws):
+        await ws.close(code=1008)
+        return
+    await ws.accept()
+    session: Session = ws.app.state.session
+    seq = max(session.telemetry.seq - 1, 0)
+    await ws.send_json({"fields": FIELDS})
+    try:
+        while True:
+            new_seq, rows = session.telemetry.since(seq, limit=400)
+            if rows.shape[0]:
+                await ws.send_json({"seq": new_seq, "rows": _rows(rows)})
+                seq = new_seq
+            await asyncio.sleep(1.0 / STREAM_HZ)
+    except (WebSocketDisconnect, RuntimeError):
+        return
+
+
+@router.get("/recordings", summary="Recorded flights in logs/, newest first")
+def recordings(session: SessionDep) -> list[dict[str, Any]]:
+    return list_recordings(session.logs_dir)
+
+
+@router.get("/recordings/{name}/download", summary="A flight's MCAP file (opens in Foxglove, PlotJuggler, rosbags)")
+def download(name: str, session: SessionDep) -> FileResponse:
+    try:
+        path = recording_file(session.logs_dir, name)
+    except ValueError as exc:
+        raise HTTPException(status_code=400, detail=str(exc)) from None
+    except FileNotFoundError as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from None
+    return FileResponse(path, media_type="application/octet-stream", filename=f"{name}.mcap")

@@ -1,0 +1,476 @@
+"""The console's one live session: a simulated flight paced to the wall clock in its own thread.
+
+One thread owns the run (plant, controller, flight plan, recorder). Everything else -- REST
+handlers, viser callbacks, the tuning assistant -- hands it work through :meth:`Session.submit`,
+which the loop executes between two controller ticks, so nothing ever races the controller.
+Telemetry leaves through a ring buffer that readers copy from; a slow or closed browser tab
+can never stall the loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import statistics
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.metrics import Trace, recovery_time, step_response
+from ..core import PRESETS, Gains
+from ..core.types import AxisMode
+from ..loop.headless import provenance
+from ..loop.runner import SimRun
+from ..profiles import load_profile, save_profile
+from ..recording import Recorder
+from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
+from ..scenarios.model import Event
+from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
+from .pilot import ManualPilot
+from .telemetry import INDEX, TelemetryRing
+
+log = logging.getLogger(__name__)
+
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
+STEP_SETTLE = 6.0  # s of response the tuning assistant waits for after a set-point step
+
+
+@dataclass
+class SceneState:
+    """What the 3D view needs, swapped in whole by the loop each tick (readers never see a
+    half-updated one). Positions m (world ENU), quaternion (w, x, y, z)."""
+
+    t: float = 0.0
+    p: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    p_sp: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotor_thrust: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    payloads: tuple[tuple[str, float, tuple[float, float, float], float], ...] = ()
+    fan: tuple[bool, tuple[float, float], float, float] | None = None
+    crashed: str | None = None
+
+
+@dataclass
+class StepResult:
+    """One tuning-assistant step: the response metrics and the gains in force."""
+
+    axis: str
+    t: float
+    start: float
+    end: float
+    rise_s: float | None = None
+    overshoot_pct: float | None = None
+    settling_s: float | None = None
+    gains_changed: dict[str, Any] = field(default_factory=dict)
+    done: bool = False
+
+
+class Session:
+    """A paced simulated flight with everything the console can do to it."""
+
+    def __init__(
+        self,
+        vehicle: str = DEFAULT_VEHICLE,
+        preset: str = "tmdc",
+        gains: Gains | None = None,
+        logs_dir: Path | str = "logs",
+        profiles_dir: Path | str = "sim/profiles",
+        record: bool = True,
+        speed: float = 1.0,
+        workspace: str = "open",
+    ) -> None:
+        self.logs_dir = Path(logs_dir)
+        self.profiles_dir = Path(profiles_dir)
+        self.record = record
+        self.speed = speed
+        self.paused = False
+        self.preset = preset
+        self.gains = gains or Gains()
+        self.vehicle: VehicleSpec = load_vehicle(vehicle)
+        self.workspace = workspace
+        self.telemetry = TelemetryRing()
+        self.scene = SceneState()
+        self.status: dict[str, Any] = {}
+        self.reference: Trace | None = None  # the A/B overlay
+        self.reference_label = ""
+        self.steps: list[StepResult] = []
+        self.events_log: list[tuple[float, str, dict]] = []
+        self.last_gain_change: dict[str, Any] | None = None
+        self.pacing_errors: deque[float] = deque(maxlen=2000)
+        self.recording_dir: Path | None = None
+        self._undo: list[Gains] = []
+        self._queue: queue.Queue[tuple[Callable[[Session], Any], Future | None]] = queue.Queue()
+        self._step_budget = 0.0
+        self._stop = threading.Event()
+        self._wake = threading.Event()  # set by submit: the loop stops waiting and drains
+        self._thread: threading.Thread | None = None
+        self._listeners: list[Callable[[str], None]] = []
+        self._scenario: Scenario | None = None
+        self._new_run()
+
+    # ---- lifecycle ----------------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._loop, name="tmdc-loop", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        self._close_run()
+
+    def on_change(self, fn: Callable[[str], None]) -> None:
+        """``fn(what)`` after gains, preset, vehicle or session state change (loop thread)."""
+        self._listeners.append(fn)
+
+    def _notify(self, what: str) -> None:
+        for fn in list(self._listeners):
+            try:
+                fn(what)
+            except Exception:  # a UI listener must never take the loop down
+                log.exception("listener failed on %s", what)
+
+    # ---- the loop -----------------------------------------------------------------------------
+    def submit(self, fn: Callable[[Session], Any], wait: bool = True, timeout: float = 5.0) -> Any:
+        """Run ``fn(session)`` on the loop thread between ticks; with ``wait``, return its
+        result (or raise its exception)."""
+        fut: Future = Future()
+        self._queue.put((fn, fut))
+        self._wake.set()
+        if not wait:
+            return fut
+        return fut.result(timeout=timeout)
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                fn, fut = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                result = fn(self)
+            except Exception as exc:  # reported to the caller, the flight goes on
+                if fut is not None:
+                    fut.set_exception(exc)
+            else:
+                if fut is not None:
+                    fut.set_result(result)
+
+    def _loop(self) -> None:
+        next_wall = time.perf_counter()
+        while not self._stop.is_set():
+            self._drain()
+            run = self.run
+            blocked = run.plant.crash is not None or (self._scenario is not None and run.finished)
+            if (self.paused and self._step_budget <= 0) or blocked:
+                self._refresh_status()
+                self._wake.wait(0.05)
+                self._wake.clear()
+                next_wall = time.perf_counter()
+                continue
+            t0 = run.plant.time
+            self._tick()
+            dt = run.plant.time - t0
+            if self.paused:
+                self._step_budget -= dt
+                continue
+            next_wall += dt / self.speed
+            now = time.perf_counter()
+            if now - next_wall > 0.25:  # fell behind (slow machine, debugger): do not spiral
+                next_wall = now
+                continue
+            # sleep most of the way (waking early for commands, so a slider applies on the very
+            # next tick), then spin the last 0.8 ms for an exact tick
+            while True:
+                left = next_wall - time.perf_counter()
+                if left <= 0:
+                    break
+                if left > 0.001:
+                    if self._wake.wait(left - 0.0008):
+                        self._wake.clear()
+                        self._drain()
+            self.pacing_errors.append(time.perf_counter() - next_wall)
+
+    def _tick(self) -> None:
+        run = self.run
+        plant = run.plant
+        plant.fc.armed = self.pilot.armed if isinstance(run.plan, ManualPilot) else True
+        cmd = run.step()
+        est = run.last_estimate
+        sp = run.last_setpoint
+        tr = plant.truth()
+        roll, pitch, yaw = tr.rpy
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
+        modes = [m is AxisMode.POSITION for m in sp.modes]
+        self.telemetry.append(
+            (
+                tr.t,
+                tr.p[0],
+                tr.p[1],
+                tr.p[2],
+                sp.p[0] if modes[0] else math.nan,
+                sp.p[1] if modes[1] else math.nan,
+                sp.p[2] if modes[2] else math.nan,
+                tr.v[2],
+                est.p[2],
+                cmd.thrust,
+                cmd.diag.gamma,
+                cmd.diag.d_gamma,
+                float(cmd.diag.e_a[2]),
+                float(cmd.diag.a_sp[2]),
+                roll,
+                pitch,
+                yaw,
+                cmd.roll,
+                cmd.pitch,
+                sp.yaw,
+                tilt,
+                float(modes[0]),
+                float(modes[1]),
+                float(modes[2]),
+                float(not est.on_ground),
+            )
+        )
+        spec = plant.spec
+        payloads = tuple((pl.name, pl.mass, tuple(float(x) for x in pl.offset), pl.size) for pl in plant.payloads.values())
+        fan = plant.fan
+        self.scene = SceneState(
+            t=tr.t,
+            p=tuple(float(x) for x in tr.p),
+            quat=tuple(float(x) for x in tr.quat),
+            p_sp=tuple(float(x) for x in sp.p),
+            rotor_thrust=tuple(float(x) for x in tr.rotor_thrust),
+            payloads=payloads,
+            fan=(fan.on, tuple(fan.center), fan.radius, spec.airframe.gear_height) if fan is not None else None,
+            crashed=plant.crash.reason if plant.crash else None,
+        )
+        if self.last_gain_change is not None and self.last_gain_change.get("applied_tick_wall") is None:
+            self.last_gain_change["applied_tick_wall"] = time.time()
+            self.last_gain_change["applied_sim_t"] = tr.t
+        self._finish_steps(tr.t)
+        if int(tr.t * 80) % 8 == 0:
+            self._refresh_status()
+
+    # ---- runs ---------------------------------------------------------------------------------
+    def _new_run(self, scenario: Scenario | None = None, seed: int = 0) -> None:
+        """Build a fresh run: a manual flight (scenario None) or a scenario's plan."""
+        self._scenario = scenario
+        sc = scenario or scenario_from_mapping(
+            {"name": "console", "workspace": self.workspace, "phases": [{"hover": {"duration": 1e6}}]},
+            "<console>",
+        )
+        recorder = None
+        self.recording_dir = None
+        if self.record:
+            stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]
+            folder = self.logs_dir / f"{stamp}_{sc.name}_{self.preset}"
+            folder.mkdir(parents=True, exist_ok=True)
+            self.recording_dir = folder / "recording"
+            recorder = Recorder(
+                self.recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
+            )
+        self.pilot = ManualPilot()
+        plan = None if scenario is not None else self.pilot
+        self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
+        self.run.on_event = self._on_event
+        self.telemetry.clear()
+        self.events_log = []
+        self.steps = []
+        self._refresh_status()
+
+    def _close_run(self) -> None:
+        run = getattr(self, "run", None)
+        if run is not None:
+            run.close()
+
+    def _on_event(self, t: float, ev: Event) -> None:
+        self.events_log.append((t, ev.kind, ev.params.model_dump()))
+
+    def reset(self, scenario: str | None = None, seed: int = 0, keep_reference: bool = True) -> None:
+        """New flight (loop thread): the finished one becomes the A/B reference."""
+        if keep_reference and self.run.plant.time > 1.0:
+            self.reference = self.run.trace()
+            self.reference_label = f"{self.status.get('scenario', '')} [{self.preset}] previous"
+        self._close_run()
+        self._new_run(load_scenario(scenario) if scenario else None, seed)
+        self.paused = False
+        self._notify("reset")
+
+    # ---- commands (all run on the loop thread through submit) -----------------------------------
+    def set_gains(self, gains: Gains, note: str = "") -> dict[str, tuple[Any, Any]]:
+        """Apply gains bumplessly between ticks; remember the old ones for undo."""
+        changed = gains.diff(self.gains)
+        if not changed:
+            return {}
+        self._undo.append(self.gains)
+        del self._undo[:-100]
+        self.gains = gains
+        self.run.set_gains(gains)
+        self.last_gain_change = {"keys": list(changed), "received_wall": time.time(), "note": note, "applied_tick_wall": None}
+        self._notify("gains")
+        return changed
+
+    def undo_gains(self) -> bool:
+        if not self._undo:
+            return False
+        prev = self._undo.pop()
+        self.gains = prev
+        self.run.set_gains(prev)
+        self._notify("gains")
+        return True
+
+    def set_preset(self, preset: str) -> None:
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+        self.preset = preset
+        self.run.set_preset(preset)
+        self._notify("preset")
+
+    def set_vehicle(self, name: str) -> None:
+        self.vehicle = load_vehicle(name)
+        self.reset()
+        self._notify("vehicle")
+
+    def set_speed(self, speed: float) -> None:
+        if speed not in SPEEDS:
+            raise ValueError(f"speed must be one of {', '.join(f'x{s:g}' for s in SPEEDS)}, got {speed!r}")
+        self.speed = speed
+
+    def single_step(self, seconds: float = 0.1) -> None:
+        """While paused: advance ``seconds`` of plant time, then pause again."""
+        if not 0 < seconds <= 10:
+            raise ValueError(f"a single step must be 0 .. 10 s, got {seconds!r}")
+        self.paused = True
+        self._step_budget = seconds
+
+    def inject(self, kind: str, params: dict[str, Any]) -> Event:
+        """Apply a scenario event now (validated exactly as in scenario files)."""
+        if kind not in EVENTS:
+            raise ValueError(f"unknown event {kind!r}; known: {', '.join(EVENTS)}")
+        ev = Event(at=self.run.plant.time, kind=kind, params=EVENTS[kind](**params))
+        self.run.inject(ev)
+        return ev
+
+    def save_profile(self, name: str) -> Path:
+        path = self.profiles_dir / f"{_safe_name(name)}.yaml"
+        return save_profile(
+            path,
+            self.gains,
+            {
+                "name": name,
+                "preset": self.preset,
+                "vehicle": self.vehicle.name,
+                "saved": datetime.now().isoformat(timespec="seconds"),
+            },
+        )
+
+    def load_profile(self, name: str) -> dict[str, tuple[Any, Any]]:
+        path = self.profiles_dir / f"{_safe_name(name)}.yaml"
+        if not path.exists():
+            raise ValueError(f"no profile named {name!r} in {self.profiles_dir}")
+        gains, meta = load_profile(path)
+        changed = self.set_gains(gains, note=f"profile {name}")
+        if meta.get("preset") in PRESETS and meta["preset"] != self.preset:
+            self.set_preset(meta["preset"])
+        return changed
+
+    def profiles(self) -> list[str]:
+        return sorted(p.stem for p in self.profiles_dir.glob("*.yaml"))
+
+    def tuning_step(self, axis: str, size: float) -> StepResult:
+        """A set-point step whose rise time, overshoot and settling are measured STEP_SETTLE s later."""
+        if axis not in ("x", "y", "z", "yaw"):
+            raise ValueError(f"axis must be x, y, z or yaw, got {axis!r}")
+        if not isinstance(self.run.plan, ManualPilot) or self.pilot.state != "flying":
+            raise ValueError("steps need a manual flight in the air: take off first")
+        start, end = self.pilot.step(axis, size)
+        res = StepResult(
+            axis=axis, t=self.run.plant.time, start=start, end=end, gains_changed={k: v[1] for k, v in self.gains.diff().items()}
+        )
+        self.steps.append(res)
+        return res
+
+    def _finish_steps(self, t: float) -> None:
+        for s in self.steps:
+            if s.done or t < s.t + STEP_SETTLE:
+                continue
+            rows = self.telemetry.window(STEP_SETTLE + 1.0)
+            col = INDEX["yaw"] if s.axis == "yaw" else INDEX[s.axis]
+            y = np.unwrap(rows[:, col]) if s.axis == "yaw" else rows[:, col]
+            r = step_response(rows[:, 0], y, s.t, s.start, s.end)
+            s.rise_s, s.overshoot_pct, s.settling_s, s.done = r["rise_s"], r["overshoot_pct"], r["settling_s"], True
+            self._notify("step")
+
+    # ---- views (any thread; they read snapshots) -----------------------------------------------
+    def _refresh_status(self) -> None:
+        run = self.run
+        pl = run.plant
+        pe = list(self.pacing_errors)
+        self.status = {
+            "t": round(pl.time, 3),
+            "speed": self.speed,
+            "paused": self.paused,
+            "preset": self.preset,
+            "vehicle": self.vehicle.name,
+            "scenario": self._scenario.name if self._scenario else "manual",
+            "flight": self.pilot.state if isinstance(run.plan, ManualPilot) else ("done" if run.finished else "scenario"),
+            "armed": self.pilot.armed if isinstance(run.plan, ManualPilot) else True,
+            "crash": pl.crash.reason if pl.crash else None,
+            "z": round(float(pl.p[2]), 4),
+            "thrust": round(run.last_command.thrust, 2) if run.last_command else 0.0,
+            "payloads": [p.name for p in pl.payloads.values()],
+            "recording": str(self.recording_dir) if self.recording_dir else None,
+            "pacing_error_ms_median": round(1000 * statistics.median(pe), 3) if pe else None,
+            "pacing_error_ms_p95": round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
+        }
+
+    def live_metrics(self, window: float = 10.0) -> dict[str, Any]:
+        """RMSE over the last ``window`` s in position hold, the last event's peak and recovery,
+        the last tuning steps -- computed from the telemetry ring (plant time)."""
+        rows = self.telemetry.window(60.0)
+        out: dict[str, Any] = {"window_s": window}
+        if rows.shape[0] < 2:
+            return out
+        t = rows[:, 0]
+        recent = (t >= t[-1] - window) & (rows[:, INDEX["flying"]] > 0.5)
+        for ax in "xyz":
+            m = recent & (rows[:, INDEX[f"pos_{ax}"]] > 0.5)
+            err = rows[m, INDEX[ax]] - rows[m, INDEX[f"{ax}_sp"]]
+            out[f"rmse_{ax}"] = float(np.sqrt(np.mean(err**2))) if err.size > 10 else None
+        out["max_tilt_deg"] = float(np.nanmax(rows[recent, INDEX["tilt_deg"]])) if recent.any() else None
+        if self.events_log:
+            te, kind, params = self.events_log[-1]
+            after = t >= te
+            ez = rows[after, INDEX["z"]] - rows[after, INDEX["z_sp"]]
+            ok = np.isfinite(ez)
+            out["last_event"] = {
+                "kind": kind,
+                "t": te,
+                "params": params,
+                "peak_z": float(np.abs(ez[ok]).max()) if ok.any() else None,
+                "recovery_z_s": recovery_time(t[after][ok], ez[ok], te) if ok.any() else None,
+            }
+        out["steps"] = [s.__dict__ for s in self.steps[-6:]]
+        return out
+
+    def trace(self) -> Trace:
+        return self.run.trace()
+
+
+def _safe_name(name: str) -> str:
+    keep = "".join(c if c.isalnum() or c in "-_." else "_" for c in name.strip())
+    if not keep or keep.startswith("."):
+        raise ValueError(f"not a usable profile name: {name!r}")
+    return keep[:64]
+
+
+__all__ = ["SPEEDS", "SceneState", "Session", "StepResult"]

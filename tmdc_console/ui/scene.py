@@ -1,0 +1,259 @@
+"""The 3D view (viser): the vehicle built from its vehicle file, its gripper, payloads, the set
+point, a fading trail, the workspace walls and the fan region. World frame ENU (viser's +z up).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+import viser
+
+from ..server.session import SceneState
+from ..vehicle import VehicleSpec
+
+TRAIL = 160  # samples (at the 30 Hz scene rate: about 5 s)
+FRAME_GREY = (60, 64, 72)
+ROTOR_BLUE = (90, 150, 230)
+ARM_ORANGE = (230, 140, 40)
+PAYLOAD_GREEN = (40, 180, 90)
+BACKGROUND = np.array([255, 255, 255])
+TRAIL_COLOUR = np.array([230, 90, 20])
+
+
+def _quat_about(axis: str, angle: float) -> tuple[float, float, float, float]:
+    c, s = math.cos(angle / 2), math.sin(angle / 2)
+    return {"x": (c, s, 0.0, 0.0), "y": (c, 0.0, s, 0.0), "z": (c, 0.0, 0.0, s)}[axis]
+
+
+def _quat_between(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float, float]:
+    """Rotation (w, x, y, z) taking unit vector a to unit vector b."""
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    v = np.cross(a, b)
+    w = 1.0 + float(a @ b)
+    if w < 1e-9:  # opposite: any perpendicular axis
+        return (0.0, 1.0, 0.0, 0.0)
+    q = np.array([w, *v])
+    return tuple(float(x) for x in q / np.linalg.norm(q))  # type: ignore[return-value]
+
+
+class SceneView:
+    """Builds the static scene once per vehicle/workspace and moves it at the scene rate."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self._spin = [0.0, 0.0, 0.0, 0.0]
+        self._trail: deque[np.ndarray] = deque(maxlen=TRAIL + 1)
+        self._payload_handles: dict[str, object] = {}
+        self._jaw_closed: bool | None = None
+        self._fan_handle = None
+        self._built_for: tuple | None = None
+        self.follow_clients: set[int] = set()
+
+    # ---- static parts -----------------------------------------------------------------------
+    def build(self, spec: VehicleSpec, workspace: str, wall_clearance: float = 0.10) -> None:
+        key = (spec.name, spec.source, workspace)
+        if key == self._built_for:
+            return
+        self._built_for = key
+        sc = self.server.scene
+        sc.reset()
+        self._payload_handles.clear()
+        self._jaw_closed = None
+        self._fan_handle = None
+        self._trail.clear()
+        ground_z = -spec.airframe.gear_height
+        sc.add_grid("/ground", width=8.0, height=8.0, plane="xy", cell_size=0.5, position=(0.0, 0.0, ground_z))
+        if workspace == "constrained":
+            y = spec.half_width + wall_clearance
+            for s, side in ((1, "left"), (-1, "right")):
+                sc.add_box(
+                    f"/walls/{side}",
+                    color=(200, 80, 80),
+                    dimensions=(6.0, 0.1, 2.5),
+                    position=(0.0, s * (y + 0.05), ground_z + 1.25),
+                    opacity=0.25,
+                )
+        self.vehicle = sc.add_frame("/vehicle", show_axes=False)
+        sx, sy, _ = spec.airframe.size
+        sc.add_box("/vehicle/body", color=FRAME_GREY, dimensions=(0.30, 0.30, 0.10), position=(0.0, 0.0, 0.02))
+        gear = spec.airframe.gear_height
+        for s in (1, -1):
+            sc.add_box(
+                f"/vehicle/skid_{'l' if s > 0 else 'r'}",
+                color=FRAME_GREY,
+                dimensions=(0.50, 0.025, 0.025),
+                position=(0.0, s * 0.2, -gear + 0.0125),
+            )
+            sc.add_box(
+                f"/vehicle/leg_{'l' if s > 0 else 'r'}",
+                color=FRAME_GREY,
+                dimensions=(0.025, 0.025, gear),
+                position=(0.0, s * 0.2, -gear / 2),
+            )
+        self.blades = []
+        for i, (x, y, z) in enumerate(spec.rotor_positions):
+            hub = np.array([x, y, z])
+            length = float(np.linalg.norm(hub[:2]))
+            sc.add_box(
+                f"/vehicle/arm{i}",
+                color=FRAME_GREY,
+                dimensions=(length, 0.03, 0.03),
+                position=tuple(hub / 2),
+                wxyz=_quat_about("z", math.atan2(y, x)),
+            )
+            sc.add_cylinder(
+                f"/vehicle/rotor{i}/disc",
+                radius=spec.rotors.radius,
+                height=0.004,
+                color=ROTOR_BLUE,
+                position=(x, y, z + 0.03),
+                opacity=0.25,
+            )
+            spin = sc.add_frame(f"/vehicle/rotor{i}/spin", show_axes=False, position=(x, y, z + 0.035))
+            sc.add_box(
+                f"/vehicle/rotor{i}/spin/blade", color=(40, 60, 120), dimensions=(2 * spec.rotors.radius * 0.95, 0.03, 0.006)
+            )
+            self.blades.append(spin)
+        self.fingers = []
+        if spec.gripper is not None:
+            g = spec.gripper
+            root, jaw = np.array(g.root), np.array(g.jaw)
+            axis = jaw - root
+            sc.add_cylinder(
+                "/vehicle/gripper/arm",
+                radius=g.arm_radius,
+                height=float(np.linalg.norm(axis)),
+                color=ARM_ORANGE,
+                position=tuple((root + jaw) / 2),
+                wxyz=_quat_between(np.array([0.0, 0.0, 1.0]), axis),
+            )
+            sc.add_box(
+                "/vehicle/gripper/palm",
+                color=ARM_ORANGE,
+                dimensions=(0.05, 0.08, 0.08),
+                position=tuple(jaw - np.array([0.04, 0.0, 0.0])),
+            )
+            for k in range(3):
+                frame = sc.add_frame(
+                    f"/vehicle/gripper/finger{k}",
+                    show_axes=False,
+                    position=tuple(jaw),
+                    wxyz=_quat_about("x", 2 * math.pi * k / 3),
+                )
+                sc.add_box(
+                    f"/vehicle/gripper/finger{k}/tip",
+                    color=(150, 90, 30),
+                    dimensions=(g.finger_length, 0.015, 0.015),
+                    position=(g.finger_length / 2, 0.0, 0.035),
+                )
+                self.fingers.append(frame)
+            self._set_jaw(False, g.finger_length)
+        self.setpoint = sc.add_icosphere("/setpoint", radius=0.03, color=(20, 120, 255), opacity=0.8)
+        pts = np.zeros((TRAIL, 2, 3), np.float32)
+        fade = np.linspace(0.0, 1.0, TRAIL + 1)[:, None]
+        cols = (BACKGROUND - fade * (BACKGROUND - TRAIL_COLOUR)).astype(np.uint8)
+        self._trail_colors = np.stack([cols[:-1], cols[1:]], 1)
+        self.trail = sc.add_line_segments(
+            "/trail", points=pts, colors=self._trail_colors, thickness=2.5, thickness_units="screen"
+        )
+        self._spec = spec
+
+    def _set_jaw(self, closed: bool, finger_length: float) -> None:
+        """Three fingers about the jaw: spread 35 deg open, 8 deg closed around the payload."""
+        if closed == self._jaw_closed:
+            return
+        self._jaw_closed = closed
+        spread = math.radians(8 if closed else 35)
+        for k, f in enumerate(self.fingers):
+            roll = _quat_about("x", 2 * math.pi * k / 3)
+            tilt = _quat_about("y", -spread)
+            f.wxyz = _qmul(roll, tilt)
+
+    # ---- per frame --------------------------------------------------------------------------
+    def update(self, st: SceneState, dt: float) -> None:
+        spec = self._spec
+        p = np.array(st.p)
+        with self.server.atomic():
+            self.vehicle.position = st.p
+            self.vehicle.wxyz = st.quat
+            # rotors visibly turn faster with thrust (scaled down so 30 Hz frames do not alias)
+            for i, blade in enumerate(self.blades):
+                share = st.rotor_thrust[i] / max(spec.rotors.max_thrust, 1e-6)
+                self._spin[i] = (self._spin[i] + spec.rotor_spin[i] * 12.0 * math.sqrt(max(share, 0.0)) * dt) % (2 * math.pi)
+                blade.wxyz = _quat_about("z", self._spin[i])
+            self.setpoint.position = st.p_sp
+            self._trail.append(p.astype(np.float32))
+            hist = np.array(self._trail)
+            if len(hist) >= 2:
+                pad = np.repeat(hist[:1], TRAIL + 1 - len(hist), axis=0)
+                hist = np.concatenate([pad, hist])
+                self.trail.points = np.stack([hist[:-1], hist[1:]], 1)
+            self._update_payloads(st)
+            self._update_fan(st)
+
+    def _update_payloads(self, st: SceneState) -> None:
+        names = {name for name, *_ in st.payloads}
+        for name in list(self._payload_handles):
+            if name not in names:
+                self._payload_handles.pop(name).remove()  # type: ignore[attr-defined]
+        for name, _mass, offset, size in st.payloads:
+            if name not in self._payload_handles:
+                self._payload_handles[name] = self.server.scene.add_box(
+                    f"/vehicle/payload_{name}", color=PAYLOAD_GREEN, dimensions=(size, size, size), position=offset
+                )
+        if self._spec.gripper is not None:
+            jaw = np.array(self._spec.gripper.jaw)
+            held = any(np.linalg.norm(np.array(off) - jaw) < 0.15 for _, _, off, _ in st.payloads)
+            self._set_jaw(held, self._spec.gripper.finger_length)
+
+    def _update_fan(self, st: SceneState) -> None:
+        if st.fan is None or not st.fan[0]:
+            if self._fan_handle is not None:
+                self._fan_handle.remove()  # type: ignore[attr-defined]
+                self._fan_handle = None
+            return
+        if self._fan_handle is None:
+            _, center, radius, gear = st.fan
+            self._fan_handle = self.server.scene.add_cylinder(
+                "/fan",
+                radius=radius,
+                height=2.5,
+                color=(120, 170, 255),
+                position=(center[0], center[1], -gear + 1.25),
+                opacity=0.15,
+            )
+
+    # ---- cameras ----------------------------------------------------------------------------
+    def camera_preset(self, client: viser.ClientHandle, preset: str, st: SceneState) -> None:
+        p = np.array(st.p)
+        if preset == "follow":
+            self.follow_clients.add(client.client_id)
+            self.follow(client, st)
+            return
+        self.follow_clients.discard(client.client_id)
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+        if preset == "side":
+            client.camera.position = tuple(p + np.array([0.3, -2.6, 0.5]))
+        elif preset == "top":
+            client.camera.position = tuple(p + np.array([0.01, 0.0, 4.0]))
+        else:
+            raise ValueError(f"unknown camera preset {preset!r}")
+        client.camera.look_at = tuple(p)
+
+    def follow(self, client: viser.ClientHandle, st: SceneState) -> None:
+        p = np.array(st.p)
+        client.camera.position = tuple(p + np.array([-2.2, -2.2, 1.4]))
+        client.camera.look_at = tuple(p)
+
+
+def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
