@@ -1,0 +1,14 @@
+"""The one exception type of log import and review."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class LogError(ValueError):
+    """A log file was refused: the message names the file and the problem, on one line."""
+
+    def __init__(self, path: Path | str | None, problem: str) -> None:
+        self.path = None if path is None else Path(path)
+        self.problem = " ".join(str(problem).split())  # one line, whatever the library said
+        super().__init__(f"{self.path}: {self.problem}" if self.path is not None else self.problem)

@@ -1,0 +1,216 @@
+"""Estimate what a vehicle file needs from a log: hover thrust (hence max thrust), the motor /
+thrust response lag, horizontal drag -- and write the vehicle file.
+
+- Hover thrust (%): median over hover phases before any grasp (and after a release) of the
+  commanded thrust x cos(tilt) x g / (g + a_z). Max thrust per rotor = m g / (4 hover), with m
+  the given mass or the base file's (only m / max thrust is observable without a known mass).
+- Thrust lag tau (s): the body-z specific force f_z(t) is fitted as k * lag_tau(u)(t) + c, u the
+  thrust command, over a grid of tau in [5, 300] ms, both signals high-passed (2 s median) so only
+  the fast dynamics count; the tau with the least residual wins (it includes the IMU's and the
+  link's delays).
+- Drag: body-frame horizontal specific force against body-frame velocity (a rotor's thrust has
+  no horizontal body component): slope = -(linear / m + rotor x f_z); needs flight above 0.3 m/s,
+  otherwise the base file's values are kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from scipy.ndimage import median_filter
+from scipy.signal import lfilter
+
+from ..core.gains import GRAVITY
+from ..vehicle import VehicleSpec, vehicle_from_mapping
+from .errors import LogError
+from .loader import grid
+from .model import FlightLog
+from .normalize import Grid
+
+TAU_GRID = np.geomspace(0.005, 0.3, 60)
+MIN_SPEED = 0.3  # m/s of horizontal speed needed to fit drag
+
+
+@dataclass
+class FitResult:
+    """Estimates (None = not identifiable from this log) and the vehicle file built from them."""
+
+    hover_thrust_pct: float | None
+    max_thrust_per_rotor: float | None
+    mass: float
+    motor_tau: float | None
+    drag_linear_xy: tuple[float, float] | None
+    vehicle: dict[str, Any]
+    base: VehicleSpec
+    samples: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "hover_thrust_pct": self.hover_thrust_pct,
+            "max_thrust_per_rotor_N": self.max_thrust_per_rotor,
+            "mass_kg": self.mass,
+            "motor_tau_s": self.motor_tau,
+            "drag_linear_xy": list(self.drag_linear_xy) if self.drag_linear_xy else None,
+            "base": self.base.name,
+            "samples": self.samples,
+            "notes": self.notes,
+        }
+
+
+def _unloaded_hover(log: FlightLog, g: Grid) -> np.ndarray:
+    mask = np.zeros(len(g.t), bool)
+    loads = sorted((e.t, e.kind) for e in log.events if e.kind in ("grasp", "release"))
+    for ph in log.phases:
+        if ph.kind != "hover":
+            continue
+        sel = (g.t >= ph.start + 0.5) & (g.t <= ph.end)
+        for t, kind in loads:  # loaded from a grasp until the next release
+            if kind == "grasp":
+                nxt = next((t2 for t2, k2 in loads if t2 > t and k2 == "release"), np.inf)
+                sel &= ~((g.t >= t - 0.2) & (g.t < nxt + 1.0))
+        mask |= sel
+    return mask
+
+
+def fit_hover(log: FlightLog, g: Grid) -> tuple[float | None, int]:
+    """Hover thrust (%) with the vehicle's own mass, and the samples it rests on."""
+    if "thrust" not in g.have:
+        return None, 0
+    sel = _unloaded_hover(log, g) & np.isfinite(g.thrust)
+    if sel.sum() < g.rate:
+        return None, int(sel.sum())
+    tilt = np.cos(g.rpy[:, 0]) * np.cos(g.rpy[:, 1]) if "quat" in g.have else np.ones(len(g.t))
+    az = np.where(np.isfinite(g.a[:, 2]), g.a[:, 2], 0.0) if "a" in g.have else np.zeros(len(g.t))
+    az = median_filter(az, size=int(g.rate) | 1, mode="nearest")  # the slow part: a climb, not noise
+    eff = g.thrust * tilt * GRAVITY / (GRAVITY + az)
+    return float(np.median(eff[sel])), int(sel.sum())
+
+
+def _flight_mask(log: FlightLog, g: Grid) -> np.ndarray:
+    mask = np.zeros(len(g.t), bool)
+    for ph in log.phases:
+        if ph.kind in ("hover", "move"):
+            mask |= (g.t >= ph.start + 0.5) & (g.t <= ph.end - 0.5)
+    return mask
+
+
+def fit_lag(log: FlightLog, g: Grid) -> tuple[float | None, int, float]:
+    """Thrust response lag (s), the samples used and the fit's R^2."""
+    if "thrust" not in g.have or "f_body" not in g.have:
+        return None, 0, 0.0
+    sel = _flight_mask(log, g) & np.isfinite(g.thrust) & np.isfinite(g.f_body[:, 2])
+    if sel.sum() < 5 * g.rate:
+        return None, int(sel.sum()), 0.0
+    u = np.nan_to_num(g.thrust)
+    f = np.nan_to_num(g.f_body[:, 2])
+    size = int(2 * g.rate) | 1
+    hp = lambda x: x - median_filter(x, size=size, mode="nearest")  # noqa: E731
+    fh = hp(f)[sel]
+    dt = 1.0 / g.rate
+    best = (np.inf, None, 0.0)
+    for tau in TAU_GRID:
+        a = math.exp(-dt / tau)
+        y = lfilter([0.0, 1.0 - a], [1.0, -a], u)  # first-order lag of a held command
+        yh = hp(y)[sel]
+        den = float(yh @ yh)
+        if den <= 0:
+            continue
+        k = float(yh @ fh) / den
+        res = float(np.sum((fh - k * yh) ** 2))
+        if res < best[0] and k > 0:
+            best = (res, float(tau), 1.0 - res / max(float(fh @ fh), 1e-12))
+    return best[1], int(sel.sum()), best[2]
+
+
+def fit_drag(log: FlightLog, g: Grid, mass: float, rotor: float) -> tuple[tuple[float, float] | None, int]:
+    """Linear drag (N per m/s, body x and y) from body-frame specific force against velocity."""
+    if "f_body" not in g.have or "quat" not in g.have:
+        return None, 0
+    from .frames import _rot_wxyz
+
+    sel = (
+        _flight_mask(log, g) & np.isfinite(g.quat).all(axis=1) & np.isfinite(g.v).all(axis=1) & np.isfinite(g.f_body).all(axis=1)
+    )
+    if not sel.any():
+        return None, 0
+    v_b = _rot_wxyz(g.quat[sel]).inv().apply(g.v[sel])
+    f = g.f_body[sel]
+    out = []
+    for k in (0, 1):
+        if np.percentile(np.abs(v_b[:, k]), 95) < MIN_SPEED:
+            return None, int(sel.sum())
+        A = np.column_stack([v_b[:, k], np.ones(len(v_b))])
+        slope = float(np.linalg.lstsq(A, f[:, k], rcond=None)[0][0])
+        out.append(max(0.0, -slope * mass - rotor * float(np.median(f[:, 2])) * mass))
+    return (out[0], out[1]), int(sel.sum())
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, float):
+        return round(obj, 6)
+    return obj
+
+
+def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, name: str | None = None) -> FitResult:
+    """Fit ``base`` (a vehicle file) to the log; see the module docstring."""
+    g = grid(log)
+    notes: list[str] = []
+    m = float(mass) if mass is not None else base.mass
+    if mass is None:
+        notes.append(
+            f"mass kept at the base file's {base.mass:.3f} kg: the fitted max thrust is relative to it (pass a mass to fit it)"
+        )
+    hover, n_h = fit_hover(log, g)
+    tau, n_l, r2 = fit_lag(log, g)
+    drag, n_d = fit_drag(log, g, m, base.drag.rotor)
+    data = base.model_dump(mode="json")
+    data["name"] = name or f"{base.name}_fit"
+    data["description"] = f"fitted from {log.path.name} on {base.name}"
+    per_rotor = None
+    if hover is not None and 1.0 < hover < 100.0:
+        per_rotor = m * GRAVITY / (hover / 100.0) / 4.0
+        data["rotors"]["max_thrust"] = per_rotor
+    else:
+        notes.append("hover thrust not identifiable (no thrust command or no unloaded hover): max thrust kept")
+    if mass is not None:
+        gripper = base.gripper.mass if base.gripper else 0.0
+        if m <= gripper:
+            raise LogError(log.path, f"mass {m} kg is not more than the gripper's {gripper} kg")
+        data["airframe"]["mass"] = m - gripper
+    if tau is not None:
+        data["rotors"]["motor_tau"] = min(max(tau, 0.001), 1.0)
+        notes.append(f"thrust lag fit R^2 = {r2:.2f} on {n_l} samples")
+    else:
+        notes.append("thrust lag not identifiable (needs a thrust command and an IMU in flight): kept")
+    if drag is not None:
+        data["drag"]["linear"][0], data["drag"]["linear"][1] = drag
+    else:
+        notes.append(f"drag not identifiable (horizontal speed below {MIN_SPEED} m/s): kept")
+    data = _plain(data)
+    vehicle_from_mapping(dict(data), "<fitted vehicle>")  # must validate before anyone writes it
+    return FitResult(hover, per_rotor, m, tau, drag, data, base, {"hover": n_h, "lag": n_l, "drag": n_d}, notes)
+
+
+def write_vehicle(result: FitResult, path: Path | str, source: str = "") -> Path:
+    """Write the fitted vehicle file (YAML, with the estimates as a header comment)."""
+    path = Path(path)
+    est = result.as_dict()
+    head = [f"# Fitted by `tmdc-console logs fit` from {source or 'a log'} on the base {result.base.name}."]
+    for k in ("hover_thrust_pct", "max_thrust_per_rotor_N", "mass_kg", "motor_tau_s", "drag_linear_xy"):
+        head.append(f"#   {k}: {est[k]}")
+    head += [f"#   note: {n}" for n in result.notes]
+    text = "\n".join(head) + "\n" + yaml.safe_dump(result.vehicle, sort_keys=False)
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+    return path

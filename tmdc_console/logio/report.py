@@ -1,0 +1,182 @@
+"""Report files: metrics.json, plots (PNG) and report.html for a log, a comparison or a replay.
+
+Files are written to a temporary folder next to ``out`` and moved in only when all are done, so
+a failure never leaves a report that looks complete.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..analysis.plots import plot_run  # noqa: E402
+from .loader import grid  # noqa: E402
+from .model import FlightLog  # noqa: E402
+from .trace import log_metrics, to_trace  # noqa: E402
+
+PHASE_COLOURS = {"ground": "0.85", "takeoff": "tab:green", "hover": "tab:blue", "move": "tab:orange", "land": "tab:red"}
+
+
+def _json(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray | np.generic):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    return str(obj)
+
+
+def plot_log(log: FlightLog, path: Path) -> Path:
+    """Position, attitude, thrust and IMU over time with the phases shaded and events marked."""
+    g = grid(log)
+    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True, constrained_layout=True)
+    for k, ax_name in enumerate("xyz"):
+        axes[0].plot(g.t, g.p[:, k], label=ax_name, lw=1.0)
+    axes[0].set_ylabel("position (m, ENU)")
+    for k, name in enumerate(("roll", "pitch")):
+        axes[1].plot(g.t, np.degrees(g.rpy[:, k]), label=name, lw=0.9)
+    axes[1].set_ylabel("attitude (deg)")
+    axes[2].plot(g.t, g.thrust, label="thrust command", lw=1.0)
+    axes[2].set_ylabel("thrust (%)")
+    axes[3].plot(g.t, g.a[:, 2], label="a_z (IMU, world)", lw=0.6)
+    axes[3].set_ylabel("a_z (m/s^2)")
+    axes[3].set_xlabel("time (s, from the log start)")
+    for ax in axes:
+        for ph in log.phases:
+            ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.12, lw=0)
+        for ev in log.events:
+            if ev.kind in ("grasp", "release", "push"):
+                ax.axvline(ev.t, color="k", ls="--", lw=0.8)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"{log.path.name} ({log.format}): " + ", ".join(f"{ph.kind}" for ph in log.phases if ph.kind != "ground"))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _table(rows: list[dict[str, Any]], keys: list[str]) -> str:
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return html.escape(str(v if v is not None else "-"))
+
+    head = "".join(f"<th>{html.escape(k)}</th>" for k in keys)
+    body = "".join("<tr>" + "".join(f"<td>{cell(r.get(k))}</td>" for k in keys) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _html(title: str, sections: list[tuple[str, str]]) -> str:
+    style = "body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}"
+    parts = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body><h1>{html.escape(title)}</h1>"
+    ]
+    parts += [f"<h2>{html.escape(h)}</h2>{body}" for h, body in sections]
+    return "\n".join(parts) + "</body></html>\n"
+
+
+class _Staging:
+    """Write into a temporary folder beside ``out``; move the files into ``out`` on success."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+
+    def __enter__(self) -> Path:
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}-", dir=self.out.parent))
+        return self.tmp
+
+    def __exit__(self, exc_type: Any, *_: Any) -> None:
+        try:
+            if exc_type is None:
+                self.out.mkdir(parents=True, exist_ok=True)
+                for f in self.tmp.iterdir():
+                    f.replace(self.out / f.name)
+        finally:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
+    """metrics.json, log.png (overview), run.png (the runner's plot) and report.html in ``out``."""
+    out = Path(out)
+    metrics = log_metrics(log).as_dict()
+    doc = {"log": log.summary(), "metrics": metrics, "topics": [t.__dict__ | {"rate_hz": t.rate_hz} for t in log.topics]}
+    with _Staging(out) as tmp:
+        (tmp / "metrics.json").write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
+        plot_log(log, tmp / "log.png")
+        events = [(e.t, e.kind) for e in log.events if e.kind in ("grasp", "release", "push")]
+        plot_run(to_trace(log), events, tmp / "run.png", f"{log.path.name}: runner view (set point = logged or phase target)")
+        topics = [
+            {"topic": t.topic, "type": t.msgtype, "count": t.count, "rate_hz": t.rate_hz, "role": t.role} for t in log.topics
+        ]
+        phases = [dict(p, **{"phase": p["phase"]}) for p in metrics["phases"]]
+        evs = [{k: v for k, v in e.items() if k != "params"} for e in metrics["events"]]
+        sections = [
+            ("Overview", "<img src='log.png' width='100%'><img src='run.png' width='100%'>"),
+            (
+                "Phases (RMSE vs set point, m)",
+                _table(phases, ["phase", "index", "start_s", "end_s", "rmse_x", "rmse_y", "rmse_z"]),
+            ),
+            ("Events", _table(evs, ["kind", "t", "peak_z", "peak_xy", "recovery_z_s", "recovery_xy_s"])),
+            ("Topics", _table(topics, ["topic", "type", "count", "rate_hz", "role"])),
+            ("Notes", "<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in log.notes) + "</ul>"),
+            (
+                "Summary",
+                f"max tilt {metrics['max_tilt_deg']:.1f} deg, thrust saturated {metrics['thrust_saturated_s']:.2f} s, {metrics['duration_s']:.1f} s",
+            ),
+        ]
+        (tmp / "report.html").write_text(_html(f"Flight log {log.path.name}", sections), encoding="utf-8")
+    return {name: out / name for name in ("metrics.json", "log.png", "run.png", "report.html")}
+
+
+def write_compare(result: Any, log: FlightLog, out: Path | str) -> dict[str, Path]:
+    """compare.json, compare.png (log vs simulation, aligned) and compare.html in ``out``."""
+    out = Path(out)
+    with _Staging(out) as tmp:
+        (tmp / "compare.json").write_text(json.dumps(result.as_dict(), indent=2, default=_json), encoding="utf-8")
+        events = [(e.t, e.kind) for e in log.events if e.kind in ("grasp", "release", "push")]
+        plot_run(
+            result.log_trace,
+            events,
+            tmp / "compare.png",
+            f"{log.path.name} vs simulation (offset {result.offset_s:.3f} s by {result.method})",
+            overlays={"sim": result.sim_trace},
+        )
+        rows = [{"signal": k, **v} for k, v in result.residuals.items()]
+        sections = [
+            ("Alignment", html.escape(f"log time = sim time + {result.offset_s:.3f} s ({result.method}); all: {result.offsets}")),
+            ("Overlay", "<img src='compare.png' width='100%'>"),
+            ("Residuals (log - sim, flying)", _table(rows, ["signal", "rmse", "mean", "max_abs", "samples"])),
+            ("Notes", "<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in result.notes) + "</ul>"),
+        ]
+        (tmp / "compare.html").write_text(_html(f"Log vs simulation: {log.path.name}", sections), encoding="utf-8")
+    return {name: out / name for name in ("compare.json", "compare.png", "compare.html")}
+
+
+def write_replay(result: Any, log: FlightLog, out: Path | str) -> dict[str, Path]:
+    """replay.json and replay.png (logged vs replayed command) in ``out``."""
+    out = Path(out)
+    with _Staging(out) as tmp:
+        (tmp / "replay.json").write_text(json.dumps(result.as_dict(), indent=2, default=_json), encoding="utf-8")
+        names = [n for n in ("thrust", "roll", "pitch") if n in result.logged]
+        fig, axes = plt.subplots(len(names), 1, figsize=(11, 3 * len(names)), sharex=True, constrained_layout=True, squeeze=False)
+        for ax, name in zip(axes[:, 0], names, strict=True):
+            scale = 1.0 if name == "thrust" else 180 / np.pi
+            ax.plot(result.t, result.logged[name] * scale, label=f"{name} logged", lw=1.0)
+            ax.plot(result.t, result.replayed[name] * scale, label=f"{name} {result.controller} (replay)", lw=0.9, alpha=0.8)
+            ax.set_ylabel("%" if name == "thrust" else "deg")
+            ax.legend(loc="upper right", fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel("time (s, from the log start)")
+        fig.savefig(tmp / "replay.png", dpi=100)
+        plt.close(fig)
+    return {name: out / name for name in ("replay.json", "replay.png")}

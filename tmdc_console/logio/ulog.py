@@ -1,0 +1,128 @@
+"""PX4 ULog import with pyulog: topics by uORB message name, fields per ``mappings/px4_ulog.yaml``.
+
+ULog stamps are microseconds since boot on one clock. A file cut in the middle of a message
+(power loss, a copy of a log still being written) is refused unless ``allow_truncated``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fnmatch
+import io
+import mmap
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from .errors import LogError
+from .mapping import Assignment, Mapping, load_mapping
+from .model import ROLE_SIGNALS, TopicStat
+from .rosbag import BagContents, RawSeries
+
+ULOG_MAGIC = b"ULog\x01\x12\x35"
+ULOG_MAPPING = Path(__file__).resolve().parent / "mappings" / "px4_ulog.yaml"
+
+
+def check_ulog(path: Path) -> int | None:
+    """Check the ULog header and walk the message headers; return the byte offset where the file
+    is cut in the middle of a message, or None if it ends on a message boundary."""
+    if not path.exists():
+        raise LogError(path, "does not exist")
+    size = path.stat().st_size
+    if size == 0:
+        raise LogError(path, "empty file (0 bytes)")
+    with path.open("rb") as fh:
+        if size < 16 or fh.read(7) != ULOG_MAGIC:
+            raise LogError(path, "not a PX4 ULog file (bad magic bytes)")
+        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            pos = 16
+            unpack = struct.Struct("<HB").unpack_from
+            while pos + 3 <= size:
+                msg_size, _ = unpack(mm, pos)
+                if pos + 3 + msg_size > size:
+                    return pos
+                pos += 3 + msg_size
+            return pos if pos != size else None
+
+
+def _columns(fields: dict[str, np.ndarray], spec: str) -> list[str] | None:
+    """Field names a spec entry refers to: ``a``, ``a[0..k]`` (an array), ``a,b,c`` or ``a[2]``."""
+    if "," in spec:
+        names = [s.strip() for s in spec.split(",")]
+        return names if all(n in fields for n in names) else None
+    if spec in fields:
+        return [spec]
+    names = []
+    while f"{spec}[{len(names)}]" in fields:
+        names.append(f"{spec}[{len(names)}]")
+    return names or None
+
+
+def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool = False) -> BagContents:
+    """Read a ULog's topics and the role series. Raises :class:`LogError` naming the file."""
+    from pyulog import ULog
+
+    cut = check_ulog(path)
+    notes: list[str] = []
+    if cut is not None:
+        if not allow_truncated:
+            raise LogError(
+                path,
+                f"truncated ULog: the last message is cut at byte {cut} of {path.stat().st_size} (half-written? pass allow_truncated to read what is there)",
+            )
+        notes.append(f"truncated at byte {cut}: the last message was dropped")
+    printed = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(printed):
+            ulog = ULog(str(path))
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:  # pyulog raises ULogException, struct.error, ValueError, IndexError ...
+        raise LogError(path, f"cannot be read as a ULog ({type(exc).__name__}: {exc})") from None
+    said = " ".join(printed.getvalue().split())
+    if ulog.file_corruption or "corrupt" in said.lower():
+        raise LogError(path, f"corrupt ULog ({said or 'pyulog detected a corruption'})")
+    datasets = {}
+    for d in ulog.data_list:
+        if d.multi_id == 0 or d.name not in datasets:
+            datasets[d.name] = d
+    if not datasets:
+        raise LogError(path, "ULog holds no logged data (only a header and definitions)")
+    t_start = min(int(d.data["timestamp"][0]) for d in datasets.values() if len(d.data["timestamp"]))
+    mappings = ([mapping] if mapping else []) + [load_mapping(ULOG_MAPPING)]
+    raw: dict[str, RawSeries] = {}
+    role_of: dict[str, str] = {}
+    for role in ROLE_SIGNALS:
+        for m in mappings:
+            for spec in m.roles.get(role, []):
+                for name in sorted(n for n in datasets if fnmatch.fnmatchcase(n, spec.topic)):
+                    fields = datasets[name].data
+                    cols = {sig: _columns(fields, f) for sig, f in (spec.fields or {}).items()}
+                    if not cols or any(c is None for c in cols.values()):
+                        continue
+                    us = fields["timestamp"].astype(np.int64)
+                    values = {s: np.column_stack([fields[c].astype(float) for c in cs]) for s, cs in cols.items()}
+                    values = {s: (v[:, 0] if v.shape[1] == 1 else v) for s, v in values.items()}
+                    if "quat" in values and spec.quat_order == "xyzw":
+                        values["quat"] = values["quat"][:, [3, 0, 1, 2]]
+                    a = Assignment(role, name, f"ulog/{name}", spec, dict(spec.fields or {}))
+                    raw[role] = RawSeries(role, name, a.msgtype, a, us * 1000, us * 1000, values)
+                    role_of[name] = role
+                    break
+                if role in raw:
+                    break
+            if role in raw:
+                break
+            if m is mapping and role in mapping.roles:
+                raise LogError(
+                    path,
+                    f"mapping {mapping.source} asks for {role} from {', '.join(s.topic for s in mapping.roles[role])}, which the ULog does not have (with those fields)",
+                )
+    stats = []
+    for name in sorted(datasets):
+        ts = datasets[name].data["timestamp"]
+        first = (int(ts[0]) - t_start) / 1e6 if len(ts) else None
+        last = (int(ts[-1]) - t_start) / 1e6 if len(ts) else None
+        stats.append(TopicStat(name, f"ulog/{name}", len(ts), first, last, role_of.get(name)))
+    return BagContents("ulog", stats, raw, notes, t_start * 1000)
