@@ -306,8 +306,12 @@ class Session:
         self._notify("reset")
 
     # ---- commands (all run on the loop thread through submit) -----------------------------------
-    def set_gains(self, gains: Gains, note: str = "") -> dict[str, tuple[Any, Any]]:
-        """Apply gains bumplessly between ticks; remember the old ones for undo."""
+    def set_gains(self, gains: Gains, note: str = "", requested_wall: float | None = None) -> dict[str, tuple[Any, Any]]:
+        """Apply gains bumplessly between ticks; remember the old ones for undo.
+
+        ``requested_wall`` (time.time() when the UI or API received the change) is kept with
+        the wall time of the first tick that uses the new gains: the change's latency.
+        """
         changed = gains.diff(self.gains)
         if not changed:
             return {}
@@ -315,7 +319,14 @@ class Session:
         del self._undo[:-100]
         self.gains = gains
         self.run.set_gains(gains)
-        self.last_gain_change = {"keys": list(changed), "received_wall": time.time(), "note": note, "applied_tick_wall": None}
+        now = time.time()
+        self.last_gain_change = {
+            "keys": list(changed),
+            "requested_wall": requested_wall or now,
+            "received_wall": now,
+            "note": note,
+            "applied_tick_wall": None,
+        }
         self._notify("gains")
         return changed
 

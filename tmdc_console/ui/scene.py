@@ -50,6 +50,12 @@ class SceneView:
         self._fan_handle = None
         self._built_for: tuple | None = None
         self.follow_clients: set[int] = set()
+        #: ground shadows help judge height, and cost most of a software (CPU) renderer's frame
+        self.shadows = True
+
+    def set_shadows(self, on: bool) -> None:
+        self.shadows = on
+        self.server.scene.configure_default_lights(cast_shadow=on)
 
     # ---- static parts -----------------------------------------------------------------------
     def build(self, spec: VehicleSpec, workspace: str, wall_clearance: float = 0.10) -> None:
@@ -64,6 +70,7 @@ class SceneView:
         self._fan_handle = None
         self._trail.clear()
         ground_z = -spec.airframe.gear_height
+        sc.configure_default_lights(cast_shadow=self.shadows)
         sc.add_grid("/ground", width=8.0, height=8.0, plane="xy", cell_size=0.5, position=(0.0, 0.0, ground_z))
         if workspace == "constrained":
             y = spec.half_width + wall_clearance

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from fastapi import APIRouter, Path
@@ -73,11 +74,12 @@ def put_gain(session: SessionDep, body: GainValue, key: str = Path(examples=["tm
 
 
 def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
+    asked = time.time()
     try:
         new = session.gains.with_updates(flat)
     except GainError as exc:
         raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
-    changed = run_on_loop(session, lambda s: s.set_gains(new, note="api"))
+    changed = run_on_loop(session, lambda s: s.set_gains(new, note="api", requested_wall=asked))
     return _view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
 
 
