@@ -9,6 +9,7 @@ can never stall the loop.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import queue
@@ -100,8 +101,9 @@ class Session:
         self.telemetry = TelemetryRing()
         self.scene = SceneState()
         self.status: dict[str, Any] = {}
-        self.reference: Trace | None = None  # the A/B overlay
+        self.reference: Trace | None = None  # the A/B overlay: a previous flight or a flight log
         self.reference_label = ""
+        self.overlay: dict[str, Any] | None = None  # the flight log loaded as the reference
         self.steps: list[StepResult] = []
         self.events_log: list[tuple[float, str, dict]] = []
         self.last_gain_change: dict[str, Any] | None = None
@@ -475,6 +477,34 @@ class Session:
 
     def trace(self) -> Trace:
         return self.run.trace()
+
+    # ---- flight-log overlay -------------------------------------------------------------------
+    def load_overlay(self, path: str | Path, offset: float = 0.0) -> dict[str, Any]:
+        """Import a flight log (bag, MCAP, ULog, or one of our recordings) as the A/B reference
+        on the plots, shifted by ``offset`` s. Returns the log's summary. Raises LogError."""
+        from ..logio import load_log, log_metrics, to_trace
+
+        log = load_log(Path(path))
+        self._overlay_trace = to_trace(log)
+        self.overlay = {
+            "name": Path(path).name,
+            "path": str(path),
+            "summary": log.summary(),
+            "metrics": log_metrics(log).as_dict(),
+        }
+        self.set_overlay_offset(offset)
+        return self.overlay
+
+    def set_overlay_offset(self, offset: float) -> None:
+        """Shift the loaded log on the time axis (s): log time + offset = plot time."""
+        if not math.isfinite(offset) or abs(offset) > 3600:
+            raise ValueError(f"offset must be a finite number of seconds within +-3600, got {offset!r}")
+        tr = getattr(self, "_overlay_trace", None)
+        if tr is None:
+            raise ValueError("no log loaded: load one first")
+        self.reference = dataclasses.replace(tr, t=tr.t + offset)
+        self.reference_label = f"log {self.overlay['name']} ({offset:+.2f} s)"
+        self.overlay["offset"] = offset
 
 
 def _safe_name(name: str) -> str:

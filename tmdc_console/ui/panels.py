@@ -174,7 +174,11 @@ class ConsoleUI:
             gui.add_button("Set yaw").on_click(
                 lambda ev: self._submit(ev, lambda ss: ss.pilot.set_yaw(math.radians(float(self.yaw_deg.value))))
             )
-        shadows = gui.add_checkbox("Shadows", initial_value=True, hint="Ground shadows show the height; turn them off on a slow (software-rendered) display.")
+        shadows = gui.add_checkbox(
+            "Shadows",
+            initial_value=True,
+            hint="Ground shadows show the height; turn them off on a slow (software-rendered) display.",
+        )
         shadows.on_update(lambda ev: self.scene.set_shadows(bool(ev.target.value)))
         cam = gui.add_button_group("Camera", options=("follow", "side", "top"))
         cam.on_click(lambda ev: ev.client and self.scene.camera_preset(ev.client, ev.target.value, self.session.scene))
