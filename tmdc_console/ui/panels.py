@@ -34,6 +34,8 @@ from .scene import SceneView
 log = logging.getLogger(__name__)
 
 SCENE_HZ = 30.0
+#: event kinds on the events chart, with their level and colour
+EVENT_LEVELS = (("grasp", "#2ca02c"), ("release", "#bcbd22"), ("push", "#d62728"), ("fan", "#1f77b4"), ("gusts", "#17becf"), ("other", "#7f7f7f"))
 PLOT_POINTS = 240
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
@@ -489,10 +491,11 @@ class ConsoleUI:
             self._plot("tmaf", [("dGamma (%)", "#2ca02c"), ("e_a (m/s^2)", "#9467bd")], "dGamma / e_a", order=5)
             self._plot("xy", [("x - x*", "#1f77b4"), ("y - y*", "#ff7f0e")], "error (m)", order=6)
             self._plot("tilt", [("tilt", "#8c564b"), ("roll*", "#e377c2"), ("pitch*", "#17becf")], "deg", order=7)
+            self._plot("events", [(f"{k} ({i + 1})", c) for i, (k, c) in enumerate(EVENT_LEVELS)], "event", order=8, height=110)
         with panel.add_tab("Metrics", viser.Icon.LIST):
             self.metrics_md = gui.add_markdown("")
 
-    def _plot(self, name: str, labels: list[tuple[str, str]], y_label: str, order: float) -> None:
+    def _plot(self, name: str, labels: list[tuple[str, str]], y_label: str, order: float, height: int = 165) -> None:
         old = self.plots.pop(name, None)
         if old is not None:
             old.remove()
@@ -507,7 +510,7 @@ class ConsoleUI:
                 scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
                 axes=(uplot.Axis(label="t (s)"), uplot.Axis(label=y_label)),
                 legend=uplot.Legend(show=True),
-                height=165,
+                height=height,
                 order=order,
             )
 
@@ -551,6 +554,17 @@ class ConsoleUI:
             self.plots["tmaf"].data = (t, col("d_gamma"), col("e_a"))
             self.plots["xy"].data = (t, x - x_sp, y - y_sp)
             self.plots["tilt"].data = (t, col("tilt_deg"), np.degrees(col("roll_cmd")), np.degrees(col("pitch_cmd")))
+            self.plots["events"].data = (t, *self._event_marks(t))
+
+    def _event_marks(self, t: np.ndarray) -> list[np.ndarray]:
+        """One step series per kind of event on the same time axis as the plots above: a
+        kind's level (1, 2, ...) for 0.5 s from each event of that kind, zero otherwise."""
+        marks = [np.zeros_like(t) for _ in EVENT_LEVELS]
+        kinds = [k for k, _ in EVENT_LEVELS]
+        for te, kind, _ in self.session.events_log:
+            i = kinds.index(kind) if kind in kinds else len(kinds) - 1
+            marks[i][(t >= te) & (t < te + 0.5)] = i + 1
+        return marks
 
     def _refresh_status(self) -> None:
         st = self.session.status
