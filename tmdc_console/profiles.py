@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from .core.gains import GainError, Gains
+from .datafiles import read_yaml
 
 
 class ProfileError(ValueError):
@@ -37,15 +38,7 @@ def gains_from_mapping(data: Any, source: str = "<profile>") -> tuple[Gains, dic
 def load_profile(path: str | Path) -> tuple[Gains, dict[str, Any]]:
     """Read a YAML profile; :class:`ProfileError` naming the file on any problem."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ProfileError(f"{path}: cannot read profile ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ProfileError(f"{path}: not valid YAML ({exc})") from None
-    return gains_from_mapping(data, str(path))
+    return gains_from_mapping(read_yaml(path, ProfileError), str(path))
 
 
 def dump_profile(gains: Gains, meta: dict[str, Any] | None = None, only_changes: bool = False) -> str:

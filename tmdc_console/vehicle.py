@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .core.gains import GRAVITY
+from .datafiles import describe_validation, read_yaml, resolve_data_file
 
 VEHICLE_DIR = Path(__file__).resolve().parent.parent / "sim" / "vehicles"
 DEFAULT_VEHICLE = "paper_quad"
@@ -224,25 +224,13 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 def resolve_vehicle_path(name_or_path: str | Path) -> Path:
     """A path as given, or a name looked up in ``sim/vehicles/`` (with or without .yaml)."""
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") and p.exists():
-        return p
-    for candidate in (VEHICLE_DIR / f"{name_or_path}.yaml", VEHICLE_DIR / str(name_or_path)):
-        if candidate.exists():
-            return candidate
-    known = ", ".join(sorted(x.stem for x in VEHICLE_DIR.glob("*.yaml")))
-    raise VehicleError(f"{name_or_path}: no such vehicle file (shipped vehicles: {known})")
+    return resolve_data_file(name_or_path, VEHICLE_DIR, "vehicle", VehicleError)
 
 
 def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     if path in seen:
         raise VehicleError(f"{path}: 'extends' loops back to itself")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise VehicleError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise VehicleError(f"{path}: not valid YAML ({exc})") from None
+    data = read_yaml(path, VehicleError)
     if not isinstance(data, dict):
         raise VehicleError(f"{path}: a vehicle file must be a mapping, got {type(data).__name__}")
     parent = data.pop("extends", None)
@@ -256,12 +244,7 @@ def vehicle_from_mapping(data: dict[str, Any], source: str = "<vehicle>") -> Veh
     try:
         return VehicleSpec(**data, source=source)
     except ValidationError as exc:
-        parts = []
-        for err in exc.errors():
-            key = ".".join(str(x) for x in err["loc"]) or "(top level)"
-            msg = err["msg"].removeprefix("Value error, ")
-            parts.append(f"{key}: {msg}" + ("" if err["type"] == "missing" else f" (got {err.get('input')!r})"))
-        raise VehicleError(f"{source}: " + "; ".join(parts)) from None
+        raise VehicleError(f"{source}: {describe_validation(exc)}") from None
     except TypeError as exc:
         raise VehicleError(f"{source}: {exc}") from None
 

@@ -31,7 +31,17 @@ import urllib.request
 import websockets
 
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+]
 FPS = """() => new Promise(done => { let n = 0; const t0 = performance.now();
   const f = () => { n++; if (performance.now() - t0 < 2000) requestAnimationFrame(f); else done(n / 2); };
   requestAnimationFrame(f); })"""
@@ -41,7 +51,12 @@ VISER_FRAMES: list[int] = []  # one entry per websocket frame the page receives 
 
 
 def api(base: str, path: str, body: dict | None = None) -> dict:
-    req = urllib.request.Request(base + path, data=None if body is None else json.dumps(body).encode(), method="POST" if body is not None else "GET", headers={"content-type": "application/json"})
+    req = urllib.request.Request(
+        base + path,
+        data=None if body is None else json.dumps(body).encode(),
+        method="POST" if body is not None else "GET",
+        headers={"content-type": "application/json"},
+    )
     with urllib.request.urlopen(req, timeout=10) as r:
         return json.loads(r.read())
 
@@ -118,7 +133,12 @@ def main() -> None:
         sk.bind(("127.0.0.1", 0))
         port = sk.getsockname()[1]
     tmp = tempfile.mkdtemp()
-    proc = subprocess.Popen([sys.executable, "-m", "tmdc_console.cli", "serve", "--port", str(port), "--logs-dir", tmp, "--profiles-dir", tmp], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tmdc_console.cli", "serve", "--port", str(port), "--logs-dir", tmp, "--profiles-dir", tmp],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     base = f"http://127.0.0.1:{port}"
     try:
         for _ in range(200):
@@ -131,9 +151,14 @@ def main() -> None:
         while api(base, "/api/session")["flight"] != "flying":
             time.sleep(0.5)
         with sync_playwright() as p:
-            ctx = p.chromium.launch_persistent_context(tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1600, "height": 1000})
+            ctx = p.chromium.launch_persistent_context(
+                tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1600, "height": 1000}
+            )
             page = ctx.new_page()
-            page.on("websocket", lambda ws: ws.on("framereceived", lambda _f: VISER_FRAMES.append(1)) if ws.url.endswith("/viser") else None)
+            page.on(
+                "websocket",
+                lambda ws: ws.on("framereceived", lambda _f: VISER_FRAMES.append(1)) if ws.url.endswith("/viser") else None,
+            )
             page.goto(base + "/viser/")
             page.get_by_role("tab", name="Gains").wait_for(timeout=60_000)
             page.wait_for_timeout(3000)
@@ -153,12 +178,16 @@ def main() -> None:
             rs = measure(page, base, args.presses, args.seconds, three)
             # and with its 3D canvas hidden: how much of the latency is the software (CPU)
             # WebGL renderer keeping the page's main thread busy
-            page.evaluate("() => document.querySelectorAll('canvas').forEach(c => { if (!c.closest('.uplot')) c.style.display = 'none'; })")
+            page.evaluate(
+                "() => document.querySelectorAll('canvas').forEach(c => { if (!c.closest('.uplot')) c.style.display = 'none'; })"
+            )
             r0 = measure(page, base, args.presses, args.seconds, three)
             ctx.close()
         print(f"{'':44s} {'1 tab + 1 ws':>14s} {'1 tab + 3 ws':>14s} {'no shadows, 3 ws':>17s} {'3D hidden, 3 ws':>16s}")
         for key in r1:
-            print(f"{key:44s} {str(_round(r1[key])):>14s} {str(_round(r3[key])):>14s} {str(_round(rs[key])):>17s} {str(_round(r0[key])):>16s}")
+            print(
+                f"{key:44s} {str(_round(r1[key])):>14s} {str(_round(r3[key])):>14s} {str(_round(rs[key])):>17s} {str(_round(r0[key])):>16s}"
+            )
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=15)

@@ -208,4 +208,3 @@ def test_a_flight_log_overlays_the_plots_with_a_time_offset(client, tmp_path):
     r = client.post("/api/logs/overlay", json={"path": str(bad)})
     assert r.status_code == 422 and "junk.bag" in r.json()["detail"][0]["msg"]
     assert client.put("/api/logs/overlay/offset", json={"offset": float("1e9")}).status_code == 422
-

@@ -22,21 +22,11 @@ import pytest
 
 from tmdc_console.core import specs
 
+from .browser import ARGS, CHROMIUM
+
 pytestmark = pytest.mark.browser
 
-CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--enable-unsafe-swiftshader",  # software WebGL: --use-gl=swiftshader alone gives no WebGL
-]
 
 
 def free_port() -> int:

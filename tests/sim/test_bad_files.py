@@ -53,7 +53,7 @@ def test_scenario_file_errors_name_the_path(tmp_path):
     p.write_text("name: [unclosed\n")
     with pytest.raises(ScenarioError, match=r"broken\.yaml: not valid YAML"):
         load_scenario(p)
-    with pytest.raises(ScenarioError, match=r"nope: no such scenario file \(shipped scenarios: .*hover_push"):
+    with pytest.raises(ScenarioError, match=r"nope: no such scenario file \(shipped: .*hover_push"):
         load_scenario("nope")
 
 

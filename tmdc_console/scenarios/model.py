@@ -24,8 +24,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ..datafiles import describe_validation, read_yaml, resolve_data_file
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "sim" / "scenarios"
 
@@ -256,16 +257,7 @@ def _one_key(item: Any, table: dict[str, type[_M]], where: str, extra: tuple[str
     try:
         return kind, table[kind](**body)
     except ValidationError as exc:
-        raise ScenarioError(f"{where}.{kind}: {_errors(exc)}") from None
-
-
-def _errors(exc: ValidationError) -> str:
-    out = []
-    for err in exc.errors():
-        key = ".".join(str(x) for x in err["loc"]) or "(value)"
-        msg = err["msg"].removeprefix("Value error, ")
-        out.append(f"{key}: {msg}" + ("" if err["type"] == "missing" else f" (got {err.get('input')!r})"))
-    return "; ".join(out)
+        raise ScenarioError(f"{where}.{kind}: {describe_validation(exc)}") from None
 
 
 def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
@@ -296,7 +288,11 @@ def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
         try:
             at = PhaseRef(**at) if isinstance(at, dict) else float(at)
         except (ValidationError, TypeError, ValueError) as exc:
-            detail = _errors(exc) if isinstance(exc, ValidationError) else f"expected seconds or {{phase, after}}, got {at!r}"
+            detail = (
+                describe_validation(exc)
+                if isinstance(exc, ValidationError)
+                else f"expected seconds or {{phase, after}}, got {at!r}"
+            )
             raise ScenarioError(f"{where}.at: {detail}") from None
         if isinstance(at, float) and at < 0:
             raise ScenarioError(f"{where}.at: must be >= 0 s, got {at}")
@@ -311,32 +307,20 @@ def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
     try:
         workspace = Workspace(kind=ws) if isinstance(ws, str) else Workspace(**ws)
     except (ValidationError, TypeError) as exc:
-        detail = _errors(exc) if isinstance(exc, ValidationError) else str(exc)
+        detail = describe_validation(exc) if isinstance(exc, ValidationError) else str(exc)
         raise ScenarioError(f"{source}: workspace: {detail}") from None
     try:
         return Scenario(**data, workspace=workspace, phases=phases, events=events, source=source)
     except ValidationError as exc:
-        raise ScenarioError(f"{source}: {_errors(exc)}") from None
+        raise ScenarioError(f"{source}: {describe_validation(exc)}") from None
 
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.exists() and p.is_file():
-        return p
-    for candidate in (SCENARIO_DIR / f"{name_or_path}.yaml", SCENARIO_DIR / str(name_or_path)):
-        if candidate.is_file():
-            return candidate
-    known = ", ".join(sorted(x.stem for x in SCENARIO_DIR.glob("*.yaml")))
-    raise ScenarioError(f"{name_or_path}: no such scenario file (shipped scenarios: {known})")
+    """A path as given, or a name looked up in ``sim/scenarios/`` (with or without .yaml)."""
+    return resolve_data_file(name_or_path, SCENARIO_DIR, "scenario", ScenarioError)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario file (a path, or a name in ``sim/scenarios/``)."""
     path = resolve_scenario_path(name_or_path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({exc})") from None
-    return scenario_from_mapping(data, str(path))
+    return scenario_from_mapping(read_yaml(path, ScenarioError), str(path))

@@ -1,0 +1,42 @@
+"""Reading the project's YAML data files (vehicles, scenarios, profiles, link profiles) with one
+kind of error: a single line naming the file, the key and what is wrong."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+
+def describe_validation(exc: ValidationError) -> str:
+    """``key.path: message (got value)`` for every error pydantic found, joined by ``; ``."""
+    out = []
+    for err in exc.errors():
+        key = ".".join(str(x) for x in err["loc"]) or "(top level)"
+        msg = err["msg"].removeprefix("Value error, ")
+        out.append(f"{key}: {msg}" + ("" if err["type"] == "missing" else f" (got {err.get('input')!r})"))
+    return "; ".join(out)
+
+
+def read_yaml(path: Path, error: type[ValueError]) -> Any:
+    """Parse a YAML file; unreadable or malformed files raise ``error`` naming the file."""
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML ({exc})") from None
+
+
+def resolve_data_file(name_or_path: str | Path, folder: Path, what: str, error: type[ValueError]) -> Path:
+    """A path as given, or a name (with or without .yaml) in one of the project's data folders."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") and p.is_file():
+        return p
+    for candidate in (folder / f"{name_or_path}.yaml", folder / str(name_or_path)):
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(sorted(x.stem for x in folder.glob("*.yaml")))
+    raise error(f"{name_or_path}: no such {what} file (shipped: {known})")
