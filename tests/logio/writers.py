@@ -370,3 +370,57 @@ def write_ulog(path: Path, f: Flight, seed: int = 3, cut: int | None = None) -> 
         w.add("input_rc", us(ti), [1500] * 4 + [1900] + [1000] * 13, 8)
     counts["input_rc"] = len(t)
     return w.write(path, cut), counts
+
+
+def odd_messages(ts: Any, ros1: bool = False, n: int = 600, seed: int = 5) -> Msgs:
+    """Layouts that vary from message to message, for the raw reader: frame ids of changing length
+    (empty, non-ASCII), Odometry (two strings, body twist), RC and Joy sequences of changing length
+    (none, more than kept), set point masks, all-zero quaternions, an IMU on another clock."""
+    rng = np.random.default_rng(seed)
+    T = ts.types
+    H, Tm = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    P, Q, V = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"], T["geometry_msgs/msg/Vector3"]
+    Odo, Pose, Twist = T["nav_msgs/msg/Odometry"], T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/Twist"]
+    PWC, TWC = T["geometry_msgs/msg/PoseWithCovariance"], T["geometry_msgs/msg/TwistWithCovariance"]
+    Imu, Joy, RC, AT = (
+        T["sensor_msgs/msg/Imu"],
+        T["sensor_msgs/msg/Joy"],
+        T["mavros_msgs/msg/RCIn"],
+        T["mavros_msgs/msg/AttitudeTarget"],
+    )
+
+    def hdr(ns: int, frame: str, i: int) -> Any:
+        st = Tm(sec=ns // 10**9, nanosec=ns % 10**9)
+        return H(seq=i, stamp=st, frame_id=frame) if ros1 else H(stamp=st, frame_id=frame)
+
+    names = ["odom", "", "a", "map_long_frame_name", "\u00e9"]
+    odo, imu, joy, rc, at = [], [], [], [], []
+    for i in range(n):
+        ns = EPOCH * 10**9 + i * 10_000_000
+        fr = names[i % 5] if i % 7 else names[(i // 7) % 5]
+        q = rng.normal(size=4)
+        q = np.zeros(4) if i % 97 == 0 else q / np.linalg.norm(q)
+        quat = Q(x=q[1], y=q[2], z=q[3], w=q[0])
+        p = rng.normal(size=3) + [0.0, 0.0, 1.0 + np.sin(i / 300)]
+        cov = rng.normal(size=36)
+        pose = PWC(Pose(P(*p), quat), cov)
+        twist = TWC(Twist(V(*rng.normal(size=3)), V(0.0, 0.0, 0.0)), cov)
+        odo.append((ns + 2_000_000, Odo(hdr(ns, fr, i), fr[::-1] + "x" * (i % 3), pose, twist)))
+        cv = [rng.normal(size=9) for _ in range(3)]
+        stamp = ns + 5_000_000_000 - (500_000_000 if i == n // 2 else 0)
+        imu.append(
+            (ns + 1_000_000, Imu(hdr(stamp, fr, i), quat, cv[0], V(*rng.normal(size=3)), cv[1], V(*rng.normal(size=3)), cv[2]))
+        )
+        if i % 3 == 0:
+            axes = rng.normal(size=i % 11).astype(np.float32)
+            joy.append((ns, Joy(hdr(ns, fr, i), axes, rng.integers(0, 2, size=i % 5).astype(np.int32))))
+            chans = rng.integers(900, 2100, size=[6, 18, 40, 0, 3][(i // 3) % 5]).astype(np.uint16)
+            rc.append((ns, RC(hdr(ns, fr, i), i % 256, chans)))
+        at.append((ns, AT(hdr(ns, fr, i), [0, 64, 128, 192][i % 4], quat, V(*rng.normal(size=3)), float(rng.uniform()))))
+    return [
+        ("/mavros/local_position/odom", Odo.__msgtype__, odo),
+        ("/mavros/imu/data", Imu.__msgtype__, imu),
+        ("/joy", Joy.__msgtype__, joy),
+        ("/mavros/rc/in", RC.__msgtype__, rc),
+        ("/mavros/setpoint_raw/attitude", AT.__msgtype__, at),
+    ]

@@ -61,7 +61,7 @@ def load_log(
         undecodable = next((n for n in notes if n.startswith("no definition for")), "")
         extra = f"; {undecodable}" if undecodable else ""
         raise LogError(path, f"no {what} topic found (topics: {found}){extra}; name one with a mapping file (--mapping)")
-    t0, series, events = normalise(contents.raw, notes)
+    t0, series, events = normalise(contents.raw, notes, consume=True)  # the raw arrays become the series
     if "pose" in series and len(series["pose"]) < 2:
         raise LogError(path, f"the pose topic {series['pose'].topic} has {len(series['pose'])} message(s): nothing to review")
     ends = [float(s.t[-1]) for s in series.values() if len(s)]

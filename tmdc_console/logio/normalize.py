@@ -28,13 +28,20 @@ _PT_IGNORE_P, _PT_IGNORE_V, _PT_IGNORE_YAW = (1, 2, 4), (8, 16, 32), 1024
 _AT_IGNORE_THRUST, _AT_IGNORE_ATTITUDE = 64, 128
 
 
-def common_clock(raw: dict[str, RawSeries], notes: list[str]) -> dict[str, np.ndarray]:
-    """Per role: stamps (ns) on the common clock (see the module docstring)."""
+def common_clock(raw: dict[str, RawSeries], notes: list[str], consume: bool = False) -> dict[str, np.ndarray]:
+    """Per role: stamps (ns) on the common clock (see the module docstring).
+
+    ``consume``: the stamps of series that own their arrays are converted in place (their
+    ``stamp_ns``/``log_ns`` are used up).
+    """
     offsets: dict[str, float] = {}
     for role, rs in raw.items():
         ok = rs.stamp_ns > 0
         if len(ok) and ok.mean() >= 0.5:
-            offsets[role] = float(np.median(rs.log_ns[ok] - rs.stamp_ns[ok]))
+            gap = rs.log_ns[ok]
+            gap -= rs.stamp_ns[ok]
+            offsets[role] = float(np.median(gap, overwrite_input=True))
+            del gap
     if "pose" in offsets:
         ref = offsets["pose"]
     elif offsets:
@@ -43,6 +50,7 @@ def common_clock(raw: dict[str, RawSeries], notes: list[str]) -> dict[str, np.nd
         ref = 0.0
     out: dict[str, np.ndarray] = {}
     for role, rs in raw.items():
+        own = consume and rs.owned
         if role in offsets:
             shift = offsets[role] - ref
             if abs(shift) <= CLOCK_TOLERANCE * 1e9:
@@ -51,41 +59,90 @@ def common_clock(raw: dict[str, RawSeries], notes: list[str]) -> dict[str, np.nd
                 notes.append(
                     f"{rs.topic}: header stamps on another clock ({shift / 1e9:+.3f} s from the pose topic's); moved onto it"
                 )
-            st = np.where(rs.stamp_ns > 0, rs.stamp_ns, rs.log_ns - int(round(offsets[role])))
-            out[role] = st + int(round(shift))
+            if own:
+                st, log = rs.stamp_ns, rs.log_ns
+                log -= int(round(offsets[role]))
+                np.copyto(st, log, where=st <= 0)
+                st += int(round(shift))
+                out[role] = st
+            else:
+                st = np.where(rs.stamp_ns > 0, rs.stamp_ns, rs.log_ns - int(round(offsets[role])))
+                out[role] = st + int(round(shift))
+        elif own:
+            log = rs.log_ns
+            log -= int(round(ref))
+            out[role] = log
         else:
             out[role] = rs.log_ns - int(round(ref))
+        if own:
+            rs.stamp_ns = rs.log_ns = _USED
     return out
+
+
+_USED = np.zeros(0, dtype=np.int64)  # stamps converted in place (consumed)
+_BLOCK = 65536  # rows per call of the attitude conversions (their temporaries are a few times the block)
+
+
+def _blockwise(fn: Any, x: np.ndarray, *args: Any) -> np.ndarray:
+    """``fn(x, *args)`` for a row-wise ``fn`` whose result has x's shape, block by block into x."""
+    for i in range(0, len(x), _BLOCK):
+        x[i : i + _BLOCK] = fn(x[i : i + _BLOCK], *args)
+    return x
 
 
 def _vec(v: np.ndarray) -> np.ndarray:
     return np.asarray(v, dtype=float).reshape(-1, 3)
 
 
-def to_series(rs: RawSeries, t: np.ndarray, notes: list[str]) -> Series:
-    """Convert one role's raw samples to ENU/FLU and project units (t already on the common clock, s)."""
+def to_series(rs: RawSeries, t: np.ndarray, notes: list[str], inplace: bool = False) -> Series:
+    """Convert one role's raw samples to ENU/FLU and project units (t already on the common clock, s).
+
+    ``inplace``: the raw arrays (which the series must own) are used up one by one (``rs.values``
+    is emptied; a float64 one is converted in place), and the attitude conversions run in blocks,
+    so a large log is not held twice.
+    """
     spec = rs.assignment.spec
     w, b = spec.world, spec.body
     v = dict(rs.values)
+    if inplace:
+        rs.values = {}
     out: dict = {}
     if "p" in v:
-        out["p"] = frames.world_vectors(_vec(v["p"]), w)
+        p_src = _vec(v.pop("p") if inplace else v["p"])
+        out["p"] = p_src if inplace and w == "enu" else frames.world_vectors(p_src, w)
+        del p_src
     if "quat" in v:
-        q = frames.attitudes(np.asarray(v["quat"], dtype=float).reshape(-1, 4), w, b)
+        if inplace:
+            q = _blockwise(frames.attitudes, np.asarray(v.pop("quat"), dtype=float).reshape(-1, 4), w, b)
+        else:
+            q = frames.attitudes(np.asarray(v["quat"], dtype=float).reshape(-1, 4), w, b)
         if rs.role == "attitude_setpoint" and "type_mask" in v:
             q[(np.asarray(v["type_mask"]).astype(int) & _AT_IGNORE_ATTITUDE) > 0] = np.nan
         out["quat"] = q
     if "v" in v:
-        vel = _vec(v["v"])
+        vel = _vec(v.pop("v") if inplace else v["v"])
         if spec.velocity_frame == "body" and "quat" in out:
-            out["v"] = frames.rotate_body_to_world(out["quat"], frames.body_vectors(vel, b))
+            if inplace:
+                vb = vel = vel if b == "flu" else frames.body_vectors(vel, b)
+                for i in range(0, len(vb), _BLOCK):
+                    vb[i : i + _BLOCK] = frames.rotate_body_to_world(out["quat"][i : i + _BLOCK], vb[i : i + _BLOCK])
+                out["v"] = vb
+            else:
+                out["v"] = frames.rotate_body_to_world(out["quat"], frames.body_vectors(vel, b))
         else:
-            out["v"] = frames.world_vectors(vel, w)
+            out["v"] = vel if inplace and w == "enu" else frames.world_vectors(vel, w)
+        del vel
     for name in ("accel", "gyro", "body_rate"):
         if name in v:
-            out[name] = frames.body_vectors(_vec(v[name]), b)
+            x = _vec(v.pop(name) if inplace else v[name])
+            out[name] = x if inplace and b == "flu" else frames.body_vectors(x, b)
+            del x
     if "thrust" in v:
-        th = np.asarray(v["thrust"], dtype=float) * spec.scale
+        if inplace:
+            th = np.asarray(v.pop("thrust"), dtype=float)
+            th *= spec.scale
+        else:
+            th = np.asarray(v["thrust"], dtype=float) * spec.scale
         if rs.role == "attitude_setpoint" and "type_mask" in v:
             th[(np.asarray(v["type_mask"]).astype(int) & _AT_IGNORE_THRUST) > 0] = np.nan
         out["thrust"] = th
@@ -94,7 +151,10 @@ def to_series(rs: RawSeries, t: np.ndarray, notes: list[str]) -> Series:
         p = out.get("p", np.full((n, 3), np.nan))
         vel = out.get("v", np.zeros((n, 3)))
         if "yaw" in v:
-            yaw = frames.yaw_to_enu(np.asarray(v["yaw"], dtype=float), w) if w in ("enu", "ned") else np.asarray(v["yaw"], float)
+            if w in ("enu", "ned"):
+                yaw = frames.yaw_to_enu(np.asarray(v["yaw"], dtype=float), w)
+            else:
+                yaw = np.asarray(v["yaw"], float) if inplace else np.array(v["yaw"], dtype=float)
         elif "quat" in out:
             yaw = frames.quat_to_rpy(out["quat"])[:, 2]
         else:
@@ -108,7 +168,7 @@ def to_series(rs: RawSeries, t: np.ndarray, notes: list[str]) -> Series:
                 p[ign_p, i] = np.nan
                 vel[ign_v, i] = 0.0
             yaw[(mask & _PT_IGNORE_YAW) > 0] = np.nan
-        out.update(p=p, v=np.nan_to_num(vel), yaw=yaw, pos_mode=pos_mode)
+        out.update(p=p, v=np.nan_to_num(vel, copy=not inplace), yaw=yaw, pos_mode=pos_mode)
         out.pop("quat", None)
     for name in ("channels", "armed", "mode_x", "mode_y", "mode_z"):
         if name in v:
@@ -127,15 +187,29 @@ def _sorted(t: np.ndarray, s: Series) -> Series:
     return Series(t[order], data, s.topic, s.msgtype, s.frames)
 
 
-def normalise(raw: dict[str, RawSeries], notes: list[str]) -> tuple[int, dict[str, Series], list[LogEvent]]:
-    """All roles on the common clock in ENU/FLU. Returns (t0_ns, series, logged events)."""
-    stamps = common_clock(raw, notes)
+def normalise(
+    raw: dict[str, RawSeries], notes: list[str], consume: bool = False
+) -> tuple[int, dict[str, Series], list[LogEvent]]:
+    """All roles on the common clock in ENU/FLU. Returns (t0_ns, series, logged events).
+
+    ``consume``: ``raw`` is used up (emptied; series that own their arrays are converted in
+    place), so a large log's numbers are not held twice.
+    """
+    stamps = common_clock(raw, notes, consume)
     firsts = [int(s.min()) for s in stamps.values() if len(s)]
     t0 = min(firsts) if firsts else 0
     series: dict[str, Series] = {}
-    for role, rs in raw.items():
-        t = (stamps[role] - t0) / 1e9
-        series[role] = _sorted(t, to_series(rs, t, notes))
+    for role in list(raw):
+        rs = raw.pop(role) if consume else raw[role]
+        st = stamps.pop(role)
+        if consume and rs.owned:
+            st -= t0
+            t = st / 1e9
+        else:
+            t = (st - t0) / 1e9
+        del st
+        series[role] = _sorted(t, to_series(rs, t, notes, inplace=consume and rs.owned))
+        del rs
     _merge_setpoints(series, notes)
     events = _logged_events(series, notes)
     return t0, series, events

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import median_filter, uniform_filter1d
-from scipy.signal import butter, sosfiltfilt
 
 from .model import LogEvent, Phase
 from .normalize import Grid
@@ -149,6 +148,8 @@ def detect_events(g: Grid, phases: list[Phase]) -> list[LogEvent]:
     events: list[LogEvent] = []
     az = None
     if "a" in g.have and np.isfinite(g.a).any():
+        from scipy.signal import butter, sosfiltfilt  # here: ~40 MB to import, and reading a log needs none of it
+
         sos = butter(2, min(10.0, 0.4 * r), fs=r, output="sos")
         a_lp = sosfiltfilt(sos, np.nan_to_num(g.a), axis=0)
         a_dev = a_lp - median_filter(a_lp, size=(int(2 * r) | 1, 1), mode="nearest")

@@ -2,7 +2,8 @@
 
 Streams the file once, decoding only the topics chosen for a role, straight into preallocated
 numpy arrays (message counts come from the bag's index), so memory is the size of the numbers
-kept, not of the file. Definitions embedded in the file are used; a type without one falls back
+kept, not of the file. The wanted numbers are read from the serialized bytes where rosbags'
+decoding of the same layout agrees (:mod:`.rawdecode`), by rosbags otherwise. Definitions embedded in the file are used; a type without one falls back
 to :mod:`.msgdefs` (noted) or is reported by name.
 """
 
@@ -10,8 +11,8 @@ from __future__ import annotations
 
 import operator
 import re
+import struct
 import sys
-from array import array
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,8 +25,10 @@ from .errors import LogError
 from .mapping import NO_HEADER, Assignment, Mapping, assign_roles
 from .model import TopicStat
 from .msgdefs import fallback_typestore
+from .rawdecode import CHECKS, Group, Layout, Node, Unsupported, Want, read_u32
 
-CHUNK = 32768  # rows gathered as tuples before one numpy copy
+CHUNK = 8192  # messages gathered (as bytes, or as tuples of numbers) before one numpy copy
+RAW_DECODE = True  # read the wanted numbers from the serialized bytes (see rawdecode); False: rosbags decodes all
 MAX_CHANNELS = 32  # variable-length arrays (RC channels, joystick axes) are cut to this width
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 _ROS1_MAGIC = b"#ROSBAG V2.0\n"
@@ -56,6 +59,7 @@ class RawSeries:
     log_ns: np.ndarray
     values: dict[str, np.ndarray]
     texts: dict[str, list[str]] = field(default_factory=dict)
+    owned: bool = False  # the arrays belong to this series alone: normalisation may convert them in place
 
 
 @dataclass
@@ -139,15 +143,33 @@ def _resolve(msg: Any, path: str) -> Any:
 
 
 class _Extractor:
-    """Pulls one connection's signals out of decoded messages into preallocated arrays.
+    """Pulls one topic's signals out of its messages into preallocated arrays.
 
-    The layout is worked out on the first message: scalars, vectors and quaternions become leaves
-    of one ``operator.attrgetter`` (one C call per message), arrays are copied separately.
+    The layout is worked out on the first message (decoded by rosbags): scalars, vectors and
+    quaternions become leaves of one ``operator.attrgetter``, arrays are copied separately. When
+    every signal is a number, the wanted fields are then read from the serialized bytes instead
+    (:mod:`.rawdecode`, checked against rosbags' decoding per layout); rows are gathered per
+    :data:`CHUNK` and converted with one numpy copy.
+
+    Values are kept as float32 (7 significant digits: memory is what a large bag costs, not
+    precision, 0.1 mm at 1 km), one array per signal so that normalisation can free each as it
+    converts it; stamps exactly (int64 ns).
     """
 
-    def __init__(self, a: Assignment, first: Any, count: int, deserialize: Callable[[bytes, str], Any]) -> None:
+    def __init__(
+        self,
+        a: Assignment,
+        first: Any,
+        count: int,
+        deserialize: Callable[[bytes, str], Any],
+        msgtype: str = "",
+        fielddefs: dict[str, Any] | None = None,
+        ros1: bool = False,
+    ) -> None:
         self.a, self.count, self.deserialize = a, count, deserialize
-        self.n = 0
+        self.msgtype = msgtype or a.msgtype
+        self.n = 0  # messages added
+        self.k = 0  # of which in the current chunk
         spec = a.spec
         leaves: list[str] = []
         self.stamp_cols: tuple[int, ...] = ()
@@ -160,6 +182,7 @@ class _Extractor:
             leaves.append(spec.stamp)
         self.cols: dict[str, slice] = {}
         self.arrays: list[tuple[str, Callable[[Any], Any], int]] = []
+        wants: list[Want] = []
         self.text: list[tuple[str, Callable[[Any], Any]]] = []
         for signal, path in a.paths.items():
             obj = _resolve(first, path)
@@ -173,18 +196,22 @@ class _Extractor:
                 if width == 0:
                     raise ValueError(f"field {path} is an empty or nested array")
                 getter = operator.attrgetter(path)
+                perm = None
                 if signal == "quat" and spec.quat_order == "xyzw":
-                    getter = _reorder(getter)
+                    getter, perm = _reorder(getter), (3, 0, 1, 2)
                 self.arrays.append((signal, getter, max(width, 1)))
+                wants.append(Want(path, width=max(width, 1), perm=perm))
                 continue
             elif isinstance(obj, str):
                 self.text.append((signal, operator.attrgetter(path)))
                 continue
             elif isinstance(obj, bool | int | float | np.number):
                 leaves.append(path)
-                if _INDEX.match(path):  # an element of an array: attrgetter cannot index
+                m = _INDEX.match(path)
+                if m:  # an element of an array: attrgetter cannot index
                     leaves.pop()
                     self.arrays.append((signal, _indexer(path), 1))
+                    wants.append(Want(m.group(1), width=1, index=int(m.group(2))))
                     continue
             else:
                 raise ValueError(f"field {path} of {a.msgtype} is a {type(obj).__name__}, not a number, vector or quaternion")
@@ -197,56 +224,153 @@ class _Extractor:
             else (lambda m: ())
         )
         self.width = len(leaves)
-        # stamps exactly (int64 ns), values as float32 (7 significant digits): memory is what a
-        # large bag costs, not precision (0.1 mm at 1 km)
         self.stamp = np.zeros(count, dtype=np.int64)
-        self.buf = np.empty((count, self.width - len(self.stamp_cols)), dtype=np.float32)
-        self.rows: list[tuple] = []
-        self.log = array("q")
-        self.abuf = {s: np.full((count, w), np.nan, dtype=np.float32) for s, _, w in self.arrays}
+        self.log = np.zeros(count, dtype=np.int64)
+        self.out = {s: np.empty((count, sl.stop - sl.start), dtype=np.float32) for s, sl in self.cols.items()}
+        self.aout = {s: np.full((count, w), np.nan, dtype=np.float32) for s, _, w in self.arrays}
         self.texts: dict[str, list[str]] = {s: [] for s, _ in self.text}
+        self.rows: list[tuple] = []  # rows decoded by rosbags in this chunk, and their places in it
+        self.row_idx: list[int] = []
+        self.logs: list[int] = []
+        self.finished = 0
+        self.layout: Layout | None = None
+        if fielddefs is not None and not self.text and RAW_DECODE:
+            try:
+                self.layout = Layout(fielddefs, self.msgtype, leaves[:], wants, ros1)
+            except (KeyError, Unsupported):
+                self.layout = None
 
+    # ---- one message --------------------------------------------------------------------------
     def add(self, msg: Any, log_ns: int) -> None:
+        """A message decoded by rosbags."""
         if self.n >= self.count:
             raise LogError(None, f"{self.a.topic}: more messages than the index says ({self.count})")
         self.rows.append(self.getter(msg))
-        self.log.append(log_ns)
+        self.row_idx.append(self.k)
+        n = self.n
         for signal, get, width in self.arrays:
             v = np.asarray(get(msg), dtype=float).ravel()[:width]
-            self.abuf[signal][self.n, : len(v)] = v
+            self.aout[signal][n, : len(v)] = v
         for signal, get in self.text:
             self.texts[signal].append(get(msg))
-        self.n += 1
-        if len(self.rows) >= CHUNK:
+        self.logs.append(log_ns)
+        self.n = n + 1
+        self.k += 1
+        if self.k >= CHUNK:
             self.flush()
 
+    def feed(self, raw: bytes, log_ns: int) -> None:
+        """A serialized message: gathered with its layout's group when that layout is checked."""
+        node = self.layout.root  # type: ignore[union-attr]
+        try:
+            while type(node) is Node:
+                off = node.off
+                node = node.kids[raw[off : off + 4 + read_u32(raw, off)[0]] if node.is_str else raw[off : off + 4]]
+            g = node[len(raw)]
+        except (KeyError, TypeError, struct.error):
+            g = None
+        if g is None or not g.hot:
+            self.first(raw, log_ns, g)
+            return
+        if self.n >= self.count:
+            raise LogError(None, f"{self.a.topic}: more messages than the index says ({self.count})")
+        g.raws.append(raw)
+        g.idx.append(self.k)
+        self.logs.append(log_ns)
+        self.n += 1
+        self.k += 1
+        if self.k >= CHUNK:
+            self.flush()
+
+    def first(self, raw: bytes, log_ns: int, g: Group | None = None, msg: Any = None) -> None:
+        """A message of a layout not (yet) trusted: decoded by rosbags (which raises for a damaged
+        one, as without the raw reader) and compared with the raw reading of its layout."""
+        if msg is None:
+            msg = self.deserialize(raw, self.msgtype)
+        if g is None and self.layout is not None and self.layout.enabled:
+            try:
+                g = self.layout.group(raw)
+            except MemoryError:
+                raise
+            except Exception:  # Unsupported, or a definition this reader gets wrong: rosbags reads the topic
+                self.layout.enabled = False
+        if g is not None and not g.hot and not g.slow:
+            try:
+                mat, arrs = g.decode(raw, 1)
+            except MemoryError:
+                raise
+            except Exception:
+                g.slow = True
+                self.add(msg, log_ns)
+                return
+            fast = [mat[0]]
+            slow = [np.asarray(self.getter(msg), dtype=float).reshape(-1)]
+            for (_, get, width), vals in zip(self.arrays, arrs, strict=True):
+                row = np.full(width, np.nan)
+                if vals is not None:
+                    row[: vals.shape[1]] = vals[0]
+                fast.append(row)
+                v = np.asarray(get(msg), dtype=float).ravel()[:width]
+                row = np.full(width, np.nan)
+                row[: len(v)] = v
+                slow.append(row)
+            if np.array_equal(np.concatenate(fast), np.concatenate(slow), equal_nan=True):
+                g.checks += 1
+                g.hot = g.checks >= CHECKS
+            else:
+                g.slow = True
+        self.add(msg, log_ns)
+
+    # ---- chunks -------------------------------------------------------------------------------
     def flush(self) -> None:
+        k = self.k
+        if not k:
+            return
+        end = self.n
+        start = end - k
+        mat = np.empty((k, self.width), dtype=np.float64)
         if self.rows:
-            k = len(self.rows)
-            end = self.n
-            chunk = np.array(self.rows, dtype=float).reshape(k, self.width)
-            if self.stamp_cols == (0, 1):
-                self.stamp[end - k : end] = chunk[:, 0].astype(np.int64) * 1_000_000_000 + chunk[:, 1].astype(np.int64)
-            elif self.stamp_cols == (0,):
-                self.stamp[end - k : end] = np.round(chunk[:, 0] * self.a.spec.stamp_scale()).astype(np.int64)
-            self.buf[end - k : end] = chunk[:, len(self.stamp_cols) :]
-            self.rows = []
+            mat[self.row_idx] = np.array(self.rows, dtype=float).reshape(len(self.rows), self.width)
+            self.rows, self.row_idx = [], []
+        for g in self.layout.groups if self.layout is not None else ():
+            m = len(g.raws)
+            if not m:
+                continue
+            gm, arrs = g.decode(b"".join(g.raws), m)
+            if m == k:  # the whole chunk
+                idx: Any = slice(None)
+                rows: Any = slice(start, end)
+            else:
+                idx = np.array(g.idx)
+                rows = idx + start
+            mat[idx] = gm
+            for (signal, _, _), vals in zip(self.arrays, arrs, strict=True):
+                if vals is not None:
+                    self.aout[signal][rows, : vals.shape[1]] = vals
+            g.raws, g.idx = [], []
+        if self.stamp_cols == (0, 1):
+            self.stamp[start:end] = mat[:, 0].astype(np.int64) * 1_000_000_000 + mat[:, 1].astype(np.int64)
+        elif self.stamp_cols == (0,):
+            self.stamp[start:end] = np.round(mat[:, 0] * self.a.spec.stamp_scale()).astype(np.int64)
+        for s, sl in self.cols.items():
+            self.out[s][start:end] = mat[:, sl]
+        self.log[start:end] = self.logs
+        self.logs = []
+        self.k = 0
 
     def finish(self) -> RawSeries:
+        """The role's raw series; a topic read for several roles gives each its own arrays."""
         self.flush()
-        n = self.n
-        buf = self.buf[:n]
-        off = len(self.stamp_cols)
-        values = {
-            s: (buf[:, sl.start - off : sl.stop - off] if sl.stop - sl.start > 1 else buf[:, sl.start - off])
-            for s, sl in self.cols.items()
-        }
-        for s, b in self.abuf.items():
-            values[s] = b[:n] if b.shape[1] > 1 else b[:n, 0]
+        self.finished += 1
+        copy = self.finished > 1
+        values: dict[str, np.ndarray] = {}
+        for s, b in (*self.out.items(), *self.aout.items()):
+            v = b if b.shape[1] > 1 else b[:, 0]
+            values[s] = v.copy() if copy else v
         a = self.a
-        return RawSeries(
-            a.role, a.topic, a.msgtype, a, self.stamp[:n], np.frombuffer(self.log, dtype=np.int64).copy(), values, self.texts
-        )
+        texts = self.texts if not copy else {s: list(t) for s, t in self.texts.items()}
+        stamp, log = (self.stamp.copy(), self.log.copy()) if copy else (self.stamp, self.log)
+        return RawSeries(a.role, a.topic, a.msgtype, a, stamp, log, values, texts, owned=True)
 
 
 def _reorder(getter: Callable[[Any], Any]) -> Callable[[Any], Any]:
@@ -264,6 +388,24 @@ def _indexer(path: str) -> Callable[[Any], Any]:
 
 
 # ---- reading ------------------------------------------------------------------------------------
+def _feeder(ex: _Extractor, msgtype: str) -> Callable[[bytes, int], None]:
+    """What to call with a connection's messages: the raw reader, or rosbags for another type."""
+    if ex.layout is not None and ex.layout.enabled and msgtype == ex.msgtype:
+        return ex.feed
+
+    def slow(raw: bytes, log_ns: int) -> None:
+        ex.add(ex.deserialize(raw, msgtype), log_ns)
+
+    return slow
+
+
+def _counted(messages: Any, bar: Any) -> Any:
+    for k, item in enumerate(messages, 1):
+        yield item
+        if k % 50_000 == 0:
+            bar.update(50_000)
+
+
 def _hint(exc: BaseException) -> str:
     text = str(exc)
     hint = next((h for k, h in _HINTS if k in text), "cannot be read as a ROS bag")
@@ -306,11 +448,13 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
         if roles is not None:
             assigned = {r: a for r, a in assigned.items() if r in roles}
         deser: dict[str, Callable[[bytes, str], Any]] = {}
+        defs: dict[str, dict[str, Any]] = {}
         for a in assigned.values():
             ts = reader.typestore if a.msgtype in own else fallback
             if a.msgtype not in own:
                 notes.append(f"{a.topic}: the file has no definition of {a.msgtype}; decoded with the shipped one")
             deser[a.topic] = ts.deserialize_ros1 if ros1 else ts.deserialize_cdr
+            defs[a.topic] = ts.fielddefs
         if missing:
             used = {a.msgtype for a in assigned.values()}
             names = ", ".join(f"{ty} ({', '.join(t for t, x in topics.items() if x == ty)})" for ty in missing if ty not in used)
@@ -318,39 +462,50 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
                 notes.append(f"no definition for message type(s) {names}: those topics were skipped")
         by_topic = {a.topic: a for a in assigned.values()}
         conns = [c for c in reader.connections if c.topic in by_topic]
+        by_id = len({c.id for c in conns}) == len(conns)  # dispatch on the connection id
         extractors: dict[str, _Extractor] = {}
+        feeders: dict[int, Callable[[bytes, int], None]] = {}
         total = sum(counts[t] for t in by_topic)
         bar = None
         if progress and total > 200_000:
             from tqdm import tqdm
 
             bar = tqdm(total=total, unit="msg", unit_scale=True, desc=path.name, file=sys.stderr, leave=False)
-        topic = ""
-        k = 0
+        conn = None
         try:
-            for conn, log_ns, raw in reader.messages(connections=conns) if conns else ():
-                topic = conn.topic
-                ex = extractors.get(topic)
-                if ex is None:
-                    a = by_topic[topic]
-                    msg = deser[topic](raw, conn.msgtype)
-                    try:
-                        ex = extractors[topic] = _Extractor(a, msg, counts[topic], deser[topic])
-                    except (AttributeError, ValueError) as exc:
-                        raise LogError(
-                            path, f"{topic} ({conn.msgtype}): cannot read the {a.role} fields {a.paths} ({exc})"
-                        ) from None
-                    ex.add(msg, log_ns)
-                else:
-                    ex.add(ex.deserialize(raw, conn.msgtype), log_ns)
-                k += 1
-                if bar is not None and k % 50_000 == 0:
-                    bar.update(50_000)
+            messages = reader.messages(connections=conns) if conns else iter(())
+            for conn, log_ns, raw in _counted(messages, bar) if bar is not None else messages:
+                feed = feeders.get(conn.id) if by_id else None
+                if feed is None:
+                    topic = conn.topic
+                    ex = extractors.get(topic)
+                    if ex is None:
+                        a = by_topic[topic]
+                        msg = deser[topic](raw, conn.msgtype)
+                        try:
+                            ex = extractors[topic] = _Extractor(
+                                a, msg, counts[topic], deser[topic], conn.msgtype, defs[topic], ros1
+                            )
+                        except (AttributeError, ValueError) as exc:
+                            raise LogError(
+                                path, f"{topic} ({conn.msgtype}): cannot read the {a.role} fields {a.paths} ({exc})"
+                            ) from None
+                        ex.first(raw, log_ns, msg=msg)
+                        if by_id:
+                            feeders[conn.id] = _feeder(ex, conn.msgtype)
+                        continue
+                    if not by_id:
+                        ex.add(ex.deserialize(raw, conn.msgtype), log_ns)
+                        continue
+                    feed = feeders[conn.id] = _feeder(ex, conn.msgtype)
+                feed(raw, log_ns)
         except LogError:
             raise
         except (KeyboardInterrupt, MemoryError):
             raise
         except Exception as exc:
+            topic = conn.topic if conn is not None else ""
+            k = sum(ex.n for ex in extractors.values())
             raise LogError(path, f"{topic}: message {k + 1}: {_hint(exc)}") from None
         finally:
             if bar is not None:
