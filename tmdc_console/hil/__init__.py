@@ -1,0 +1,57 @@
+"""Hardware in the loop over MAVLink (pymavlink; MAVLink 2; UDP, TCP, serial).
+
+- :class:`MavlinkPlant` -- the plant interface on a MAVLink link: TMDC's commands go out as
+  SET_ATTITUDE_TARGET (offboard attitude), state comes in as ATTITUDE / LOCAL_POSITION_NED or
+  ODOMETRY / HIGHRES_IMU or SCALED_IMU. Dry run by default. ``MavlinkPlant.from_profile(path_or_url)``.
+- :class:`LinkStatus` (``plant.status()``) and the actions ``arm(confirm=True)``, ``disarm()``,
+  ``kill()``, ``reconnect()``, ``set_dry_run()`` -- what a UI needs.
+- :class:`HilWorld` -- HIL simulation: the PyBullet vehicle as a flight controller's world.
+- :class:`HilSession` -- a headless flight of a scenario through the link (``tmdc-console hil fly``).
+- :class:`TlogReplay` -- a recorded ``session.tlog`` as a plant.
+- ``python -m tmdc_console.hil.vehicle`` -- the PX4-style test vehicle.
+
+NED/FRD <-> ENU/FLU conversions live only in :mod:`.frames`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .link import LinkError, MavLink, TlogWriter, read_tlog
+from .plant import ArmingRefused, Failsafe, LinkState, LinkStatus, MavlinkPlant
+from .profile import LinkProfile, ProfileError, load_profile, resolve_profile
+from .state import StateDecoder, TlogReplay
+
+__all__ = [
+    "ArmingRefused",
+    "AsyncRecorder",
+    "Failsafe",
+    "HilResult",
+    "HilSession",
+    "HilWorld",
+    "LinkError",
+    "LinkProfile",
+    "LinkState",
+    "LinkStatus",
+    "MavLink",
+    "MavlinkPlant",
+    "ProfileError",
+    "StateDecoder",
+    "TlogReplay",
+    "TlogWriter",
+    "load_profile",
+    "read_tlog",
+    "resolve_profile",
+]
+
+
+def __getattr__(name: str) -> Any:  # the simulation parts load PyBullet: only when asked for
+    if name in ("HilSession", "HilResult", "AsyncRecorder"):
+        from . import session
+
+        return getattr(session, name)
+    if name == "HilWorld":
+        from .world import HilWorld
+
+        return HilWorld
+    raise AttributeError(name)

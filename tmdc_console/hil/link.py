@@ -1,0 +1,533 @@
+"""A MAVLink 2 link: transport (UDP, TCP, serial), pymavlink codec, signing, tlog, counters.
+
+We use pymavlink's generated codec (``pymavlink.dialects.v20.<dialect>``) but our own
+transports instead of ``mavutil`` connections, because on UDP mavutil feeds every datagram into
+one continuous byte parser: a garbage datagram that looks like a frame start swallows the good
+frames after it (measured: one 2-byte ``FD FF`` datagram lost 14 of the next 30 HEARTBEATs).
+Here each datagram is parsed on its own; stream transports (TCP, serial) keep one parser.
+
+Peers: ``udpin`` answers only addresses that sent at least one accepted frame (so garbage or
+unsigned senders are never added as destinations); ``udpout`` accepts datagrams only from its
+destination address.
+
+URLs: ``udpin:HOST:PORT`` (bind), ``udpout:HOST:PORT`` (send to), ``udp:`` = udpin,
+``tcp:HOST:PORT`` (client), ``tcpin:HOST:PORT`` (server, one client), serial: any absolute
+device path (``/dev/ttyX``, a pty link), ``/dev/ttyX,BAUD`` or ``serial:/dev/ttyX[:BAUD]``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import importlib
+import os
+import select
+import socket
+import struct
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+os.environ.setdefault("MAVLINK20", "1")  # before anything imports pymavlink.mavutil (notes: it is read at import)
+
+from pymavlink.dialects.v20 import common as _common  # noqa: E402
+
+#: seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch
+SIGNING_EPOCH = 1420070400
+RCVBUF_BYTES = 4 << 20  # a receiver stall of a few hundred ms overflows Linux's 208 KiB default
+
+
+class LinkError(ValueError):
+    """A link URL is malformed or the link cannot be opened."""
+
+
+@dataclass(frozen=True)
+class LinkUrl:
+    """A parsed link URL. kind: udpin, udpout, tcp, tcpin or serial."""
+
+    kind: str
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    baud: int | None = None
+
+    def __str__(self) -> str:
+        if self.kind == "serial":
+            return f"{self.device},{self.baud}" if self.baud else self.device
+        return f"{self.kind}:{self.host}:{self.port}"
+
+
+def parse_url(url: str) -> LinkUrl:
+    """Parse a link URL (see the module docstring); raises :class:`LinkError`."""
+    text = str(url).strip()
+    if text.startswith("serial:"):
+        dev, _, baud = text[len("serial:") :].partition(",")
+        if not baud and dev.count(":") == 1 and not dev.upper().startswith("COM"):
+            dev, _, baud = dev.partition(":")  # serial:/dev/ttyACM0:921600
+        return _serial(dev, baud, url)
+    if text.startswith("/") or text.upper().startswith("COM"):  # /dev/ttyACM0, a pty link, COM3
+        dev, _, baud = text.partition(",")
+        return _serial(dev, baud, url)
+    kind, sep, rest = text.partition(":")
+    kind = kind.lower()
+    if not sep or kind not in ("udpin", "udpout", "udp", "tcp", "tcpin"):
+        raise LinkError(f"link URL {url!r}: expected udpin:/udpout:/tcp:/tcpin:HOST:PORT or a serial device path (/dev/...)")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host:
+        raise LinkError(f"link URL {url!r}: expected {kind}:HOST:PORT")
+    try:
+        port_n = int(port)
+    except ValueError:
+        raise LinkError(f"link URL {url!r}: port {port!r} is not a number") from None
+    if not 0 <= port_n <= 65535:
+        raise LinkError(f"link URL {url!r}: port {port_n} out of range")
+    return LinkUrl("udpin" if kind == "udp" else kind, host, port_n)
+
+
+def _serial(dev: str, baud: str, url: str) -> LinkUrl:
+    if not dev:
+        raise LinkError(f"link URL {url!r}: no serial device")
+    if baud:
+        try:
+            b = int(baud)
+        except ValueError:
+            raise LinkError(f"link URL {url!r}: baud {baud!r} is not a number") from None
+        return LinkUrl("serial", device=dev, baud=b)
+    return LinkUrl("serial", device=dev)
+
+
+def load_dialect(name: str = "common") -> ModuleType:
+    """The pymavlink MAVLink 2 dialect module (per link, not process-global like mavutil's)."""
+    if name == "common":
+        return _common
+    try:
+        return importlib.import_module(f"pymavlink.dialects.v20.{name}")
+    except ImportError:
+        raise LinkError(f"unknown MAVLink dialect {name!r}") from None
+
+
+# ---- transports --------------------------------------------------------------------------------
+class _Transport:
+    """Bytes in and out. ``read`` returns chunks; a datagram transport's chunks are whole datagrams."""
+
+    datagram = False
+
+    def fileno(self) -> int:
+        raise NotImplementedError
+
+    def read(self) -> list[tuple[bytes, Any]]:
+        raise NotImplementedError
+
+    def write(self, buf: bytes) -> None:
+        raise NotImplementedError
+
+    def accept_peer(self, addr: Any) -> None:
+        """A frame from ``addr`` was accepted (UDP servers start answering it)."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class _Udp(_Transport):
+    datagram = True
+
+    def __init__(self, u: LinkUrl) -> None:
+        self.server = u.kind == "udpin"
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        with contextlib.suppress(OSError):
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+        try:
+            if self.server:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                s.bind((u.host, u.port))
+                self.dest = None
+            else:
+                self.dest = (socket.gethostbyname(u.host), u.port)
+        except OSError as exc:
+            s.close()
+            raise LinkError(f"{u}: cannot open ({exc.strerror or exc})") from None
+        s.setblocking(False)
+        self.sock = s
+        self.peers: dict[Any, float] = {}  # address -> last accepted frame (time.monotonic)
+        self.foreign = 0  # datagrams from an address a udpout link does not talk to
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def read(self) -> list[tuple[bytes, Any]]:
+        out = []
+        for _ in range(256):  # bounded, so a flood cannot starve the caller's timers
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as exc:  # ECONNREFUSED after sending to a closed port: nobody there yet
+                if exc.errno in (errno.ECONNREFUSED, errno.EAGAIN):
+                    continue
+                raise
+            if self.dest is not None and addr != self.dest:
+                self.foreign += 1
+                continue
+            out.append((data, addr))
+        return out
+
+    def accept_peer(self, addr: Any) -> None:
+        if self.server:
+            self.peers[addr] = time.monotonic()
+
+    def write(self, buf: bytes) -> None:
+        targets = [self.dest] if self.dest is not None else list(self.peers)
+        for addr in targets:
+            with contextlib.suppress(OSError):  # no peer listening yet: UDP drops, so do we
+                self.sock.sendto(buf, addr)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class _Tcp(_Transport):
+    """TCP client (reconnects every 0.5 s while the server is away: a SITL or an autopilot that
+    reboots) or server (one client at a time; the next one is accepted when it leaves)."""
+
+    RETRY = 0.5  # s between connection attempts
+
+    def __init__(self, u: LinkUrl) -> None:
+        self.u = u
+        self.listener: socket.socket | None = None
+        self.sock: socket.socket | None = None
+        self._next_try = 0.0
+        self.reconnects = 0
+        try:
+            if u.kind == "tcpin":
+                ls = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                ls.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                ls.bind((u.host, u.port))
+                ls.listen(1)
+                ls.setblocking(False)
+                self.listener = ls
+            else:
+                self.addr = (socket.gethostbyname(u.host), u.port)
+                self._try_connect()
+        except OSError as exc:
+            raise LinkError(f"{u}: cannot open ({exc.strerror or exc})") from None
+
+    def _try_connect(self) -> None:
+        self._next_try = time.monotonic() + self.RETRY
+        try:
+            s = socket.create_connection(self.addr, timeout=0.2)
+        except OSError:
+            return  # nobody listening yet: the link-health timeouts report it, we retry
+        self._setup(s)
+
+    def _setup(self, s: socket.socket) -> None:
+        s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)  # 100 Hz small frames: no Nagle delay
+        s.setblocking(False)
+        self.sock = s
+
+    def fileno(self) -> int:
+        s = self.sock or self.listener
+        return s.fileno() if s is not None else -1
+
+    def read(self) -> list[tuple[bytes, Any]]:
+        if self.sock is None:
+            if self.listener is None:
+                if time.monotonic() >= self._next_try:
+                    self._try_connect()
+                return []
+            try:
+                s, _ = self.listener.accept()
+            except BlockingIOError:
+                return []
+            self._setup(s)
+            return []
+        try:
+            data = self.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return []
+        except OSError:
+            data = b""
+        if not data:  # peer closed: a server waits for the next client, a client reconnects
+            self.sock.close()
+            self.sock = None
+            self.reconnects += 1
+            return []
+        return [(data, None)]
+
+    def write(self, buf: bytes) -> None:
+        if self.sock is None:
+            return
+        with contextlib.suppress(BlockingIOError, OSError):
+            self.sock.sendall(buf)
+
+    def close(self) -> None:
+        for s in (self.sock, self.listener):
+            if s is not None:
+                s.close()
+        self.sock = self.listener = None
+
+
+class _Serial(_Transport):
+    def __init__(self, u: LinkUrl, baud: int) -> None:
+        import serial  # noqa: PLC0415 - pyserial only when a serial link is used
+
+        try:
+            self.port = serial.Serial(
+                u.device, u.baud or baud, timeout=0, write_timeout=0.05, dsrdtr=False, rtscts=False, xonxoff=False
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise LinkError(f"{u.device}: cannot open serial port ({exc})") from None
+        self._serial = serial
+
+    def fileno(self) -> int:
+        return self.port.fileno()
+
+    def read(self) -> list[tuple[bytes, Any]]:
+        try:
+            n = self.port.in_waiting
+            data = self.port.read(n or 1)
+        except (self._serial.SerialException, OSError):
+            return []
+        return [(data, None)] if data else []
+
+    def write(self, buf: bytes) -> None:
+        with contextlib.suppress(self._serial.SerialException, self._serial.SerialTimeoutException, OSError):
+            self.port.write(buf)
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def open_transport(url: str | LinkUrl, baud: int = 921600) -> _Transport:
+    u = parse_url(url) if isinstance(url, str) else url
+    if u.kind in ("udpin", "udpout"):
+        return _Udp(u)
+    if u.kind in ("tcp", "tcpin"):
+        return _Tcp(u)
+    return _Serial(u, baud)
+
+
+# ---- tlog --------------------------------------------------------------------------------------
+class TlogWriter:
+    """A .tlog file: each record is an 8-byte big-endian microsecond UNIX time, then the frame
+    exactly as on the wire (the QGroundControl / MAVProxy format pymavlink replays). Thread-safe."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "xb")  # noqa: SIM115 - closed in close(); never overwrite a log
+        self._lock = threading.Lock()
+        self.records = 0
+
+    def write(self, frame: bytes, t_unix: float | None = None) -> None:
+        us = int((time.time() if t_unix is None else t_unix) * 1e6)
+        with self._lock:
+            if self._f.closed:
+                return
+            self._f.write(struct.pack(">Q", us) + bytes(frame))
+            self.records += 1
+
+    def flush(self) -> None:
+        with self._lock:
+            if not self._f.closed:
+                self._f.flush()
+
+    def close(self) -> None:
+        with self._lock:
+            if not self._f.closed:
+                self._f.close()
+
+
+def read_tlog(path: str | Path, dialect: str = "common") -> list[tuple[float, Any]]:
+    """All frames of a .tlog as (UNIX time s, decoded message); undecodable frames are skipped.
+    Signed frames are decoded without checking signatures (the log is trusted)."""
+    mod = load_dialect(dialect)
+    data = Path(path).read_bytes()
+    mav = mod.MAVLink(None)
+    mav.robust_parsing = True
+    out, i = [], 0
+    while i + 8 < len(data):
+        (us,) = struct.unpack_from(">Q", data, i)
+        i += 8
+        if data[i] not in (0xFD, 0xFE):
+            break
+        if data[i] == 0xFD:
+            n = 10 + data[i + 1] + 2 + (13 if data[i + 2] & 1 else 0)
+        else:
+            n = 6 + data[i + 1] + 2
+        frame = data[i : i + n]
+        i += n
+        mav.buf, mav.buf_index, mav.expected_length = bytearray(), 0, mod.HEADER_LEN_V1 + 2
+        for m in mav.parse_buffer(frame) or []:
+            if m.get_type() != "BAD_DATA":
+                out.append((us * 1e-6, m))
+    return out
+
+
+# ---- the link ----------------------------------------------------------------------------------
+@dataclass
+class Received:
+    """One accepted message, its arrival time (time.monotonic, s) and the peer address."""
+
+    msg: Any
+    t: float
+    addr: Any = None
+
+
+class MavLink:
+    """A MAVLink 2 endpoint: ``poll`` receives, ``send`` transmits; both log to the tlog.
+
+    Thread safety: one thread polls; any thread may send (a lock keeps sequence numbers and
+    signing timestamps consistent).
+    """
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        baud: int = 921600,
+        source_system: int = 1,
+        source_component: int = 191,
+        dialect: str = "common",
+        signing_key: bytes | None = None,
+        signing_link_id: int = 1,
+        allow_unsigned: tuple[str, ...] = (),
+        tlog: TlogWriter | None = None,
+    ) -> None:
+        self.url = parse_url(url)
+        self.mod = load_dialect(dialect)
+        self.transport = open_transport(self.url, baud)
+        self.mav = self.mod.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
+        self.mav.robust_parsing = True  # bad bytes become BAD_DATA messages, never exceptions
+        self.signing = signing_key is not None
+        if signing_key is not None:
+            self._setup_signing(self.mav, signing_key, signing_link_id, allow_unsigned)
+        self.tlog = tlog
+        self._send_lock = threading.Lock()
+        self._pending_write: bytes = b""
+        self.rx_types: Counter[str] = Counter()
+        self.tx_types: Counter[str] = Counter()
+        self.rx_bad: Counter[str] = Counter()  # reason -> count (bad prefix, CRC, signature, ...)
+        self.rx_unknown = 0
+        self.rx_bytes = 0
+        self.seq_gaps = 0
+        self._last_seq: dict[tuple[int, int], int] = {}
+        self.closed = False
+
+    @staticmethod
+    def _setup_signing(mav: Any, key: bytes, link_id: int, allow_unsigned: tuple[str, ...]) -> None:
+        if len(key) != 32:
+            raise LinkError(f"a MAVLink signing key is 32 bytes, got {len(key)}")
+        s = mav.signing
+        s.secret_key = key
+        s.sign_outgoing = True
+        s.link_id = link_id
+        s.timestamp = int((max(time.time(), SIGNING_EPOCH) - SIGNING_EPOCH) * 1e5)
+        if allow_unsigned:
+            ids = {getattr(_common, f"MAVLINK_MSG_ID_{name}", None) for name in allow_unsigned}
+            allowed = frozenset(i for i in ids if i is not None)
+            s.allow_unsigned_callback = lambda _mav, msgid: msgid in allowed
+        else:
+            s.allow_unsigned_callback = None  # unsigned frames are refused ("Invalid signature")
+
+    # file-like sink for the codec's send()
+    def write(self, buf: bytes) -> None:
+        self._pending_write = bytes(buf)
+
+    def fileno(self) -> int:
+        return self.transport.fileno()
+
+    def send(self, msg: Any) -> bytes:
+        """Pack (sign) and transmit ``msg``; returns the frame."""
+        with self._send_lock:
+            if self.closed:
+                return b""
+            s = self.mav.signing
+            if s.sign_outgoing:  # keep the signing clock at least at wall time (spec: 10 us units since 2015)
+                s.timestamp = max(s.timestamp, int((time.time() - SIGNING_EPOCH) * 1e5))
+            self.mav.send(msg)
+            frame = self._pending_write
+            try:
+                self.transport.write(frame)
+            except OSError:
+                pass
+            self.tx_types[msg.get_type()] += 1
+        if self.tlog is not None:
+            self.tlog.write(frame)
+        return frame
+
+    def send_raw(self, data: bytes) -> None:
+        """Bytes as they are (tests: garbage on the link). Not logged."""
+        with self._send_lock:
+            if not self.closed:
+                self.transport.write(data)
+
+    def poll(self, timeout: float = 0.0) -> list[Received]:
+        """Wait up to ``timeout`` s for data, then return every message that can be parsed now."""
+        if self.closed:
+            time.sleep(timeout)
+            return []
+        fd = self.transport.fileno()
+        if fd < 0:  # a TCP client between connection attempts
+            time.sleep(max(0.0, timeout))
+            self.transport.read()
+            return []
+        try:
+            r, _, _ = select.select([fd], [], [], max(0.0, timeout))
+        except (OSError, ValueError):
+            return []
+        if not r:
+            return []
+        out: list[Received] = []
+        chunks = self.transport.read()
+        now = time.monotonic()
+        mav = self.mav
+        for data, addr in chunks:
+            self.rx_bytes += len(data)
+            if self.transport.datagram:
+                # one datagram, one parse: a bogus frame start cannot eat the next datagram
+                mav.buf, mav.buf_index, mav.expected_length = bytearray(), 0, self.mod.HEADER_LEN_V1 + 2
+            msgs = mav.parse_buffer(data) or []
+            accepted = False
+            for m in msgs:
+                kind = m.get_type()
+                if kind == "BAD_DATA":
+                    reason = str(getattr(m, "reason", "bad data"))
+                    key = "signature" if "signature" in reason.lower() else reason.split(" in msgID")[0][:40]
+                    self.rx_bad[key] += 1
+                    continue
+                if kind.startswith("UNKNOWN_"):
+                    self.rx_unknown += 1  # no CRC check is possible for ids outside the dialect
+                    continue
+                accepted = True
+                self._track_seq(m)
+                self.rx_types[kind] += 1
+                if self.tlog is not None:
+                    self.tlog.write(m.get_msgbuf())
+                out.append(Received(m, now, addr))
+            if accepted:
+                self.transport.accept_peer(addr)
+        return out
+
+    def _track_seq(self, m: Any) -> None:
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        seq = m.get_seq()
+        last = self._last_seq.get(key)
+        if last is not None:
+            gap = (seq - last - 1) % 256
+            if gap and gap < 128:  # a big jump backwards is a restart or a duplicate, not loss
+                self.seq_gaps += gap
+        self._last_seq[key] = seq
+
+    @property
+    def foreign(self) -> int:
+        return getattr(self.transport, "foreign", 0)
+
+    def close(self) -> None:
+        with self._send_lock:
+            if not self.closed:
+                self.closed = True
+                self.transport.close()
