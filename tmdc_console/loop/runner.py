@@ -103,6 +103,7 @@ class SimRun:
         self._call_k = 0
         self._t_grid = 0.0
         self._rows: list[tuple] = []
+        self.last_step_dt = 0.0
         self.last_command: Command | None = None
         self.last_estimate: Estimate | None = None
         self.last_setpoint: Setpoint | None = None
@@ -171,7 +172,9 @@ class SimRun:
         if self.jitter_s > 0:
             t_call += float(self._jitter_rng.uniform(-self.jitter_s, self.jitter_s))
         t_call = max(t_call, self.plant.time + self.plant.dt)
+        t_before = self.plant.time
         self.plant.advance(t_call)
+        self.last_step_dt = self.plant.time - t_before
         t = self.plant.time
         est = self.plant.estimate()
         sp = self.plan.setpoint(t, est)

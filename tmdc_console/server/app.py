@@ -24,7 +24,7 @@ from ..core import Gains
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_proxy
 from .auth import TokenGuard
-from .routes import flight, gains, logs, scenario, session, telemetry
+from .routes import flight, gains, link, logs, scenario, session, telemetry
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -57,6 +57,7 @@ class ConsoleConfig:
     record: bool = True
     token: str | None = None
     ui: bool = True
+    link: str | None = None  # fly a MAVLink vehicle (dry run) instead of the simulator
 
 
 def create_app(config: ConsoleConfig | None = None) -> FastAPI:
@@ -73,6 +74,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             record=cfg.record,
             speed=cfg.speed,
             workspace=cfg.workspace,
+            link=cfg.link,
         )
         app.state.session = sess
         app.state.token = cfg.token
@@ -104,7 +106,16 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         summary="Tune, dry-run and review the TMDC quadrotor controller: everything the browser UI does.",
         lifespan=lifespan,
     )
-    for r in (session.router, gains.router, flight.router, scenario.router, telemetry.router, logs.router, viser_proxy.router):
+    for r in (
+        session.router,
+        gains.router,
+        flight.router,
+        scenario.router,
+        telemetry.router,
+        logs.router,
+        link.router,
+        viser_proxy.router,
+    ):
         app.include_router(r)
 
     @app.get("/", include_in_schema=False)

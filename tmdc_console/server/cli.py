@@ -25,6 +25,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, default=1.0, choices=(0.25, 0.5, 1.0, 2.0, 4.0), help="wall-clock pacing (default x1)")
     p.add_argument("--workspace", default="open", choices=("open", "constrained"))
     p.add_argument("--no-record", action="store_true", help="do not record the session to logs/")
+    p.add_argument(
+        "--plant",
+        default="sim",
+        choices=("sim", "mavlink"),
+        help="the simulated vehicle (default) or a vehicle on a MAVLink link",
+    )
+    p.add_argument(
+        "--link",
+        default=None,
+        help="with --plant mavlink: a link URL (udpin:0.0.0.0:14540, tcp:HOST:PORT, /dev/ttyACM0,921600) or a profile in hil/; always starts in dry run",
+    )
     p.add_argument("--logs-dir", default=None, help="where sessions are recorded (default: logs/)")
     p.add_argument("--profiles-dir", default=None, help="where gain profiles are saved (default: sim/profiles/)")
     p.set_defaults(func=serve)
@@ -39,6 +50,10 @@ def serve(args: argparse.Namespace) -> int:
     from .auth import is_loopback, new_token
 
     load_vehicle(args.vehicle)  # fail fast, with the file's own message
+    if args.plant == "mavlink" and not args.link:
+        raise ValueError("--plant mavlink needs --link URL (or a profile name in hil/)")
+    if args.link and args.plant != "mavlink":
+        raise ValueError("--link is for --plant mavlink")
     gains = load_profile(args.gains)[0] if args.gains else None
     token = None if is_loopback(args.host) else new_token()
     cfg = ConsoleConfig(
@@ -50,6 +65,7 @@ def serve(args: argparse.Namespace) -> int:
         record=not args.no_record,
         token=token,
     )
+    cfg.link = args.link
     if args.logs_dir:
         cfg.logs_dir = Path(args.logs_dir)
     if args.profiles_dir:
@@ -60,6 +76,11 @@ def serve(args: argparse.Namespace) -> int:
     print(f"TMDC Console: open {url}", flush=True)
     if token:
         print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
+    if args.link:
+        print(
+            f"  flying the vehicle on {args.link} in DRY RUN: nothing is sent or armed until you say so in the Link tab",
+            flush=True,
+        )
     print("  REST API and its schema: /docs    stop: Ctrl-C", flush=True)
     sys.stdout.flush()
     uvicorn.run(

@@ -88,6 +88,7 @@ class Session:
         record: bool = True,
         speed: float = 1.0,
         workspace: str = "open",
+        link: str | None = None,
     ) -> None:
         self.logs_dir = Path(logs_dir)
         self.profiles_dir = Path(profiles_dir)
@@ -98,6 +99,8 @@ class Session:
         self.gains = gains or Gains()
         self.vehicle: VehicleSpec = load_vehicle(vehicle)
         self.workspace = workspace
+        #: a MAVLink link (URL or profile) to fly instead of the simulator; None = simulation
+        self.link = link
         self.telemetry = TelemetryRing()
         self.scene = SceneState()
         self.status: dict[str, Any] = {}
@@ -172,16 +175,24 @@ class Session:
         while not self._stop.is_set():
             self._drain()
             run = self.run
-            blocked = run.plant.crash is not None or (self._scenario is not None and run.finished)
+            blocked = getattr(run.plant, "crash", None) is not None or (self._scenario is not None and run.finished)
+            if self.is_link:
+                # a companion computer: woken by each new state sample from the vehicle (its IMU
+                # stream), so a set point leaves within a fraction of a millisecond of the state
+                # it was computed from; commands are applied between those ticks as in simulation
+                if run.plant.wait_state(0.05):
+                    self._tick()
+                else:
+                    self._refresh_status()
+                continue
             if (self.paused and self._step_budget <= 0) or blocked:
                 self._refresh_status()
                 self._wake.wait(0.05)
                 self._wake.clear()
                 next_wall = time.perf_counter()
                 continue
-            t0 = run.plant.time
             self._tick()
-            dt = run.plant.time - t0
+            dt = run.last_step_dt
             if self.paused:
                 self._step_budget -= dt
                 continue
@@ -205,11 +216,13 @@ class Session:
     def _tick(self) -> None:
         run = self.run
         plant = run.plant
-        plant.fc.armed = self.pilot.armed if isinstance(run.plan, ManualPilot) else True
+        link = self.is_link
+        if not link:
+            plant.fc.armed = self.pilot.armed if isinstance(run.plan, ManualPilot) else True
         cmd = run.step()
         est = run.last_estimate
         sp = run.last_setpoint
-        tr = plant.truth()
+        tr = run.view() if link else plant.truth()
         roll, pitch, yaw = tr.rpy
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
         modes = [m is AxisMode.POSITION for m in sp.modes]
@@ -242,9 +255,13 @@ class Session:
                 float(not est.on_ground),
             )
         )
-        spec = plant.spec
-        payloads = tuple((pl.name, pl.mass, tuple(float(x) for x in pl.offset), pl.size) for pl in plant.payloads.values())
-        fan = plant.fan
+        spec = self.vehicle
+        payloads = (
+            ()
+            if link
+            else tuple((pl.name, pl.mass, tuple(float(x) for x in pl.offset), pl.size) for pl in plant.payloads.values())
+        )
+        fan = None if link else plant.fan
         self.scene = SceneState(
             t=tr.t,
             p=tuple(float(x) for x in tr.p),
@@ -253,7 +270,7 @@ class Session:
             rotor_thrust=tuple(float(x) for x in tr.rotor_thrust),
             payloads=payloads,
             fan=(fan.on, tuple(fan.center), fan.radius, spec.airframe.gear_height) if fan is not None else None,
-            crashed=plant.crash.reason if plant.crash else None,
+            crashed=plant.crash.reason if getattr(plant, "crash", None) else None,
         )
         if self.last_gain_change is not None and self.last_gain_change.get("applied_tick_wall") is None:
             self.last_gain_change["applied_tick_wall"] = time.time()
@@ -270,19 +287,30 @@ class Session:
             {"name": "console", "workspace": self.workspace, "phases": [{"hover": {"duration": 1e6}}]},
             "<console>",
         )
+        if self.link is not None and scenario is not None:
+            raise ValueError("scenario files fly the simulator; on a link use the Fly controls (or `tmdc-console hil fly`)")
         recorder = None
         self.recording_dir = None
+        folder = None
         if self.record:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]
-            folder = self.logs_dir / f"{stamp}_{sc.name}_{self.preset}"
+            kind = "link" if self.link is not None else sc.name
+            folder = self.logs_dir / f"{stamp}_{kind}_{self.preset}"
             folder.mkdir(parents=True, exist_ok=True)
             self.recording_dir = folder / "recording"
-            recorder = Recorder(
-                self.recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
-            )
+            if self.link is None:  # a link run records from its own thread, beside its tlog
+                recorder = Recorder(
+                    self.recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
+                )
         self.pilot = ManualPilot()
-        plan = None if scenario is not None else self.pilot
-        self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
+        if self.link is not None:
+            from .link_run import LinkRun
+
+            info = provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console", "link": str(self.link)}
+            self.run = LinkRun(self.link, self.preset, self.gains, folder, info, self.pilot)
+        else:
+            plan = None if scenario is not None else self.pilot
+            self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
         self.run.on_event = self._on_event
         self.telemetry.clear()
         self.events_log = []
@@ -296,6 +324,61 @@ class Session:
 
     def _on_event(self, t: float, ev: Event) -> None:
         self.events_log.append((t, ev.kind, ev.params.model_dump()))
+
+    @property
+    def is_link(self) -> bool:
+        """Flying a vehicle on a MAVLink link (not the simulator)."""
+        return getattr(self.run, "is_link", False)
+
+    def use_plant(self, link: str | None) -> None:
+        """Switch between the simulator (None) and a MAVLink link (URL or profile name), in dry
+        run. Refused while a vehicle on the current link is armed."""
+        if self.is_link and self.run.plant.status().vehicle_armed:
+            raise ValueError("the vehicle on the link is armed: land and disarm (or kill) before switching")
+        old = self.link
+        self.link = link
+        try:
+            self.reset(keep_reference=False)
+        except Exception:
+            self.link = old
+            self._new_run()
+            raise
+        self._notify("plant")
+
+    # ---- arming (both plants; on a link through the vehicle's own arming) ---------------------
+    def arm(self, confirm: bool = False) -> None:
+        """Arm. On a link this needs ``confirm`` and dry run off, and starts the vehicle's
+        arming sequence (set points, OFFBOARD, ARM); in the simulator it just arms."""
+        if self.is_link:
+            self.run.plant.arm(confirm=confirm)
+        self.pilot.arm()
+
+    def disarm(self) -> None:
+        if self.is_link:
+            self.run.plant.disarm()
+        self.pilot.disarm()
+
+    def kill(self) -> None:
+        """Motors off now, in every state (a link: forced disarm, streaming stops)."""
+        if self.is_link:
+            self.run.plant.kill()
+        elif self._scenario is not None:
+            self.run.plant.fc.armed = False
+        self.pilot.disarm()
+
+    def set_dry_run(self, on: bool) -> None:
+        if not self.is_link:
+            raise ValueError("dry run applies to a MAVLink link; the simulator cannot hurt anybody")
+        self.run.plant.set_dry_run(on)
+
+    def reconnect(self) -> None:
+        if not self.is_link:
+            raise ValueError("reconnect applies to a MAVLink link")
+        self.run.plant.reconnect()
+        self.pilot.disarm()
+
+    def link_status(self) -> dict[str, Any] | None:
+        return self.run.plant.status().as_dict() if self.is_link else None
 
     def reset(self, scenario: str | None = None, seed: int = 0, keep_reference: bool = True) -> None:
         """New flight (loop thread): the finished one becomes the A/B reference."""
@@ -354,12 +437,21 @@ class Session:
         self._notify("vehicle")
 
     def set_speed(self, speed: float) -> None:
+        if self.is_link and speed != 1.0:
+            raise ValueError("a vehicle on a link flies in real time (x1)")
         if speed not in SPEEDS:
             raise ValueError(f"speed must be one of {', '.join(f'x{s:g}' for s in SPEEDS)}, got {speed!r}")
         self.speed = speed
 
+    def pause(self, on: bool) -> None:
+        if on and self.is_link:
+            raise ValueError("a vehicle on a link cannot be paused (its offboard failsafe would trigger): land, or KILL")
+        self.paused = on
+
     def single_step(self, seconds: float = 0.1) -> None:
         """While paused: advance ``seconds`` of plant time, then pause again."""
+        if self.is_link:
+            raise ValueError("a vehicle on a link cannot be single-stepped")
         if not 0 < seconds <= 10:
             raise ValueError(f"a single step must be 0 .. 10 s, got {seconds!r}")
         self.paused = True
@@ -437,10 +529,12 @@ class Session:
             "scenario": self._scenario.name if self._scenario else "manual",
             "flight": self.pilot.state if isinstance(run.plan, ManualPilot) else ("done" if run.finished else "scenario"),
             "armed": self.pilot.armed if isinstance(run.plan, ManualPilot) else True,
-            "crash": pl.crash.reason if pl.crash else None,
-            "z": round(float(pl.p[2]), 4),
+            "crash": pl.crash.reason if getattr(pl, "crash", None) else None,
+            "z": round(float(self.scene.p[2]), 4),
+            "plant": "mavlink" if self.is_link else "simulation",
             "thrust": round(run.last_command.thrust, 2) if run.last_command else 0.0,
-            "payloads": [p.name for p in pl.payloads.values()],
+            "payloads": [p.name for p in pl.payloads.values()] if not self.is_link else [],
+            "link": self.link_status(),
             "recording": str(self.recording_dir) if self.recording_dir else None,
             "pacing_error_ms_median": round(1000 * statistics.median(pe), 3) if pe else None,
             "pacing_error_ms_p95": round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,

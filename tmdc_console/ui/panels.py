@@ -35,7 +35,14 @@ log = logging.getLogger(__name__)
 
 SCENE_HZ = 30.0
 #: event kinds on the events chart, with their level and colour
-EVENT_LEVELS = (("grasp", "#2ca02c"), ("release", "#bcbd22"), ("push", "#d62728"), ("fan", "#1f77b4"), ("gusts", "#17becf"), ("other", "#7f7f7f"))
+EVENT_LEVELS = (
+    ("grasp", "#2ca02c"),
+    ("release", "#bcbd22"),
+    ("push", "#d62728"),
+    ("fan", "#1f77b4"),
+    ("gusts", "#17becf"),
+    ("other", "#7f7f7f"),
+)
 PLOT_POINTS = 240
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
@@ -112,8 +119,11 @@ class ConsoleUI:
         ctl.on_click(self._on_sim_control)
         self.speed = gui.add_dropdown("Speed", options=tuple(f"x{s:g}" for s in SPEEDS), initial_value=f"x{self.session.speed:g}")
         self.speed.on_update(lambda ev: ev.client and self._submit(ev, lambda s, v=float(ev.target.value[1:]): s.set_speed(v)))
-        self.kill = gui.add_button("KILL motors", color="red", hint="Motors off at once, in the air too (the vehicle falls).")
-        self.kill.on_click(lambda ev: self._submit(ev, lambda s: s.pilot.disarm(), "Motors off"))
+        self.plant_md = gui.add_markdown("")
+        self.kill = gui.add_button(
+            "KILL motors", color="red", hint="Motors off at once, in the air too (the vehicle falls); on a link, a forced disarm."
+        )
+        self.kill.on_click(lambda ev: self._submit(ev, lambda s: s.kill(), "Motors off"))
         tabs = gui.add_tab_group()
         with tabs.add_tab("Fly", viser.Icon.PLANE):
             self._build_fly()
@@ -125,13 +135,15 @@ class ConsoleUI:
             self._build_tune()
         with tabs.add_tab("Logs", viser.Icon.FILE_DOWNLOAD):
             self._build_logs()
+        with tabs.add_tab("Link", viser.Icon.ANTENNA):
+            self._build_link()
 
     def _on_sim_control(self, ev: Any) -> None:
         action = ev.target.value
         if action == "Pause":
-            self._submit(ev, lambda s: setattr(s, "paused", True))
+            self._submit(ev, lambda s: s.pause(True))
         elif action == "Resume":
-            self._submit(ev, lambda s: setattr(s, "paused", False))
+            self._submit(ev, lambda s: s.pause(False))
         elif action == "Step 0.1 s":
             self._submit(ev, lambda s: s.single_step(0.1))
         elif action == "Reset":
@@ -188,9 +200,21 @@ class ConsoleUI:
     def _on_flight(self, ev: Any) -> None:
         action = ev.target.value
         z = float(self.takeoff_z.value)
+        if action == "Arm" and self.session.is_link:
+            self._confirm_arm(ev)
+            return
+        if action == "Take off" and self.session.is_link and not self.session.pilot.armed:
+            if ev.client is not None:
+                ev.client.add_notification(
+                    "Arm first",
+                    "On a link, arm (with its confirmation) before taking off.",
+                    color="yellow",
+                    auto_close_seconds=6.0,
+                )
+            return
         fns = {
-            "Arm": lambda s: s.pilot.arm(),
-            "Take off": lambda s: (s.pilot.arm(), s.pilot.takeoff(z)),
+            "Arm": lambda s: s.arm(),
+            "Take off": lambda s: (s.arm(), s.pilot.takeoff(z)),
             "Hover": lambda s: s.pilot.hover(),
             "Land": lambda s: s.pilot.land(),
         }
@@ -473,6 +497,115 @@ class ConsoleUI:
         lines.append(f"\nA/B reference on the plots: **{ref or 'none (reset a flight, or keep one)'}**")
         self.logs_md.content = "\n".join(lines)
 
+    # ---- the MAVLink link ---------------------------------------------------------------------------
+    def _build_link(self) -> None:
+        gui = self.server.gui
+        from ..hil.profile import HIL_DIR
+
+        gui.add_markdown(
+            "Fly a vehicle on a MAVLink link (PX4-style offboard attitude) instead of the simulator. "
+            "A new link always starts in **dry run**: set points are computed, shown and logged as *would send*; nothing is sent or armed."
+        )
+        names = tuple(sorted(p.stem for p in HIL_DIR.glob("*.yaml"))) or ("udp_test_vehicle",)
+        self.link_profile = gui.add_dropdown(
+            "Link profile", options=names, initial_value="udp_test_vehicle" if "udp_test_vehicle" in names else names[0]
+        )
+        self.link_url = gui.add_text(
+            "or a link URL", initial_value="", hint="udpin:0.0.0.0:14540, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyACM0,921600"
+        )
+        plant = gui.add_button_group("Plant", options=("Connect (dry run)", "Back to simulation"))
+        plant.on_click(self._on_plant)
+        self.link_banner = gui.add_markdown("")
+        ctl = gui.add_button_group("Link", options=("Dry run on", "Dry run off...", "Arm...", "Disarm", "Reconnect"))
+        ctl.on_click(self._on_link_control)
+        self.link_md = gui.add_markdown("")
+
+    def _on_plant(self, ev: Any) -> None:
+        if ev.target.value == "Back to simulation":
+            self._submit(ev, lambda s: s.use_plant(None), "Simulator")
+            return
+        link = self.link_url.value.strip() or self.link_profile.value
+        self._submit(ev, lambda s: s.use_plant(link), f"Connected to {link} (dry run)")
+
+    def _on_link_control(self, ev: Any) -> None:
+        what = ev.target.value
+        if what == "Dry run on":
+            self._submit(ev, lambda s: s.set_dry_run(True), "Dry run on")
+        elif what == "Dry run off...":
+            self._confirm(
+                ev,
+                "Leave dry run?",
+                "Set points will be SENT to the vehicle once it is armed. Arming still needs its own confirmation.",
+                "Leave dry run",
+                lambda s: s.set_dry_run(False),
+            )
+        elif what == "Arm...":
+            self._confirm_arm(ev)
+        elif what == "Disarm":
+            self._submit(ev, lambda s: s.disarm())
+        elif what == "Reconnect":
+            self._submit(ev, lambda s: s.reconnect(), "Reconnecting")
+
+    def _confirm_arm(self, ev: Any) -> None:
+        self._confirm(
+            ev,
+            "Arm the vehicle?",
+            "The console will stream set points, switch the vehicle to OFFBOARD and ARM it. Propellers will spin. KILL stays one click away.",
+            "ARM",
+            lambda s: s.arm(confirm=True),
+        )
+
+    def _confirm(self, ev: Any, title: str, body: str, yes: str, fn) -> None:  # noqa: ANN001
+        """A per-browser confirmation dialog: nothing happens until its button is pressed."""
+        client = ev.client
+        if client is None:
+            return
+        with client.gui.add_modal(title) as modal:
+            client.gui.add_markdown(body)
+            ok = client.gui.add_button(yes, color="red")
+            cancel = client.gui.add_button("Cancel")
+
+            def do(e: Any) -> None:
+                modal.close()
+                self._submit(e, fn, f"{yes}: requested")
+
+            ok.on_click(do)
+            cancel.on_click(lambda _e: modal.close())
+
+    def _refresh_link(self) -> None:
+        st = self.session.link_status()
+        if st is None:
+            self.plant_md.content = "Plant: **simulated vehicle**"
+            self.link_banner.content = "*Simulator: nothing to arm or send.*"
+            self.link_md.content = ""
+            return
+        live = not st["dry_run"] and st["state"] in ("arming", "armed")
+        if st["state"] in ("failsafe", "killed"):
+            banner = f"**{st['state'].upper()}** — nothing streams until Reconnect. {((st.get('last_failsafe') or {}).get('reason') or '')}"
+        elif live:
+            banner = f"**LIVE — {st['state'].upper()}**: commands are being SENT to the vehicle on {st['url']}"
+        elif st["dry_run"]:
+            banner = f"**DRY RUN** on {st['url']} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
+        else:
+            banner = f"**Dry run OFF**, not armed ({st['state']}) on {st['url']}: arming will send set points"
+        self.link_banner.content = banner
+        self.plant_md.content = banner
+        lat = st.get("latency_ms") or {}
+        fs = st.get("last_failsafe") or {}
+        top_in = ", ".join(f"{k} {v:.0f}" for k, v in sorted((st.get("rates_in") or {}).items(), key=lambda kv: -kv[1])[:5])
+        self.link_md.content = "\n".join(
+            [
+                f"- state **{st['state']}**, link {'ok' if st.get('link_ok') else 'DOWN'}, signing {'on' if st.get('signing') else 'off'}",
+                f"- vehicle: {'seen' if st.get('vehicle_seen') else 'not seen'}, mode **{st.get('vehicle_mode') or '–'}**, {'ARMED' if st.get('vehicle_armed') else 'disarmed'}, landed state {st.get('landed_state')}",
+                f"- in (Hz): {top_in or '–'}",
+                f"- out: set points {st.get('setpoint_rate', 0):.0f} Hz, sent {st.get('setpoints_sent', 0)}, would send {st.get('would_send', 0)}, held {st.get('held', 0)}, clipped {st.get('clipped', 0)}",
+                f"- round trip {_fmt(st.get('rtt_ms'), ' ms', 2)}; state-to-set-point latency median {_fmt(lat.get('median'), ' ms', 2)}, p99 {_fmt(lat.get('p99'), ' ms', 2)}",
+                f"- dropped {st.get('dropped', 0)}, rejected {st.get('rejected') or {}}",
+                f"- last failsafe: {fs.get('kind', 'none')} {('— ' + fs['reason']) if fs.get('reason') else ''}",
+                f"- last error: {st.get('last_error') or '–'}; vehicle says: {st.get('statustext') or '–'}",
+            ]
+        )
+
     # ---- plots panel --------------------------------------------------------------------------------
     def _build_plots(self) -> None:
         gui = self.server.gui
@@ -626,6 +759,8 @@ class ConsoleUI:
             self._update_plots()
         if self._frame % 6 == 0:
             self._refresh_status()
+        if self._frame % 10 == 0:
+            self._refresh_link()
         if self._frame % 15 == 0:
             self._refresh_metrics()
             self._refresh_steps()

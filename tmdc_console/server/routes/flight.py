@@ -14,6 +14,10 @@ from ..session import Session
 router = APIRouter(prefix="/api/flight", tags=["flight"])
 
 
+class ArmRequest(BaseModel):
+    confirm: bool = Field(False, description="required (true) to arm a vehicle on a MAVLink link")
+
+
 class TakeoffRequest(BaseModel):
     z: float = Field(0.5, ge=0.05, le=3.0, allow_inf_nan=False, description="hover height (m above take-off)")
 
@@ -50,20 +54,21 @@ def _pilot(session: Session, fn) -> dict[str, Any]:  # noqa: ANN001
     }
 
 
-@router.post("/arm")
-def arm(session: SessionDep) -> dict[str, Any]:
-    return _pilot(session, lambda p: p.arm())
+@router.post("/arm", summary="Arm (on a MAVLink link: needs confirm=true and dry run off)")
+def arm(session: SessionDep, req: ArmRequest | None = None) -> dict[str, Any]:
+    confirm = bool(req and req.confirm)
+    return _pilot(session, lambda p: session.arm(confirm=confirm))
 
 
 @router.post("/disarm", summary="Motors off (on the ground)")
 def disarm(session: SessionDep) -> dict[str, Any]:
-    return _pilot(session, lambda p: p.disarm())
+    return _pilot(session, lambda p: session.disarm())
 
 
-@router.post("/kill", summary="Motors off at once, in the air too: always available")
+@router.post("/kill", summary="Motors off at once, in the air too, on any plant: always available")
 def kill(session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.pilot.disarm() if s._scenario is None else s.run.plant.fc.__setattr__("armed", False))  # noqa: SLF001
-    return {"flight": session.pilot.state}
+    run_on_loop(session, lambda s: s.kill())
+    return {"flight": session.pilot.state, "link": session.link_status()}
 
 
 @router.post("/takeoff")

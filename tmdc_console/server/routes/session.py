@@ -39,13 +39,13 @@ def get_state(session: SessionDep) -> dict[str, Any]:
 
 @router.post("/session/pause")
 def pause(session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: setattr(s, "paused", True))
+    run_on_loop(session, lambda s: s.pause(True))
     return session.status | {"paused": True}
 
 
 @router.post("/session/resume")
 def resume(session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: setattr(s, "paused", False))
+    run_on_loop(session, lambda s: s.pause(False))
     return session.status | {"paused": False}
 
 

@@ -1,0 +1,173 @@
+"""The console flying a vehicle on a MAVLink link instead of the simulator.
+
+Same surface as :class:`~tmdc_console.loop.runner.SimRun` (step, gains, preset, events, trace,
+recording), so the console's session, plots and API do not care which plant is connected. The
+differences are the point of hardware-in-the-loop: time is the link's clock (x1 only: no
+pause, no speed-up); there is no ground truth, so the console shows and records the estimate;
+dry run is the default and arming goes through :meth:`MavlinkPlant.arm` with an explicit
+confirmation; the kill switch works in every state.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.metrics import Trace
+from ..core import Gains, make_controller
+from ..core.frames import euler_to_quat
+from ..core.types import AxisMode, Command, Estimate, Setpoint
+from ..hil.plant import MavlinkPlant
+from ..hil.session import AsyncRecorder
+from ..plants.base import TruthState
+from ..recording import Recorder
+from ..scenarios.model import Event
+from .pilot import ManualPilot
+
+CALL_HZ = 80.0  # controller calls per second, as in the simulation (the TMAF rate)
+
+
+class LinkRun:
+    """One connection to a vehicle, flown from the console's pilot."""
+
+    is_link = True
+
+    def __init__(
+        self,
+        link: str | Path,
+        preset: str,
+        gains: Gains,
+        folder: Path | None,
+        run_info: dict[str, Any],
+        pilot: ManualPilot,
+    ) -> None:
+        self.folder = folder
+        tlog = folder / "session.tlog" if folder else None
+        would = folder / "would_send.tlog" if folder else None
+        self.plant = MavlinkPlant.from_profile(link, dry_run=True, tlog=tlog, would_send_tlog=would)
+        self.link = str(link)
+        self.controller = make_controller(preset, gains)
+        self.preset = preset
+        self.base_gains = gains
+        self.plan = pilot
+        self.recorder = AsyncRecorder(Recorder(folder / "recording", run_info)) if folder else None
+        if self.recorder is not None:
+            self.recorder.gains(0.0, gains, preset)
+        self.call_period = 1.0 / CALL_HZ
+        self.last_step_dt = self.call_period
+        self.last_command: Command | None = None
+        self.last_estimate: Estimate | None = None
+        self.last_setpoint: Setpoint | None = None
+        self.on_event = None
+        self.finished = False
+        self._rows: list[tuple] = []
+
+    # ---- the SimRun surface -------------------------------------------------------------------
+    def step(self) -> Command:
+        pl = self.plant
+        t = pl.time
+        est = pl.estimate()
+        sp = self.plan.setpoint(t, est)
+        cmd = self.controller.update(est, sp)
+        pl.command(cmd)  # sent (armed), or counted as "would send" (dry run), after the safety chain
+        self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
+        tr = self.view()
+        self._rows.append(
+            (
+                t,
+                tr.p,
+                tr.v,
+                tr.rpy,
+                sp.p.copy(),
+                sp.yaw,
+                tuple(m is AxisMode.POSITION for m in sp.modes),
+                cmd.thrust,
+                cmd.diag.gamma,
+                cmd.diag.d_gamma,
+                float(cmd.diag.e_a[2]),
+                est.p.copy(),
+                len(self.plan.phases) - 1,
+                not est.on_ground,
+            )
+        )
+        del self._rows[: max(0, len(self._rows) - 80 * 600)]  # the last 10 minutes
+        rec = self.recorder
+        if rec is not None:
+            rec.estimate(est)
+            rec.setpoint(t, sp)
+            rec.command(cmd, self.preset)
+            for t_imu, acc, gyro in pl.drain_imu():
+                rec.imu(t_imu, acc, gyro)
+        else:
+            pl.drain_imu()
+        for t_ev, kind, params in pl.drain_events():
+            if rec is not None:
+                rec.event(t_ev, f"link_{kind}", params)
+        return cmd
+
+    def view(self) -> TruthState:
+        """What the console shows: truth in a HIL world, else the estimate (hardware has no truth)."""
+        tr = self.plant.truth()
+        if tr is not None:
+            return tr
+        est = self.last_estimate or self.plant.estimate()
+        q = euler_to_quat(est.roll, est.pitch, est.yaw)
+        return TruthState(t=est.t, p=est.p, v=est.v, a=est.a, quat=q, omega=est.omega, rpy=(est.roll, est.pitch, est.yaw))
+
+    def set_gains(self, gains: Gains) -> None:
+        self.base_gains = gains
+        self.controller.set_gains(gains)
+        if self.recorder is not None:
+            self.recorder.gains(self.plant.time, gains, self.preset)
+
+    def set_preset(self, preset: str) -> None:
+        self.controller.set_preset(preset)
+        self.preset = preset
+        if self.recorder is not None:
+            self.recorder.gains(self.plant.time, self.controller.gains, preset)
+
+    def inject(self, ev: Event) -> None:
+        """On a link only a push exists (the test vehicle's hook, or a HIL world)."""
+        if ev.kind != "push":
+            raise ValueError(f"a {ev.kind} event cannot be injected into a vehicle on a link (only push, on the test vehicle)")
+        self.plant.push(tuple(ev.params.force), ev.params.duration)
+        self.plan.record_event(self.plant.time, ev)
+        if self.recorder is not None:
+            self.recorder.event(self.plant.time, ev.kind, ev.params.model_dump())
+        if self.on_event is not None:
+            self.on_event(self.plant.time, ev)
+
+    def trace(self) -> Trace:
+        rows = self._rows
+        if not rows:
+            z = np.zeros((0, 3))
+            return Trace(
+                np.zeros(0),
+                z,
+                z,
+                z,
+                z,
+                np.zeros(0),
+                np.zeros((0, 3), bool),
+                *(np.zeros(0) for _ in range(4)),
+                z,
+                np.zeros(0, int),
+                np.zeros(0, bool),
+            )
+        c = list(zip(*rows, strict=True))
+        return Trace(
+            *(np.array(c[i]) for i in range(6)),
+            np.array(c[6], bool),
+            *(np.array(c[i]) for i in range(7, 12)),
+            np.array(c[12], int),
+            np.array(c[13], bool),
+        )
+
+    def close(self) -> None:
+        try:
+            self.plant.close()
+        finally:
+            if self.recorder is not None:
+                self.recorder.close()
