@@ -1,0 +1,61 @@
+meta:
+  name: tuned_da
+  preset: da
+  note: Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.
+  method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
+    local sigma 0.3, 1/4 local sigma 0.15 (unit box)'
+  budget_trials: 24
+  runs: 48
+  tuning_seeds:
+  - 100
+  - 101
+  tuning_scenario: bench_tune_mix
+  tuning_flight: 'Tuning flight: hover; 15 N push; 0.7 kg centre grasp and release;
+    0.25 kg jaw grasp and release.'
+  objective: mean over the tuning seeds of the 3-D position RMSE of the hover window
+    (m); feasible only without a crash and with quiet-hover chatter <= 0.2 % thrust
+    and <= 0.6 deg tilt command (std of the per-call change) on every seed
+  space:
+    pid_p.kp_z:
+    - 0.5
+    - 2.5
+    - log
+    pid_v.kp_z:
+    - 0.75
+    - 4.0
+    - log
+    pid_v.ki_z:
+    - 0.05
+    - 1.25
+    - log
+    pid_v.kd_z:
+    - 0.0
+    - 0.8
+    - lin
+    pid_p.kp_xy:
+    - 1.5
+    - 5.0
+    - log
+    pid_v.kp_xy:
+    - 1.5
+    - 6.0
+    - log
+    pid_v.ki_xy:
+    - 0.1
+    - 1.5
+    - log
+    da.lambda_z:
+    - 30.0
+    - 400.0
+    - log
+    da.accel_cutoff_hz:
+    - 5.0
+    - 40.0
+    - log
+  best_trial: 0
+  feasible: true
+  score_tuned_m: 0.028722896765719114
+  score_paper_gains_m: 0.028722896765719114
+  paper_gains_feasible: true
+  date_utc: '2026-12-13'
+  git_commit: 66d8920f5bc65dab7121ef3056420aaa16d73225+dirty
