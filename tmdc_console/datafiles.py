@@ -14,8 +14,11 @@ def describe_validation(exc: ValidationError) -> str:
     """``key.path: message (got value)`` for every error pydantic found, joined by ``; ``."""
     out = []
     for err in exc.errors():
-        key = ".".join(str(x) for x in err["loc"]) or "(top level)"
+        key = ".".join(str(x) for x in err["loc"])
         msg = err["msg"].removeprefix("Value error, ")
+        if not key:  # a check of the whole file: its message names its own key
+            out.append(msg)
+            continue
         out.append(f"{key}: {msg}" + ("" if err["type"] == "missing" else f" (got {err.get('input')!r})"))
     return "; ".join(out)
 

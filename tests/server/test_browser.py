@@ -1,6 +1,7 @@
 """End to end in a real headless Chromium (Debian's, driven by Playwright): the page, the
 3D scene, a slider per gain, a slider that changes the controller, a push that the telemetry
-shows recovering, and a grasp that puts the payload in the gripper on screen."""
+shows recovering, a grasp that puts the payload in the gripper on screen, and a sweep's
+robustness map in the Tune tab."""
 
 from __future__ import annotations
 
@@ -64,6 +65,7 @@ def wait_for(fn, timeout: float, what: str):  # noqa: ANN001
 def console(tmp_path_factory):
     assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `sh tests/run` installs Debian's chromium package"
     root = tmp_path_factory.mktemp("e2e")
+    write_a_sweep(root / "logs" / "sweeps" / "e2e")
     port = free_port()
     proc = subprocess.Popen(
         [
@@ -94,6 +96,28 @@ def console(tmp_path_factory):
             proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+def write_a_sweep(out: Path) -> None:
+    """Four short seeded flights and their robustness map, for the Tune tab to show."""
+    from tmdc_console.sweep import sweep_from_mapping
+    from tmdc_console.sweep.run import run_sweep
+
+    scenario = {
+        "name": "e2e_push",
+        "phases": [{"takeoff": {"z": 0.5, "vz": 0.4}}, {"hover": {"z": 0.5, "duration": 4}}],
+        "events": [{"at": {"phase": "hover", "after": 2.0}, "push": {"force": [0, 0, -15], "duration": 0.3}}],
+    }
+    out.mkdir(parents=True)
+    (out.parent / "e2e_push.yaml").write_text(json.dumps(scenario))  # JSON is YAML
+    spec = {
+        "name": "e2e",
+        "scenario": str(out.parent / "e2e_push.yaml"),
+        "parameters": {"tmaf.alpha_z": {"values": [0.4, 0.8]}, "tmaf.beta_z": {"values": [0.0, 0.02]}},
+        "metrics": {"push_peak_z": "event:push:*:peak_z"},
+        "maps": [{"x": "tmaf.alpha_z", "y": "tmaf.beta_z", "metric": "push_peak_z"}],
+    }
+    run_sweep(sweep_from_mapping(spec), out, workers=2, progress=False)
 
 
 def green_pixels(png: bytes) -> int:
@@ -192,5 +216,16 @@ def test_console_in_a_real_browser(console):
             page.screenshot(path=str(ARTIFACTS / "console.png"))
             print(f"payload pixels before {before}, after {after_px}; screenshot {ARTIFACTS / 'console.png'}")
             assert after_px > before + 40
+
+            # the Tune tab shows the sweep's robustness map (the newest figure in logs/sweeps)
+            page.get_by_role("tab", name="Tune").click()
+            page.get_by_text("Sweeps and auto-tunes").click()
+            page.get_by_text("4 cases (tmdc), 0 crashed").wait_for(timeout=20_000)
+            img = page.locator("img").last
+            img.wait_for(timeout=20_000)
+            width = wait_for(lambda: img.evaluate("i => i.complete && i.naturalWidth"), 20, "the map image to load")
+            img.screenshot(path=str(ARTIFACTS / "sweep_map.png"))
+            print(f"robustness map in the Tune tab: {width} px wide")
+            assert width >= 250  # the 2 x 2 map is a 300 px figure
         finally:
             ctx.close()

@@ -24,7 +24,7 @@ from ..core import Gains
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_proxy
 from .auth import TokenGuard
-from .routes import flight, gains, link, logs, scenario, session, telemetry
+from .routes import flight, gains, link, logs, scenario, session, sweeps, telemetry
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -87,6 +87,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             from ..ui.panels import ConsoleUI
 
             ui = ConsoleUI(server, sess)
+        app.state.ui = ui
         sess.start()
         if ui is not None:
             ui.start()
@@ -114,6 +115,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         telemetry.router,
         logs.router,
         link.router,
+        sweeps.router,
         viser_proxy.router,
     ):
         app.include_router(r)

@@ -482,8 +482,12 @@ class Session:
         path = self.profiles_dir / f"{_safe_name(name)}.yaml"
         if not path.exists():
             raise ValueError(f"no profile named {name!r} in {self.profiles_dir}")
+        return self.load_profile_file(path, note=f"profile {name}")
+
+    def load_profile_file(self, path: Path, note: str | None = None) -> dict[str, tuple[Any, Any]]:
+        """Apply a profile file (an auto-tune's best_profile.yaml, say) and its preset."""
         gains, meta = load_profile(path)
-        changed = self.set_gains(gains, note=f"profile {name}")
+        changed = self.set_gains(gains, note=note or f"profile {path}")
         if meta.get("preset") in PRESETS and meta["preset"] != self.preset:
             self.set_preset(meta["preset"])
         return changed

@@ -48,13 +48,13 @@ class ProfileRequest(BaseModel):
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
 
 
-def _view(g: Gains) -> dict[str, Any]:
+def gains_view(g: Gains) -> dict[str, Any]:
     return {"values": g.nested(), "changed": {k: {"default": a, "value": b} for k, (a, b) in g.diff().items()}}
 
 
 @router.get("", summary="The gains in force, and what differs from the paper's")
 def get_gains(session: SessionDep) -> dict[str, Any]:
-    return _view(session.gains)
+    return gains_view(session.gains)
 
 
 @router.get("/schema", summary="Every declared gain: range, step, unit, description, default")
@@ -80,7 +80,7 @@ def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
     except GainError as exc:
         raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
     changed = run_on_loop(session, lambda s: s.set_gains(new, note="api", requested_wall=asked))
-    return _view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
+    return gains_view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
 
 
 @router.post("/reset", summary="Back to the paper's table (all, or the keys given)")
@@ -94,7 +94,7 @@ def reset_gains(session: SessionDep, keys: list[str] | None = None) -> dict[str,
     else:
         new = Gains()
     run_on_loop(session, lambda s: s.set_gains(new, note="reset"))
-    return _view(session.gains)
+    return gains_view(session.gains)
 
 
 @router.post("/undo", summary="Undo the last gain change")
@@ -104,7 +104,7 @@ def undo_gains(session: SessionDep) -> dict[str, Any]:
             raise ValueError("nothing to undo")
 
     run_on_loop(session, undo)
-    return _view(session.gains)
+    return gains_view(session.gains)
 
 
 @router.get("/profiles", summary="Saved gain profiles")
@@ -121,4 +121,4 @@ def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
 @router.post("/profiles/load", summary="Load a named profile (bumpless)")
 def load_profile(req: ProfileRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.load_profile(req.name))
-    return _view(session.gains)
+    return gains_view(session.gains)

@@ -1,0 +1,272 @@
+"""Auto-tune: search gains (Optuna's TPE) to minimise a declared cost over a scenario suite,
+then report the best gains as a profile with before/after metrics on held-out seeds.
+
+    name: tune_tmaf_z
+    controller: tmdc
+    base: null                         # a gain profile to start from (default: the paper's)
+    suite: [hover_push, grasp_centre]
+    space:                             # gains searched, absolute ranges
+      tmaf.alpha_z: {range: [0.2, 2.0], log: true}
+      tmaf.beta_z: {range: [0.0, 0.08]}
+    blocks: []                         # or: every z gain of these blocks, base/3 .. 3 x base (log)
+    cost:
+      metrics: [event:push:*:peak_z, event:grasp:*:peak_z]
+      reduce: max                      # worst case over the suite (max) or its mean
+      crash_penalty: 1.0               # what a crashed run costs (in the metrics' unit)
+      chatter_limit: 0.5               # % tick-to-tick hover thrust std; above it the run costs
+      chatter_penalty: 1.0             #   this much more (a tuner otherwise rides the edge)
+    seeds: {tune: [100, 101], holdout: [0, 1, 2]}
+    trials: 24
+    sampler_seed: 0
+
+Every trial is a set of ordinary cases (suite x tuning seeds) flown by the sweep's runner, so
+the same spec tunes on the local pool or on a Ray cluster.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..bench.cases import Case, crashed, metric_value, resolve_gains
+from ..bench.tuner import round_to_step
+from ..core import PRESETS, Gains, spec
+from ..datafiles import describe_validation, read_yaml, resolve_data_file
+from ..profiles import save_profile
+from .run import Runner, local_runner
+from .spec import SWEEP_DIR, Parameter, SweepError, gain_keys
+
+
+class _M(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Cost(_M):
+    metrics: list[str] = ["event:push:*:peak_z", "event:grasp:*:peak_z"]
+    reduce: str = Field("max", pattern="^(max|mean)$")
+    crash_penalty: float = Field(1.0, ge=0)
+    chatter_limit: float | None = Field(0.5, gt=0)
+    chatter_penalty: float = Field(1.0, ge=0)
+
+
+class Seeds(_M):
+    tune: list[int] = [100, 101]
+    holdout: list[int] = [0, 1, 2]
+
+    @model_validator(mode="after")
+    def _apart(self) -> Seeds:
+        if not self.tune or not self.holdout:
+            raise ValueError("seeds: give tune and holdout seeds")
+        if set(self.tune) & set(self.holdout):
+            raise ValueError(
+                f"seeds: the held-out seeds must not be tuning seeds (both have {sorted(set(self.tune) & set(self.holdout))})"
+            )
+        return self
+
+
+class TuneSpec(_M):
+    name: str
+    controller: str = "tmdc"
+    base: str | None = None
+    vehicle: str | None = None
+    suite: list[str]
+    space: dict[str, Parameter] = Field(default_factory=dict)
+    blocks: list[str] = []
+    cost: Cost = Cost()
+    seeds: Seeds = Seeds()
+    trials: int = Field(24, ge=1, le=10_000)
+    sampler_seed: int = 0
+    max_time: float = Field(300.0, gt=0)
+    source: str = Field("", exclude=True)
+
+    @model_validator(mode="after")
+    def _check(self) -> TuneSpec:
+        if self.controller not in PRESETS:
+            raise ValueError(f"controller: unknown {self.controller!r} (known: {', '.join(PRESETS)})")
+        if not self.suite:
+            raise ValueError("suite: give at least one scenario")
+        if not self.space and not self.blocks:
+            raise ValueError("space: give the gains to search (or blocks)")
+        for name, p in self.space.items():
+            keys = gain_keys(name)
+            if not keys or len(keys) > 1:
+                raise ValueError(f"space.{name}: give one declared gain per entry")
+            if p.range is None:
+                raise ValueError(f"space.{name}: give a range [low, high]")
+            s = spec(name)
+            lo, hi = p.range
+            if lo < s.min or hi > s.max:
+                raise ValueError(f"space.{name}: range {list(p.range)} leaves the declared {s.min:g} .. {s.max:g} {s.unit}")
+        from ..core.gains import block_names
+
+        for b in self.blocks:
+            if b not in block_names():
+                raise ValueError(f"blocks: unknown block {b!r}")
+        from ..bench.cases import metric_value as mv
+
+        probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
+        for m in self.cost.metrics:
+            try:
+                mv(probe, m)
+            except ValueError as exc:
+                raise ValueError(f"cost.metrics: {exc}") from None
+        return self
+
+    def search_space(self, base: Gains) -> dict[str, tuple[float, float, bool]]:
+        """key -> (low, high, log) for every searched gain."""
+        out = {k: (*p.range, p.log) for k, p in self.space.items()}  # type: ignore[misc]
+        for b in self.blocks:
+            for s in (s for s in _block_specs(b) if s.key not in out):
+                v = float(base.get(s.key))
+                if v > 0:
+                    out[s.key] = (max(s.min, v / 3), min(s.max, v * 3), True)
+                else:
+                    out[s.key] = (s.min, min(s.max, s.min + 20 * (s.step or 0.01)), False)
+        return out
+
+
+def _block_specs(block: str) -> list:
+    from ..core import specs
+
+    # z-axis gains (and the unsuffixed ones): what a vertical suite can tell apart
+    return [s for s in specs() if s.block == block and s.kind == "gain" and s.name[-2:] not in ("_x", "_y")]
+
+
+def load_tune(name_or_path: str | Path) -> TuneSpec:
+    path = resolve_data_file(name_or_path, SWEEP_DIR, "tuning", SweepError)
+    data = read_yaml(path, SweepError)
+    if not isinstance(data, dict):
+        raise SweepError(f"{path}: a tuning spec must be a mapping")
+    try:
+        return TuneSpec(**data, source=str(path))
+    except ValidationError as exc:
+        raise SweepError(f"{path}: {describe_validation(exc)}") from None
+
+
+def suite_cost(rows: list[dict[str, Any]], cost: Cost) -> tuple[float, dict[str, Any]]:
+    """The cost of one gain set: per seed, the worst (or mean) metric over the suite, a
+    crashed run costing ``crash_penalty``; then the mean over seeds."""
+    by_seed: dict[int, list[float]] = {}
+    detail = {"crashes": 0, "chatter_over": 0, "values": {}}
+    for row in rows:
+        seed = row["case"]["seed"]
+        vals: list[float] = []
+        if crashed(row):
+            detail["crashes"] += 1
+            vals.append(cost.crash_penalty)
+        else:
+            for m in cost.metrics:
+                v = metric_value(row, m)
+                if v is not None:
+                    vals.append(v)
+                    detail["values"].setdefault(f"{row['case']['scenario']}|{m}", []).append(v)
+            chatter = (row.get("extra") or {}).get("chatter_thrust_pct")
+            if cost.chatter_limit is not None and chatter is not None and chatter > cost.chatter_limit:
+                detail["chatter_over"] += 1
+                vals = [v + cost.chatter_penalty for v in vals] or [cost.chatter_penalty]
+        by_seed.setdefault(seed, []).extend(vals)
+    per_seed = [(max(v) if cost.reduce == "max" else float(np.mean(v))) if v else cost.crash_penalty for v in by_seed.values()]
+    return float(np.mean(per_seed)) if per_seed else math.inf, detail
+
+
+def _cases(ts: TuneSpec, overrides: dict[str, float], seeds: list[int]) -> list[Case]:
+    return [
+        Case(
+            scenario=sc,
+            controller=ts.controller,
+            seed=s,
+            gains=ts.base,
+            overrides=overrides,
+            vehicle=ts.vehicle,
+            max_time=ts.max_time,
+        )
+        for sc in ts.suite
+        for s in seeds
+    ]
+
+
+def autotune(
+    ts: TuneSpec, out: Path, workers: int = 2, runner: Runner = local_runner, progress: bool = True, save_as: Path | None = None
+) -> dict[str, Any]:
+    """Search, then evaluate base vs best on the held-out seeds; write the profile and a report."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out.mkdir(parents=True, exist_ok=True)
+    base = resolve_gains(ts.base)
+    space = ts.search_space(base)
+    if not space:
+        raise SweepError(f"{ts.source or ts.name}: nothing to search (the blocks have no gains this suite can see)")
+    study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=ts.sampler_seed))
+    start = {k: min(max(float(base.get(k)), lo), hi) for k, (lo, hi, _) in space.items()}
+    study.enqueue_trial(start)  # trial 0: where the user starts
+    history = []
+    for n in range(ts.trials):
+        trial = study.ask()
+        params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
+        overrides = {k: round_to_step(k, v, *space[k][:2]) for k, v in params.items()}
+        rows = runner(_cases(ts, overrides, ts.seeds.tune), workers, progress=progress, desc=f"trial {n + 1}/{ts.trials}")
+        c, detail = suite_cost(rows, ts.cost)
+        study.tell(trial, c)
+        history.append(
+            {"trial": n, "params": overrides, "cost": c, "crashes": detail["crashes"], "chatter_over": detail["chatter_over"]}
+        )
+    best = min(history, key=lambda h: h["cost"])
+    before_rows = runner(_cases(ts, {}, ts.seeds.holdout), workers, progress=progress, desc="held-out: base")
+    after_rows = runner(_cases(ts, best["params"], ts.seeds.holdout), workers, progress=progress, desc="held-out: best")
+    before, bd = suite_cost(before_rows, ts.cost)
+    after, ad = suite_cost(after_rows, ts.cost)
+    tuned = base.with_updates(best["params"])
+    meta = {
+        "name": ts.name,
+        "controller": ts.controller,
+        "tuned_by": "tmdc-console autotune (Optuna TPE)",
+        "suite": ts.suite,
+        "trials": ts.trials,
+        "tuning_seeds": ts.seeds.tune,
+        "holdout_seeds": ts.seeds.holdout,
+        "cost": ts.cost.model_dump(),
+        "holdout_cost_before": before,
+        "holdout_cost_after": after,
+    }
+    profile = save_profile(out / "best_profile.yaml", tuned, meta | {"preset": ts.controller})
+    if save_as is not None:
+        save_profile(save_as, tuned, meta | {"preset": ts.controller})
+    report = {
+        "spec": ts.model_dump(mode="json"),
+        "space": {k: list(v) for k, v in space.items()},
+        "history": history,
+        "best": best,
+        "holdout": {"before": before, "after": after, "before_detail": bd, "after_detail": ad},
+        "profile": str(profile),
+    }
+    (out / "autotune.json").write_text(json.dumps(report, indent=1, default=str), encoding="utf-8")
+    report["plot"] = str(_plot(history, before, after, out))
+    return report
+
+
+def _plot(history: list[dict[str, Any]], before: float, after: float, out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    costs = [h["cost"] for h in history]
+    fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
+    ax.plot(range(len(costs)), costs, "o", ms=4, label="trial cost (tuning seeds)")
+    ax.plot(range(len(costs)), np.minimum.accumulate(costs), "-", label="best so far")
+    ax.axhline(before, color="grey", ls="--", label=f"held-out, start: {before:.3g}")
+    ax.axhline(after, color="green", ls="--", label=f"held-out, tuned: {after:.3g}")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("cost")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    path = out / "autotune.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,240 @@
+"""Run a sweep: every case once, resumable, into one table (CSV + JSON) with maps and plots.
+
+The out folder holds ``cases.jsonl`` -- one finished case per line, appended and flushed as
+each run ends -- so an interrupted sweep restarts where it stopped: a case whose key is
+already there is never flown again. The table, maps and plots are rebuilt from that file.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..bench.cases import Case, crashed, metric_value
+from ..bench.runner import run_cases
+from .cases import build_cases, case_key
+from .spec import SweepSpec
+
+Runner = Callable[..., list[dict[str, Any]]]
+
+
+def local_runner(
+    cases: Sequence[Case], workers: int, progress: bool = True, desc: str = "sweep", on_row=None
+) -> list[dict[str, Any]]:  # noqa: ANN001
+    return run_cases(cases, workers=workers, progress=progress, desc=desc, on_row=on_row)
+
+
+def _load_done(path: Path) -> dict[str, dict[str, Any]]:
+    done: dict[str, dict[str, Any]] = {}
+    if not path.exists():
+        return done
+    with path.open(encoding="utf-8") as f:
+        for line in f:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                item = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by the interruption: that case simply runs again
+            done[item["key"]] = item
+    return done
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    workers: int = 2,
+    runner: Runner = local_runner,
+    progress: bool = True,
+    limit: int | None = None,
+) -> dict[str, Any]:
+    """Fly every case of ``spec`` not already in ``out/cases.jsonl``; write the table.
+
+    limit: fly at most this many new cases (then stop, as an interruption would).
+    Returns {"table": rows, "ran": n new, "skipped": n resumed, "files": {...}}.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "spec.yaml").write_text(yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False), encoding="utf-8")
+    jsonl = out / "cases.jsonl"
+    done = _load_done(jsonl)
+    planned = build_cases(spec)
+    keyed = [(case_key(c), p, c) for p, c in planned]
+    todo = [(k, p, c) for k, p, c in keyed if k not in done]
+    skipped = len(keyed) - len(todo)
+    if limit is not None:
+        todo = todo[:limit]
+    with jsonl.open("a", encoding="utf-8") as f:
+
+        def on_row(i: int, row: dict[str, Any]) -> None:
+            k, p, c = todo[i]
+            item = {"key": k, "point": p, "controller": c.controller, "seed": c.seed, "row": _strip(row)}
+            f.write(json.dumps(item, default=_json_default) + "\n")
+            f.flush()
+            done[k] = item
+
+        if todo:
+            runner([c for _, _, c in todo], workers, progress=progress, desc=f"sweep {spec.name}", on_row=on_row)
+    table = [_table_row(spec, done[k]) for k, _, _ in keyed if k in done]
+    files = write_table(spec, table, out)
+    files.update(write_maps(spec, table, out))
+    if spec.design == "oat":
+        plot = plot_oat(spec, table, out)
+        if plot is not None:
+            files["oat"] = plot
+    return {"table": table, "ran": len(todo), "skipped": skipped, "total": len(keyed), "files": files}
+
+
+def _strip(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: row.get(k) for k in ("ok", "error", "metrics", "extra", "cpu_s", "wall_s")}
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def _table_row(spec: SweepSpec, item: dict[str, Any]) -> dict[str, Any]:
+    row = item["row"]
+    out: dict[str, Any] = {"controller": item["controller"], "seed": item["seed"]}
+    for name in spec.parameters:
+        out[name] = item["point"].get(name)
+    for mname, path in spec.metrics.items():
+        out[mname] = metric_value(row, path)
+    out["crash"] = crashed(row)
+    out["crash_reason"] = (
+        ((row.get("metrics") or {}).get("crash") or {}).get("reason")
+        if row.get("ok")
+        else (row.get("error") or "").splitlines()[0]
+    )
+    out["cpu_s"] = row.get("cpu_s")
+    return out
+
+
+def write_table(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[str, Path]:
+    cols = ["controller", "seed", *spec.parameters, *spec.metrics, "crash", "crash_reason", "cpu_s"]
+    csv_path = out / "results.csv"
+    with csv_path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in table:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
+    json_path = out / "results.json"
+    json_path.write_text(
+        json.dumps({"spec": spec.model_dump(mode="json"), "rows": table}, indent=1, default=_json_default), encoding="utf-8"
+    )
+    return {"csv": csv_path, "json": json_path}
+
+
+def _aggregate(values: list[float | None], crashes: list[bool], metric: str) -> float:
+    if metric == "crash_rate":
+        return float(np.mean(crashes)) if crashes else math.nan
+    good = [v for v, c in zip(values, crashes, strict=True) if v is not None and not c]
+    return float(np.mean(good)) if good else math.nan
+
+
+def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[str, Path]:
+    """One heat map per ``maps`` entry: mean over seeds (crashed runs count in crash_rate only)."""
+    if not spec.maps:
+        return {}
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = {}
+    (out / "maps").mkdir(exist_ok=True)
+    for i, m in enumerate(spec.maps):
+        ctrls = [m.controller] if m.controller else spec.controllers
+        for ctrl in ctrls:
+            rows = [r for r in table if r["controller"] == ctrl]
+            xs = sorted({r[m.x] for r in rows if r.get(m.x) is not None})
+            ys = sorted({r[m.y] for r in rows if r.get(m.y) is not None})
+            if not xs or not ys:
+                continue
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for iy, y in enumerate(ys):
+                for ix, x in enumerate(xs):
+                    cell = [r for r in rows if r.get(m.x) == x and r.get(m.y) == y]
+                    grid[iy, ix] = _aggregate([r.get(m.metric) for r in cell], [r["crash"] for r in cell], m.metric)
+            fig, ax = plt.subplots(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), constrained_layout=True)
+            im = ax.imshow(grid, origin="lower", cmap="viridis_r" if m.metric != "crash_rate" else "Reds", aspect="auto")
+            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+            ax.set_xlabel(m.x)
+            ax.set_ylabel(m.y)
+            for iy in range(len(ys)):
+                for ix in range(len(xs)):
+                    v = grid[iy, ix]
+                    # dark text on light cells, light on dark (by the cell colour's luminance)
+                    r, g, b, _ = im.cmap(im.norm(v)) if math.isfinite(v) else (1, 1, 1, 1)
+                    ink = "k" if 0.3 * r + 0.59 * g + 0.11 * b > 0.5 else "w"
+                    ax.text(
+                        ix, iy, "crash" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", color=ink, fontsize=8
+                    )
+            fig.colorbar(im, ax=ax, label=m.metric)
+            ax.set_title(f"{spec.name}: {m.metric} [{ctrl}]")
+            path = out / "maps" / f"map{i}_{m.metric}_{ctrl}.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            files[f"map{i}_{ctrl}"] = path
+    return files
+
+
+def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | None:
+    """The paper's ablation figure: each metric against each parameter's values, one line per
+    controller (mean over seeds; a crashed run is marked with an x at the top)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    params = list(spec.parameters)
+    metrics = list(spec.metrics)
+    if not params or not metrics:
+        return None
+    fig, axes = plt.subplots(
+        len(metrics), len(params), figsize=(3.2 * len(params), 2.6 * len(metrics)), squeeze=False, constrained_layout=True
+    )
+    for j, p in enumerate(params):
+        rows = [r for r in table if r.get(p) is not None and all(r.get(q) is None for q in params if q != p)]
+        xs = sorted({r[p] for r in rows})
+        for i, mname in enumerate(metrics):
+            ax = axes[i][j]
+            for ctrl in spec.controllers:
+                ys, xc = [], []
+                for x in xs:
+                    cell = [r for r in rows if r["controller"] == ctrl and r[p] == x]
+                    v = _aggregate([r.get(mname) for r in cell], [r["crash"] for r in cell], mname)
+                    ys.append(v)
+                    if any(r["crash"] for r in cell):
+                        xc.append(x)
+                finite = [y for y in ys if math.isfinite(y)]
+                if len(xs) > 1 and len(finite) == len(ys) and max(finite) - min(finite) < 1e-12:
+                    # bit-identical at every value: the controller does not use this parameter
+                    # (DA has no alpha); a flat line would read as "robust"
+                    ax.plot([], [], " ", label=f"{ctrl}: not used")
+                    continue
+                (line,) = ax.plot(xs, ys, "o-", label=ctrl)
+                top = np.nanmax([y for y in ys if math.isfinite(y)] or [0.0])
+                ax.plot(xc, [top] * len(xc), "x", color=line.get_color(), ms=9)
+            ax.set_ylim(0, 1.12 * ax.get_ylim()[1])  # from zero: a 2 % wiggle must not look like a cliff
+            ax.set_xlabel(p + (" (x base)" if spec.parameters[p].relative else ""))
+            if j == 0:
+                ax.set_ylabel(mname)
+            ax.grid(alpha=0.3)
+            if i == 0:
+                ax.legend(fontsize=7)
+    fig.suptitle(f"{spec.name}: one parameter at a time (mean over seeds {spec.seed_list}; x = a crash)")
+    path = out / "ablation.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
