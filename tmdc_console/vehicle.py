@@ -104,6 +104,15 @@ class Sensors(_M):
     gyro_noise: float = Field(0.005, ge=0, description="rad/s, 1 sigma")
     gyro_bias: float = Field(0.002, ge=0, description="rad/s, 1 sigma")
     attitude_noise: float = Field(0.003, ge=0, description="rad, 1 sigma of the flight controller's attitude estimate")
+    vibration: float = Field(
+        0.0,
+        ge=0,
+        le=50.0,
+        description="m/s^2 peak that one rotor's imbalance puts on the accelerometer at hover thrust, before the IMU "
+        "averages it over its sample window (0 = balanced rotors; a well-balanced large quad is ~1-3)",
+    )
+    vibration_hz: float = Field(65.0, gt=0, le=1000.0, description="rotor rotation rate at hover thrust (Hz)")
+    vibration_vertical: float = Field(0.5, ge=0, le=2.0, description="z amplitude of the vibration / its x-y amplitude")
 
 
 class FlightController(_M):

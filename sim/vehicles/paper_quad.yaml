@@ -53,6 +53,9 @@ sensors:
   gyro_noise: 0.005
   gyro_bias: 0.002
   attitude_noise: 0.003
+  vibration: 0.0                  # m/s^2 peak one rotor's imbalance gives at hover thrust; 0 = balanced
+  vibration_hz: 65.0              # rotor rate at hover thrust (18-inch propellers)
+  vibration_vertical: 0.5         # z share of the vibration
 
 flight_controller:                  # tuned with the gripper on, never told about payloads
   rate_hz: 500.0

@@ -137,10 +137,12 @@ def test_events_metrics_and_tuning_steps(client):
         ({"kind": "grasp", "params": {"mass": -1, "where": "centre"}}, ["body", "params", "mass"]),
         ({"kind": "push", "params": {"force": [0, 0, "x"]}}, ["body", "params", "force", "2"]),
         ({"kind": "battery", "params": {"level": "empty"}}, ["body", "params", "level"]),
+        ({"kind": "sensor", "params": {"vibration": -2.0}}, ["body", "params", "vibration"]),
     ):
         r = client.post("/api/scenario/events", json=body)
         assert r.status_code == 422 and r.json()["detail"][0]["loc"][: len(loc)] == loc, r.json()
     assert client.post("/api/scenario/events", json={"kind": "release", "params": {}}).status_code == 409  # nothing held
+    assert client.post("/api/scenario/events", json={"kind": "sensor", "params": {"vibration": 2.0}}).status_code == 200
     assert (
         client.post("/api/scenario/events", json={"kind": "grasp", "params": {"mass": 0.7, "where": "centre"}}).status_code == 200
     )

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..core.frames import euler_to_matrix, euler_to_quat, quat_to_euler, wrap_angle
 from ..core.gains import GRAVITY
+from ..estimation.vibration import RotorVibration
 from ..plants.flight_controller import FlightController
 from ..plants.pybullet_plant import PyBulletPlant
 from ..vehicle import VehicleSpec, load_vehicle
@@ -110,7 +111,8 @@ class SimBackend:
         self.spec = spec
         self.plant = PyBulletPlant(spec, seed=seed)
         self.plant.fc.armed = False
-        self.imu = ImuModel(np.random.default_rng(seed + 101))
+        vib = RotorVibration.for_vehicle(spec, np.random.default_rng((seed, 101)))  # own stream: noise unchanged
+        self.imu = ImuModel(np.random.default_rng(seed + 101), vibration=vib)
         self.rng = np.random.default_rng(seed + 202)
         self._t0: float | None = None
         self._f = np.array([0.0, 0.0, -GRAVITY])
@@ -141,6 +143,7 @@ class SimBackend:
 
     def sample_imu(self) -> None:
         """A new IMU sample (delta-velocity mean since the last one), for HIGHRES_IMU."""
+        self.imu.vibration.amplitude = self.plant.vibration.amplitude  # the file's, or a sensor event's
         self._f, self._g = self.imu.sample(self.plant.truth())
 
     def set_attitude(self, thrust: float, roll: float, pitch: float, yaw_rate: float) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..core.frames import quat_to_matrix
 from ..core.gains import GRAVITY
+from ..estimation.vibration import RotorVibration
 from ..plants.base import TruthState
 from ..plants.pybullet_plant import PyBulletPlant
 from ..vehicle import load_vehicle
@@ -52,7 +53,8 @@ class HilWorld:
         self.motor_map = tuple(self.opts.motor_map) if self.opts.motor_map else (0, 1, 2, 3)
         if sorted(self.motor_map) != list(range(len(self.motor_map))) or len(self.motor_map) != 4:
             raise ValueError(f"hil.motor_map must be a permutation of 0..3, got {self.motor_map}")
-        self.imu = ImuModel(np.random.default_rng(self.opts.seed + 17))
+        vib = RotorVibration.for_vehicle(spec, np.random.default_rng((self.opts.seed, 17)))  # own stream: noise unchanged
+        self.imu = ImuModel(np.random.default_rng(self.opts.seed + 17), vibration=vib)
         self._lock = threading.Lock()  # guards the PyBullet plant (physics thread vs truth()/push())
         self._cond = threading.Condition()
         self._owner: Any = None
@@ -148,6 +150,7 @@ class HilWorld:
             t_us = int(round(self.t_sim * 1e6))  # strictly increasing: PX4 sets its clock from it
             with self._lock:
                 tr = self.plant.truth()
+                self.imu.vibration.amplitude = self.plant.vibration.amplitude  # the file's, or a sensor event's
                 f, g = self.imu.sample(tr)
                 mag = self.imu.mag(tr)
             self._send_sensor(t_us, tr, f, g, mag)

@@ -61,7 +61,7 @@ def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> N
     elif kind == "battery":
         plant.set_battery(p.level)
     elif kind == "sensor":
-        plant.set_sensor(latency=p.latency, dropout=p.dropout)
+        plant.set_sensor(latency=p.latency, dropout=p.dropout, vibration=p.vibration)
     elif kind == "rates":
         if run is None:
             raise ValueError("rate events need a run")

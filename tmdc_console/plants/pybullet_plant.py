@@ -24,6 +24,7 @@ from ..core.frames import euler_to_matrix
 from ..core.gains import GRAVITY
 from ..core.types import Command, Estimate
 from ..estimation import LandDetector, PositionEkf, SensorSuite
+from ..estimation.vibration import RotorVibration
 from ..vehicle import VehicleSpec
 from .base import Plant, TruthState
 from .disturbances import Fan, GaussMarkov, Push
@@ -170,7 +171,9 @@ class PyBulletPlant(Plant):
         if seed is not None:
             self.seed = seed
         ss = np.random.SeedSequence(self.seed)
-        sensor_rng, gust_rng, fan_rng, self._misc_rng = (np.random.default_rng(s) for s in ss.spawn(4))
+        # a fifth stream for the rotors' vibration phases: spawn(n)'s first four children do not
+        # depend on n, so adding it left every earlier run's noise as it was
+        sensor_rng, gust_rng, fan_rng, self._misc_rng, vib_rng = (np.random.default_rng(s) for s in ss.spawn(5))
         for pl in list(getattr(self, "payloads", {}).values()):
             self._remove_payload(pl)
         self.payloads: dict[str, Payload] = {}
@@ -192,6 +195,7 @@ class PyBulletPlant(Plant):
         self.flight_time = 0.0
         self.sensors = SensorSuite(self.spec.sensors, sensor_rng)
         self.ekf = PositionEkf(self.spec.sensors.accel_noise, self.spec.sensors.position_noise, self.spec.sensors.attitude_noise)
+        self.vibration = RotorVibration.for_vehicle(self.spec, vib_rng)
         self.land = LandDetector()
         self.land.landed = start is None or start[2] < self.land.low
         #: per-rotor thrust commands (N) that bypass the flight controller, for open-loop tests
@@ -350,10 +354,13 @@ class PyBulletPlant(Plant):
                 raise ValueError(f"battery factor must be in (0, 1], got {level!r}")
             self.battery_factor = f
 
-    def set_sensor(self, latency: float | None = None, dropout: float | None = None) -> None:
-        """Change the position latency (s) or drop position fixes for ``dropout`` s from now."""
+    def set_sensor(self, latency: float | None = None, dropout: float | None = None, vibration: float | None = None) -> None:
+        """Change the position latency (s), drop position fixes for ``dropout`` s from now, or set
+        the rotors' vibration on the accelerometer (m/s^2 peak per rotor at hover thrust)."""
         if latency is not None:
             self.sensors.position_latency = latency
+        if vibration is not None:
+            self.vibration.amplitude = vibration
         if dropout is not None:
             self.sensors.dropout_until = self._t + dropout
 
@@ -513,6 +520,8 @@ class PyBulletPlant(Plant):
             self._imu_v, self._imu_v_t = v_now, t
             self._a_imu = a_mean
             acc_b, gyro = self.sensors.imu(a_mean, self.omega_b, self.R)
+            if self.vibration.amplitude > 0 and span > 0:
+                acc_b = acc_b + self.vibration.window_mean(self.rotor_thrust, span)
             rpy = self.sensors.attitude(self.rpy)
             r_est = euler_to_matrix(*rpy)
             acc_w = r_est @ acc_b - np.array([0.0, 0.0, GRAVITY])

@@ -175,6 +175,9 @@ class RatesEvent(_M):
 class SensorEvent(_M):
     latency: float | None = Field(None, ge=0, le=1.0, description="position latency (s)")
     dropout: float | None = Field(None, gt=0, le=600.0, description="lose position fixes for this long (s)")
+    vibration: float | None = Field(
+        None, ge=0, le=50.0, description="rotor vibration on the accelerometer (m/s^2 peak per rotor at hover thrust)"
+    )
 
 
 EVENTS: dict[str, type[_M]] = {

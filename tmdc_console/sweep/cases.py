@@ -55,6 +55,8 @@ def apply_scenario_parameters(base: dict[str, Any], point: dict[str, float]) -> 
         setup.append({"at": 0, "battery": {"level": point["battery.factor"]}})
     if "sensor.latency" in point:
         setup.append({"at": 0, "sensor": {"latency": point["sensor.latency"]}})
+    if "sensor.vibration" in point:
+        setup.append({"at": 0, "sensor": {"vibration": point["sensor.vibration"]}})
     for ev in events:
         if "grasp" in ev and "payload.mass" in point:
             ev["grasp"] = dict(ev["grasp"], mass=point["payload.mass"])

@@ -49,6 +49,7 @@ SCENARIO_PARAMETERS: dict[str, str] = {
     "wind.rms": "N per horizontal axis, Dryden-type gusts from t = 0",
     "battery.factor": "thrust for the same command, from t = 0 (0-1]",
     "sensor.latency": "s, SLAM position latency from t = 0",
+    "sensor.vibration": "m/s^2 peak per rotor at hover thrust, rotor vibration on the accelerometer from t = 0",
 }
 
 DEFAULT_METRICS: dict[str, str] = {

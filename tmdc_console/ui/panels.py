@@ -383,6 +383,18 @@ class ConsoleUI:
             )
             self.dropout = gui.add_number("SLAM dropout (s)", initial_value=1.0, min=0.1, max=30.0, step=0.1)
             gui.add_button("Drop SLAM").on_click(lambda ev: self._inject(ev, "sensor", {"dropout": float(self.dropout.value)}))
+            self.vibration = gui.add_number(
+                "rotor vibration (m/s^2)",
+                initial_value=2.0,
+                min=0.0,
+                max=50.0,
+                step=0.5,
+                hint="Peak acceleration one rotor's imbalance puts on the accelerometer at hover thrust; the 80 Hz "
+                "IMU's averaging aliases it into a slow wobble. 0 = balanced rotors.",
+            )
+            gui.add_button("Apply vibration").on_click(
+                lambda ev: self._inject(ev, "sensor", {"vibration": float(self.vibration.value)})
+            )
         with gui.add_folder("Scenario files", expand_by_default=False):
             names = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
             self.scenario_pick = gui.add_dropdown(
