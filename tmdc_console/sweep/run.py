@@ -202,7 +202,11 @@ def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | 
     if not params or not metrics:
         return None
     fig, axes = plt.subplots(
-        len(metrics), len(params), figsize=(3.2 * len(params), 2.6 * len(metrics)), squeeze=False, constrained_layout=True
+        len(metrics),
+        len(params),
+        figsize=(max(6.4, 3.2 * len(params)), 2.6 * len(metrics)),
+        squeeze=False,
+        constrained_layout=True,
     )
     for j, p in enumerate(params):
         rows = [r for r in table if r.get(p) is not None and all(r.get(q) is None for q in params if q != p)]
@@ -233,7 +237,9 @@ def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | 
             ax.grid(alpha=0.3)
             if i == 0:
                 ax.legend(fontsize=7)
-    fig.suptitle(f"{spec.name}: one parameter at a time (mean over seeds {spec.seed_list}; x = a crash)")
+    # one or two columns are too narrow for the title on one line
+    sep = "\n" if len(params) < 3 else " "
+    fig.suptitle(f"{spec.name}: one parameter at a time{sep}(mean over seeds {spec.seed_list}; x = a crash)")
     path = out / "ablation.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
