@@ -32,6 +32,7 @@ def next_thrust_tick(ctrl, pl, t):
         {"pid_v.kp_z": 3.0, "pid_v.ki_z": 1.0, "pid_p.kp_z": 2.0},
         {"pid_v.kd_z": 1.0},
         {"rates.thrust_hz": 120.0, "rates.vel_hz": 90.0},
+        {"options.tmaf_accel_filter": True, "tmaf.accel_cutoff_hz": 5.0},
     ],
 )
 def test_a_gain_change_mid_hover_moves_thrust_by_less_than_1pct(change):

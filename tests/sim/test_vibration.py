@@ -90,3 +90,16 @@ def test_a_negative_vibration_is_refused_by_name():
             {"name": "bad", "phases": [{"hover": {"duration": 1}}], "events": [{"at": 0, "sensor": {"vibration": -1}}]},
             "bad.yaml",
         )
+
+
+def test_tmafs_optional_input_filter_takes_out_part_of_the_wobble():
+    """Not the paper's law, offered for shaky airframes: a 5 Hz low-pass on TMAF's accelerometer
+    input cuts the thrust chatter that 8 m/s^2 of rotor vibration causes, and still holds the push."""
+    vib = scenario_variant("hover_push", "+vib8", [{"at": 0, "sensor": {"vibration": 8.0}}])
+    plain = run_case(Case(vib, "tmdc", 0))
+    filtered = run_case(Case(vib, "tmdc", 0, overrides={"options.tmaf_accel_filter": True, "tmaf.accel_cutoff_hz": 5.0}))
+    c_plain, c_filt = (metric_value(r, "run:chatter_thrust_pct") for r in (plain, filtered))
+    peak = metric_value(filtered, "event:push:*:peak_z")
+    print(f"\n8 m/s^2 vibration: thrust chatter {c_plain:.2f} % unfiltered, {c_filt:.2f} % through 5 Hz; push peak {peak:.3f} m")
+    assert c_filt < 0.6 * c_plain
+    assert not crashed(filtered) and peak < 0.15

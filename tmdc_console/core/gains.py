@@ -124,6 +124,15 @@ class Tmaf(_Block):
         "%/tick",
         "Largest single microstep |dGamma| per tick; bounds the response to one corrupt accelerometer sample.",
     )
+    accel_cutoff_hz: float = gain(
+        15.0,
+        0.5,
+        200.0,
+        0.5,
+        "Hz",
+        "Cut-off of an optional first-order low-pass on TMAF's accelerometer input (used when options.tmaf_accel_filter "
+        "is on; the paper's TMAF runs unfiltered).",
+    )
 
 
 class Yaw(_Block):
@@ -257,6 +266,11 @@ class Options(_Block):
         "Scale TMAF's per-tick microstep by dt * 80 Hz so its bandwidth does not change with its loop rate (off = the paper's law).",
     )
     da_accel_filter: bool = switch(True, "Low-pass the accelerometer before DA (the low-lag filtering DA's authors require).")
+    tmaf_accel_filter: bool = switch(
+        False,
+        "Low-pass the accelerometer before TMAF (off = the paper's law; on for an airframe whose rotor vibration aliases "
+        "into the IMU).",
+    )
 
 
 _BLOCKS: dict[str, type[_Block]] = {

@@ -7,13 +7,15 @@
 No mass, no gravity, no dt in the accumulation. de_a/dt is an Euler backward difference with dt
 from timestamps, through the cosine-weighted filter; by default it differentiates the measured
 acceleration (-da/dt, the paper's "jerk on the accelerometer") so a* steps do not kick.
+An optional first-order low-pass on a (``options.tmaf_accel_filter``, off by default: not the
+paper's law) is there for airframes whose rotor vibration aliases into the IMU.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .filters import BackwardDerivative
+from .filters import BackwardDerivative, LowPass
 from .gains import Gains
 
 #: Reference rate of the paper's table (Hz): with rate compensation on, a microstep is scaled
@@ -35,6 +37,7 @@ class TmafLaw:
             raise ValueError(f"TMAF runs on 1 (z) or 3 axes, got {axes}")
         self.axes = axes
         self.jerk = BackwardDerivative(3, int(gains.filter.window), gains.filter.zeta_m_deg)
+        self.lowpass = LowPass(3, gains.tmaf.accel_cutoff_hz)
         self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
         self.last_e = np.zeros(3)
         self.last_step = np.zeros(3)
@@ -43,6 +46,7 @@ class TmafLaw:
         """Back to flight start: Gamma = Gamma_0 on z, zero on x and y."""
         self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
         self.jerk.reset()
+        self.lowpass.reset()
         self.last_step = np.zeros(3)
 
     def seed(self, force: np.ndarray, q: np.ndarray, gains: Gains) -> np.ndarray:
@@ -60,6 +64,12 @@ class TmafLaw:
         Returns the thrust vector Gamma (%, world).
         """
         t, lim = gains.tmaf, gains.limits
+        # the optional input filter runs every tick, so switching it on in flight starts from
+        # the current acceleration, not from a stale value
+        self.lowpass.cutoff_hz = t.accel_cutoff_hz
+        a_filtered = self.lowpass(a, dt)
+        if gains.options.tmaf_accel_filter:
+            a = a_filtered
         e = q - a
         d_sig = -a if gains.options.d_on_measurement else e
         de = self.jerk(d_sig, dt)
