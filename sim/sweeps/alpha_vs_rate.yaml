@@ -1,5 +1,6 @@
 # A robustness map: TMAF's alpha against the loop-rate scale, on the 15 N push.
 name: alpha_vs_rate
+description: "Robustness map: TMAF alpha_z against the loop-rate scale, on the 15 N push"
 scenario: hover_push
 controllers: [tmdc]
 seeds: 2

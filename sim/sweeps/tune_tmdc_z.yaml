@@ -1,5 +1,6 @@
 # Auto-tune TMDC's vertical loop against the worst of a push and a centre grasp.
 name: tune_tmdc_z
+description: "Auto-tune TMDC's z gains against the worst of a push and a centre grasp"
 controller: tmdc
 suite: [hover_push, grasp_centre]
 space:

@@ -189,6 +189,10 @@ def test_openapi_documents_everything(client):
         "/api/metrics",
         "/api/telemetry",
         "/api/recordings",
+        "/api/sweeps",
+        "/api/sweeps/specs",
+        "/api/sweeps/jobs",
+        "/api/sweeps/jobs/{job_id}",
     ):
         assert p in paths
     patch = client.get("/openapi.json").json()["components"]["schemas"]["TmafPatch"]["properties"]["alpha_z"]

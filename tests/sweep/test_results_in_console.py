@@ -70,7 +70,7 @@ def test_the_api_lists_the_results_and_serves_their_figures(console):
 
 def test_the_tune_tab_shows_the_newest_figure_and_loads_the_tuned_profile(console, results):
     _, rep = results
-    ui = console.app.state.ui
+    ui = console.app.state.ui.sweeps
     labels = wait_for(lambda: list(ui._results), 20)  # noqa: SLF001 - the panel's own index
     assert "sweep t: maps/map0_push_peak_z_tmdc.png" in labels
     ui.result_pick.value = "autotune quick: autotune.png"

@@ -21,6 +21,7 @@ from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
 from ..core import Gains
+from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_proxy
 from .auth import TokenGuard
@@ -77,6 +78,8 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             link=cfg.link,
         )
         app.state.session = sess
+        jobs = JobRunner(cfg.logs_dir)
+        app.state.jobs = jobs
         app.state.token = cfg.token
         server = ui = None
         if cfg.ui:
@@ -86,7 +89,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             app.state.viser_port = server.get_port()
             from ..ui.panels import ConsoleUI
 
-            ui = ConsoleUI(server, sess)
+            ui = ConsoleUI(server, sess, jobs)
         app.state.ui = ui
         sess.start()
         if ui is not None:
@@ -96,6 +99,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         finally:
             if ui is not None:
                 ui.stop()
+            jobs.close()
             sess.stop()
             if server is not None:
                 with contextlib.redirect_stdout(io.StringIO()):

@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
 
+from ..sweep.jobs import JobRunner
 from .session import Session
 
 
@@ -17,6 +18,14 @@ def get_session(request: Request) -> Session:
 
 #: the live session, as a FastAPI dependency
 SessionDep = Annotated[Session, Depends(get_session)]
+
+
+def get_jobs(request: Request) -> JobRunner:
+    return request.app.state.jobs
+
+
+#: the background sweep / auto-tune jobs started from the console
+JobsDep = Annotated[JobRunner, Depends(get_jobs)]
 
 
 def run_on_loop(session: Session, fn: Callable[[Session], Any]) -> Any:

@@ -38,6 +38,7 @@ from ..bench.tuner import round_to_step
 from ..core import PRESETS, Gains, spec
 from ..datafiles import describe_validation, read_yaml, resolve_data_file
 from ..profiles import save_profile
+from .jobs import write_progress
 from .run import Runner, local_runner
 from .spec import SWEEP_DIR, Parameter, SweepError, gain_keys
 
@@ -71,6 +72,7 @@ class Seeds(_M):
 
 class TuneSpec(_M):
     name: str
+    description: str = ""
     controller: str = "tmdc"
     base: str | None = None
     vehicle: str | None = None
@@ -190,6 +192,12 @@ def _cases(ts: TuneSpec, overrides: dict[str, float], seeds: list[int]) -> list[
     ]
 
 
+def tune_runs(ts: TuneSpec) -> int:
+    """Flights an auto-tune makes: every trial over the suite x tuning seeds, then base and best
+    over the suite x held-out seeds."""
+    return ts.trials * len(ts.suite) * len(ts.seeds.tune) + 2 * len(ts.suite) * len(ts.seeds.holdout)
+
+
 def autotune(
     ts: TuneSpec, out: Path, workers: int = 2, runner: Runner = local_runner, progress: bool = True, save_as: Path | None = None
 ) -> dict[str, Any]:
@@ -206,18 +214,23 @@ def autotune(
     start = {k: min(max(float(base.get(k)), lo), hi) for k, (lo, hi, _) in space.items()}
     study.enqueue_trial(start)  # trial 0: where the user starts
     history = []
+    total, done = tune_runs(ts), 0
     for n in range(ts.trials):
+        write_progress(out, done, total, f"trial {n + 1}/{ts.trials}")
         trial = study.ask()
         params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
         overrides = {k: round_to_step(k, v, *space[k][:2]) for k, v in params.items()}
         rows = runner(_cases(ts, overrides, ts.seeds.tune), workers, progress=progress, desc=f"trial {n + 1}/{ts.trials}")
+        done += len(rows)
         c, detail = suite_cost(rows, ts.cost)
         study.tell(trial, c)
         history.append(
             {"trial": n, "params": overrides, "cost": c, "crashes": detail["crashes"], "chatter_over": detail["chatter_over"]}
         )
     best = min(history, key=lambda h: h["cost"])
+    write_progress(out, done, total, "held-out seeds: base")
     before_rows = runner(_cases(ts, {}, ts.seeds.holdout), workers, progress=progress, desc="held-out: base")
+    write_progress(out, done + len(before_rows), total, "held-out seeds: best")
     after_rows = runner(_cases(ts, best["params"], ts.seeds.holdout), workers, progress=progress, desc="held-out: best")
     before, bd = suite_cost(before_rows, ts.cost)
     after, ad = suite_cost(after_rows, ts.cost)
@@ -247,6 +260,7 @@ def autotune(
     }
     (out / "autotune.json").write_text(json.dumps(report, indent=1, default=str), encoding="utf-8")
     report["plot"] = str(_plot(history, before, after, out))
+    write_progress(out, total, total, "done")
     return report
 
 

@@ -20,6 +20,7 @@ import yaml
 from ..bench.cases import Case, crashed, metric_value
 from ..bench.runner import run_cases
 from .cases import build_cases, case_key
+from .jobs import write_progress
 from .spec import SweepSpec
 
 Runner = Callable[..., list[dict[str, Any]]]
@@ -71,14 +72,19 @@ def run_sweep(
     skipped = len(keyed) - len(todo)
     if limit is not None:
         todo = todo[:limit]
+    n_done = skipped
+    write_progress(out, n_done, len(keyed), f"{skipped} already done" if skipped else "flying")
     with jsonl.open("a", encoding="utf-8") as f:
 
         def on_row(i: int, row: dict[str, Any]) -> None:
+            nonlocal n_done
             k, p, c = todo[i]
             item = {"key": k, "point": p, "controller": c.controller, "seed": c.seed, "row": _strip(row)}
             f.write(json.dumps(item, default=_json_default) + "\n")
             f.flush()
             done[k] = item
+            n_done += 1
+            write_progress(out, n_done, len(keyed), "flying")
 
         if todo:
             runner([c for _, _, c in todo], workers, progress=progress, desc=f"sweep {spec.name}", on_row=on_row)
@@ -89,6 +95,7 @@ def run_sweep(
         plot = plot_oat(spec, table, out)
         if plot is not None:
             files["oat"] = plot
+    write_progress(out, n_done, len(keyed), "done" if n_done == len(keyed) else "stopped")
     return {"table": table, "ran": len(todo), "skipped": skipped, "total": len(keyed), "files": files}
 
 

@@ -28,8 +28,10 @@ from ..core.gains import block_names
 from ..scenarios.model import SCENARIO_DIR
 from ..server.session import SPEEDS, Session
 from ..server.telemetry import INDEX
+from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
 from .scene import SceneView
+from .sweeps_panel import SweepsPanel
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +46,6 @@ EVENT_LEVELS = (
     ("other", "#7f7f7f"),
 )
 PLOT_POINTS = 240
-NO_RESULTS = "(no sweeps yet)"
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
 
@@ -64,9 +65,10 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
 class ConsoleUI:
     """All of the browser UI for one :class:`Session`."""
 
-    def __init__(self, server: viser.ViserServer, session: Session) -> None:
+    def __init__(self, server: viser.ViserServer, session: Session, jobs: JobRunner | None = None) -> None:
         self.server = server
         self.session = session
+        self.jobs = jobs
         self.scene = SceneView(server)
         self.sliders: dict[str, viser.GuiSliderHandle] = {}
         self.switches: dict[str, viser.GuiCheckboxHandle] = {}
@@ -458,19 +460,7 @@ class ConsoleUI:
             grp.on_click(lambda ev, a=ax: self._step(ev, a, 1.0 if ev.target.value.startswith("+") else -1.0))
         self.steps_md = gui.add_markdown("*No steps yet: hover, then press a step.*")
         with gui.add_folder("Sweeps and auto-tunes", expand_by_default=False):
-            gui.add_markdown(
-                "Robustness maps, ablations and tuning runs from `tmdc-console sweep` / `autotune` "
-                f"(found in `{self.session.logs_dir}/sweeps`, `{self.session.logs_dir}/autotune`)."
-            )
-            self.results_md = gui.add_markdown("")
-            self.result_pick = gui.add_dropdown("Figure", options=(NO_RESULTS,))
-            self.result_pick.on_update(lambda ev: self._show_result())
-            self.result_image = gui.add_image(np.full((8, 8, 3), 255, np.uint8), label=None, format="png", visible=False)
-            self.result_profile = gui.add_button(
-                "Load this auto-tune's profile", visible=False, hint="Apply best_profile.yaml (and its controller)."
-            )
-            self.result_profile.on_click(self._load_result_profile)
-        self._results: dict[str, tuple[Any, Any]] = {}
+            self.sweeps = SweepsPanel(self.server, self.session, self.jobs, self._submit)
 
     def _step(self, ev: Any, axis: str, sign: float) -> None:
         size = float(self.step_size[axis].value)
@@ -495,45 +485,6 @@ class ConsoleUI:
             else:
                 lines.append(f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | measuring... | | | {changed} |")
         self.steps_md.content = "\n".join(lines)
-
-    def _refresh_results(self) -> None:
-        from ..sweep.results import image_label, list_results
-
-        sets = list_results(self.session.logs_dir)
-        self._results = {image_label(rs, img): (rs, img) for rs in sets for img in rs.images}
-        self.results_md.content = "\n".join(f"- **{rs.kind} `{rs.name}`** — {rs.summary}" for rs in sets[:8]) or "*None yet.*"
-        options = tuple(self._results) or (NO_RESULTS,)
-        if tuple(self.result_pick.options) != options:
-            keep = self.result_pick.value
-            self.result_pick.options = options
-            if keep in self._results:
-                self.result_pick.value = keep
-            self._show_result()
-
-    def _show_result(self) -> None:
-        item = self._results.get(self.result_pick.value)
-        if item is None:
-            self.result_image.visible = self.result_profile.visible = False
-            return
-        rs, img = item
-        try:
-            from PIL import Image
-
-            with Image.open(img) as im:
-                self.result_image.image = np.asarray(im.convert("RGB"))
-        except OSError as exc:  # deleted or half-written: say so, keep the console running
-            self.results_md.content += f"\n\n*Cannot show {img.name}: {exc}*"
-            self.result_image.visible = False
-            return
-        self.result_image.visible = True
-        self.result_profile.visible = rs.kind == "autotune" and (rs.folder / "best_profile.yaml").exists()
-
-    def _load_result_profile(self, ev: Any) -> None:
-        item = self._results.get(self.result_pick.value)
-        if item is None:
-            return
-        path = item[0].folder / "best_profile.yaml"
-        self._submit(ev, lambda s: s.load_profile_file(path, note=f"auto-tune {item[0].name}"), "Tuned profile loaded")
 
     # ---- logs -------------------------------------------------------------------------------------
     def _build_logs(self) -> None:
@@ -830,9 +781,10 @@ class ConsoleUI:
         if self._frame % 15 == 0:
             self._refresh_metrics()
             self._refresh_steps()
+            self.sweeps.refresh_job()
         if self._frame % 150 == 1:
             self._refresh_logs()
-            self._refresh_results()
+            self.sweeps.refresh_results()
 
 
 __all__ = ["ConsoleUI"]

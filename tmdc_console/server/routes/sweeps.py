@@ -1,4 +1,5 @@
-"""/api/sweeps: finished sweeps and auto-tunes under logs/, their figures, and loading a tuned profile."""
+"""/api/sweeps: finished sweeps and auto-tunes under logs/, their figures, loading a tuned profile,
+and starting, watching and cancelling one in the background."""
 
 from __future__ import annotations
 
@@ -6,9 +7,12 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
+from pydantic import BaseModel, Field
 
+from ...sweep.jobs import JobBusy, shipped_specs
 from ...sweep.results import ResultSet, list_results
-from ..deps import SessionDep, run_on_loop
+from ...sweep.spec import SweepError
+from ..deps import JobsDep, SessionDep, run_on_loop, unprocessable
 from .gains import gains_view
 
 router = APIRouter(prefix="/api/sweeps", tags=["sweeps"])
@@ -43,3 +47,35 @@ def load_tuned(name: str, session: SessionDep) -> dict[str, Any]:
         raise HTTPException(status_code=404, detail=f"auto-tune {name!r} has no best_profile.yaml (unfinished?)")
     run_on_loop(session, lambda s: s.load_profile_file(path, note=f"auto-tune {name}"))
     return {"preset": session.preset, **gains_view(session.gains)}
+
+
+class JobRequest(BaseModel):
+    spec: str = Field(description="a spec name in sim/sweeps/ (e.g. 'vibration', 'tune_tmdc_z') or a YAML file path")
+
+
+@router.get("/specs", summary="The shipped sweep and auto-tune specs, with how many runs each plans")
+def specs() -> list[dict[str, Any]]:
+    return [s.to_dict() for s in shipped_specs()]
+
+
+@router.get("/jobs", summary="Jobs started from the console: state, runs done of planned, elapsed time")
+def jobs(runner: JobsDep) -> list[dict[str, Any]]:
+    return [j.to_dict() for j in runner.jobs]
+
+
+@router.post("/jobs", summary="Start a sweep or auto-tune in the background (one at a time; a sweep resumes)")
+def start_job(body: JobRequest, runner: JobsDep) -> dict[str, Any]:
+    try:
+        return runner.start(body.spec).to_dict()
+    except SweepError as exc:
+        raise unprocessable(["body", "spec"], str(exc)) from None
+    except JobBusy as exc:
+        raise HTTPException(status_code=409, detail=str(exc)) from None
+
+
+@router.delete("/jobs/{job_id}", summary="Cancel a job (a sweep's finished cases are kept for a resume)")
+def cancel_job(job_id: int, runner: JobsDep) -> dict[str, Any]:
+    try:
+        return runner.cancel(job_id).to_dict()
+    except KeyError:
+        raise HTTPException(status_code=404, detail=f"no job {job_id}") from None

@@ -1,0 +1,117 @@
+"""Sweeps and auto-tunes started from the console: a background job with progress that ends in
+results the console shows; a cancel keeps the finished cases and a restart resumes them; bad
+specs and a second job are refused with a reason."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+import yaml
+from fastapi.testclient import TestClient
+
+from tmdc_console.server.app import ConsoleConfig, create_app
+
+from .conftest import sweep_spec
+
+
+def wait_for(predicate, timeout=120.0):  # noqa: ANN001
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if value := predicate():
+            return value
+        time.sleep(0.2)
+    raise AssertionError(f"condition not met within {timeout} s")
+
+
+@pytest.fixture()
+def console(tmp_path):
+    cfg = ConsoleConfig(speed=1.0, logs_dir=tmp_path / "logs", profiles_dir=tmp_path / "profiles", record=False)
+    with TestClient(create_app(cfg)) as c:
+        yield c
+
+
+def spec_file(tmp_path, scenario, name, **over) -> str:  # noqa: ANN001
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(sweep_spec(scenario, name=name, **over)))
+    return str(path)
+
+
+def job_state(console, job_id):  # noqa: ANN001
+    return next(j for j in console.get("/api/sweeps/jobs").json() if j["id"] == job_id)
+
+
+def test_the_shipped_specs_are_listed_with_their_run_counts(console):
+    specs = {s["name"]: s for s in console.get("/api/sweeps/specs").json()}
+    assert specs["vibration"]["kind"] == "sweep" and specs["vibration"]["runs"] == 60
+    assert specs["tune_tmdc_z"]["kind"] == "autotune" and specs["tune_tmdc_z"]["runs"] == 132
+    assert specs["paper_ablation"]["runs"] == 162
+
+
+def test_a_sweep_runs_in_the_background_and_its_map_reaches_the_tune_tab(console, short_scenario, tmp_path):
+    r = console.post("/api/sweeps/jobs", json={"spec": spec_file(tmp_path, short_scenario, "bg")})
+    assert r.status_code == 200, r.text
+    job = r.json()
+    assert job["state"] == "running" and job["total"] == 4
+    # one job at a time: the live loop needs the other core
+    busy = console.post("/api/sweeps/jobs", json={"spec": spec_file(tmp_path, short_scenario, "bg2")})
+    assert busy.status_code == 409 and "still running" in busy.json()["detail"]
+    seen = set()
+
+    def finished():  # noqa: ANN202
+        st = job_state(console, job["id"])
+        seen.add(st["done"])
+        return st if st["state"] != "running" else None
+
+    st = wait_for(finished)
+    assert st["state"] == "finished" and st["done"] == st["total"] == 4, st
+    assert len(seen) >= 2  # progress moved while it ran, not only at the end
+    listing = {(x["kind"], x["name"]): x for x in console.get("/api/sweeps").json()}
+    assert listing[("sweep", "bg")]["summary"].startswith("4 cases (tmdc)")
+    # the flight went on meanwhile
+    assert console.get("/api/session").json()["t"] > 1.0
+    panel = console.app.state.ui.sweeps
+    panel.refresh_job()
+    assert "finished: 4 runs" in panel.job_md.content
+    wait_for(lambda: panel.result_image.visible and "sweep bg:" in panel.result_pick.value, 20)
+
+
+def test_a_cancelled_sweep_keeps_its_cases_and_resumes(console, short_scenario, tmp_path):
+    path = spec_file(
+        tmp_path, short_scenario, "resume", parameters={"tmaf.alpha_z": {"values": [0.3, 0.5, 0.7, 0.9, 1.1, 1.3]}}, maps=[]
+    )
+    job = console.post("/api/sweeps/jobs", json={"spec": path}).json()
+    wait_for(lambda: job_state(console, job["id"])["done"] >= 1)
+    st = console.delete(f"/api/sweeps/jobs/{job['id']}").json()
+    assert st["state"] == "cancelled" and st["done"] < 6
+    out = tmp_path / "logs" / "sweeps" / "resume"
+    kept = [json.loads(line)["key"] for line in (out / "cases.jsonl").read_text().splitlines() if line.strip()]
+    again = console.post("/api/sweeps/jobs", json={"spec": path}).json()
+    st = wait_for(lambda: (lambda s: s if s["state"] != "running" else None)(job_state(console, again["id"])))
+    assert st["state"] == "finished" and st["done"] == 6
+    flown = [json.loads(line)["key"] for line in (out / "cases.jsonl").read_text().splitlines() if line.strip()]
+    assert len(flown) == 6 and flown[: len(kept)] == kept  # the kept cases were not flown again
+
+
+def test_bad_specs_and_unknown_jobs_are_refused(console, tmp_path):
+    r = console.post("/api/sweeps/jobs", json={"spec": "no_such_spec"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "spec"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"name": "bad", "scenario": "hover_push", "parameters": {"tmaf.alpha_q": {"values": [1]}}}))
+    r = console.post("/api/sweeps/jobs", json={"spec": str(bad)})
+    assert r.status_code == 422 and "tmaf.alpha_q" in r.json()["detail"][0]["msg"]
+    assert console.delete("/api/sweeps/jobs/99").status_code == 404
+
+
+def test_the_tune_tab_runs_and_cancels_a_shipped_spec(console):
+    panel = console.app.state.ui.sweeps
+    label = next(k for k in panel._specs if k.startswith("sweep alpha_vs_rate"))  # noqa: SLF001
+    panel.spec_pick.value = label
+    panel._run(None)  # noqa: SLF001 - what the Run button calls
+    job = console.get("/api/sweeps/jobs").json()[-1]
+    assert job["name"] == "alpha_vs_rate" and job["state"] == "running" and job["total"] == 32
+    wait_for(lambda: panel.progress.visible and "0/32" not in (panel.refresh_job() or panel.job_md.content), 120)
+    panel._cancel(None)  # noqa: SLF001
+    assert job_state(console, job["id"])["state"] == "cancelled"
+    assert "cancelled at" in panel.job_md.content and "Run resumes" in panel.job_md.content

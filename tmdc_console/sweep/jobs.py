@@ -1,0 +1,202 @@
+"""Sweeps and auto-tunes started from the console: one background job at a time, with progress.
+
+A job is the command line itself (``tmdc-console sweep|autotune SPEC --out DIR``) in its own
+process group, niced below the console, so the live loop keeps its pace while the job uses the
+spare core, and a cancel is one signal to the group. Both commands rewrite ``progress.json`` in
+their result folder as runs finish; a cancelled sweep picks up where it stopped when it is
+started again (its finished cases are in ``cases.jsonl``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .spec import SWEEP_DIR, SweepError
+
+PROGRESS_FILE = "progress.json"
+LOG_FILE = "job.log"
+
+
+def write_progress(out: Path, done: int, total: int, stage: str) -> None:
+    """Runs finished of the planned total, and what is running now (written atomically)."""
+    tmp = out / (PROGRESS_FILE + ".tmp")
+    tmp.write_text(json.dumps({"done": done, "total": total, "stage": stage, "t": time.time()}), encoding="utf-8")
+    os.replace(tmp, out / PROGRESS_FILE)
+
+
+def read_progress(out: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads((out / PROGRESS_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+@dataclass(frozen=True)
+class SpecInfo:
+    """A sweep or auto-tune spec as the console lists it. runs: how many flights it plans."""
+
+    kind: str  # "sweep" or "autotune"
+    name: str
+    path: Path
+    description: str
+    runs: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "name": self.name, "path": str(self.path), "description": self.description, "runs": self.runs}
+
+
+def inspect_spec(name_or_path: str | Path) -> SpecInfo:
+    """Load and validate a spec (a name in sim/sweeps/ or a file); SweepError names what is wrong."""
+    from ..datafiles import resolve_data_file
+    from .autotune import load_tune, tune_runs
+    from .cases import build_cases
+    from .spec import load_sweep
+
+    path = resolve_data_file(name_or_path, SWEEP_DIR, "sweep", SweepError)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise SweepError(f"{path}: {exc}") from exc
+    if isinstance(data, dict) and "suite" in data:  # an auto-tune names a scenario suite
+        ts = load_tune(path)
+        return SpecInfo("autotune", ts.name, path, ts.description or f"auto-tune {ts.controller}", tune_runs(ts))
+    spec = load_sweep(path)
+    return SpecInfo("sweep", spec.name, path, spec.description or "", len(build_cases(spec)))
+
+
+def shipped_specs() -> list[SpecInfo]:
+    """Every spec in sim/sweeps/ that loads (a broken one is left out, not fatal)."""
+    out = []
+    for p in sorted(SWEEP_DIR.glob("*.yaml")):
+        try:
+            out.append(inspect_spec(p))
+        except SweepError:
+            continue
+    return out
+
+
+class JobBusy(RuntimeError):
+    """A job is already running (one at a time: the console's loop needs the other core)."""
+
+
+@dataclass
+class Job:
+    id: int
+    spec: SpecInfo
+    out: Path
+    proc: subprocess.Popen
+    started: float = field(default_factory=time.monotonic)
+    cancelled: bool = False
+    ended: float | None = None
+
+    @property
+    def state(self) -> str:
+        code = self.proc.poll()
+        if code is None:
+            return "running"
+        if self.ended is None:
+            self.ended = time.monotonic()
+        if self.cancelled:
+            return "cancelled"
+        return "finished" if code == 0 else "failed"
+
+    def error(self) -> str | None:
+        """The last line the job printed, when it failed (the CLI's one-line error)."""
+        if self.state != "failed":
+            return None
+        try:
+            lines = [ln for ln in (self.out / LOG_FILE).read_text(encoding="utf-8", errors="replace").splitlines() if ln.strip()]
+        except OSError:
+            lines = []
+        return lines[-1] if lines else f"exit status {self.proc.returncode}"
+
+    def to_dict(self) -> dict[str, Any]:
+        state = self.state
+        prog = read_progress(self.out) or {}
+        end = self.ended if self.ended is not None else time.monotonic()
+        return {
+            "id": self.id,
+            "kind": self.spec.kind,
+            "name": self.spec.name,
+            "state": state,
+            "done": int(prog.get("done", 0)),
+            "total": int(prog.get("total", self.spec.runs)),
+            "stage": prog.get("stage", "starting"),
+            "elapsed_s": round(end - self.started, 1),
+            "out": str(self.out),
+            "error": self.error(),
+        }
+
+
+class JobRunner:
+    """Starts, watches and cancels console jobs; results land under ``logs_dir`` like the CLI's."""
+
+    def __init__(self, logs_dir: Path, workers: int = 1, niceness: int = 10) -> None:
+        self.logs_dir = Path(logs_dir)
+        self.workers = workers
+        self.niceness = niceness
+        self.jobs: list[Job] = []
+        self._lock = threading.Lock()
+
+    def running(self) -> Job | None:
+        return next((j for j in self.jobs if j.state == "running"), None)
+
+    def start(self, spec: str | Path) -> Job:
+        info = inspect_spec(spec)  # refuse a bad spec here, with its message, not in a log file
+        with self._lock:
+            busy = self.running()
+            if busy is not None:
+                raise JobBusy(f"{busy.spec.kind} {busy.spec.name!r} is still running; cancel it or wait")
+            out = self.logs_dir / ("sweeps" if info.kind == "sweep" else "autotune") / info.name
+            out.mkdir(parents=True, exist_ok=True)
+            (out / PROGRESS_FILE).unlink(missing_ok=True)
+            cmd = [sys.executable, "-m", "tmdc_console.cli", info.kind, str(info.path), "--out", str(out)]
+            cmd += ["--workers", str(self.workers), "--quiet"]
+            if self.niceness and shutil.which("nice"):
+                cmd = ["nice", "-n", str(self.niceness), *cmd]
+            with (out / LOG_FILE).open("w", encoding="utf-8") as log:
+                proc = subprocess.Popen(
+                    cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True
+                )
+            job = Job(len(self.jobs) + 1, info, out, proc)
+            self.jobs.append(job)
+            return job
+
+    def get(self, job_id: int) -> Job:
+        for j in self.jobs:
+            if j.id == job_id:
+                return j
+        raise KeyError(f"no job {job_id}")
+
+    def cancel(self, job_id: int) -> Job:
+        """Stop a job and its worker processes; a sweep's finished cases stay for a resume."""
+        job = self.get(job_id)
+        if job.state == "running":
+            job.cancelled = True
+            try:
+                os.killpg(job.proc.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                job.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(job.proc.pid, signal.SIGKILL)
+                job.proc.wait()
+        return job
+
+    def close(self) -> None:
+        """Cancel whatever still runs (the console is shutting down)."""
+        for j in list(self.jobs):
+            self.cancel(j.id)
