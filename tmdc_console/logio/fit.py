@@ -11,6 +11,13 @@ thrust response lag, horizontal drag -- and write the vehicle file.
 - Drag: body-frame horizontal specific force against body-frame velocity (a rotor's thrust has
   no horizontal body component): slope = -(linear / m + rotor x f_z); needs flight above 0.3 m/s,
   otherwise the base file's values are kept.
+- Rotor vibration (``sensors.vibration``): the mean square of the body x/y accelerometer in hover,
+  at the log's own IMU rate, above the motion (a 0.25 s running mean taken off) and less the
+  file's white noise, is what the rotors' imbalance leaves after the IMU's sample-window
+  averaging: sum_i (A r_i att_i)^2 / 2 per axis, r_i each rotor's share of hover thrust (from
+  the file's mixer), att_i = |sinc| of its rate (the file's ``vibration_hz`` x sqrt(r_i)) over
+  the log's sample window. Solved for the per-rotor amplitude A; any other shaking above ~3 Hz
+  (an oscillating attitude loop, a loose mount) counts as vibration too.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ class FitResult:
     mass: float
     motor_tau: float | None
     drag_linear_xy: tuple[float, float] | None
+    vibration: float | None
     vehicle: dict[str, Any]
     base: VehicleSpec
     samples: dict[str, int] = field(default_factory=dict)
@@ -57,6 +65,7 @@ class FitResult:
             "mass_kg": self.mass,
             "motor_tau_s": self.motor_tau,
             "drag_linear_xy": list(self.drag_linear_xy) if self.drag_linear_xy else None,
+            "vibration_m_s2": self.vibration,
             "base": self.base.name,
             "samples": self.samples,
             "notes": self.notes,
@@ -151,6 +160,49 @@ def fit_drag(log: FlightLog, g: Grid, mass: float, rotor: float) -> tuple[tuple[
     return (out[0], out[1]), int(sel.sum())
 
 
+def fit_vibration(log: FlightLog, base: VehicleSpec) -> tuple[float | None, int, str]:
+    """Rotor vibration amplitude (m/s^2 peak per rotor at hover thrust), samples used, and a note."""
+    from scipy.ndimage import uniform_filter1d
+
+    from ..plants.flight_controller import FlightController
+
+    if not log.has("imu") or len(log["imu"]) < 20:
+        return None, 0, "no IMU in the log"
+    imu = log["imu"]
+    t, acc = np.asarray(imu.t, float), np.asarray(imu["accel"], float)
+    dt = np.diff(t)
+    dt = dt[(dt > 0) & (dt < 3 * np.median(dt))]  # the mean sample period, gaps left out: an 80 Hz IMU
+    fs = 1.0 / float(np.mean(dt))  # on a 1 kHz clock has 12 and 13 ms steps, median 12
+    win = max(3, int(round(0.25 * fs)))
+    pieces = []
+    for ph in log.phases:
+        sel = (t >= ph.start + 0.5) & (t <= ph.end) & np.isfinite(acc[:, :2]).all(axis=1)
+        if ph.kind != "hover" or sel.sum() < 4 * win:
+            continue
+        a = acc[sel, :2]
+        pieces.append(a - uniform_filter1d(a, win, axis=0, mode="nearest"))
+    if not pieces:
+        return None, 0, "no hover with IMU samples"
+    hf = np.concatenate(pieces)
+    # white noise loses 1/win of its variance to the running mean; the rest is vibration
+    noise = base.sensors.accel_noise**2 * (1.0 - 1.0 / win)
+    ms = float(np.mean(hf**2)) - noise
+    s = base.sensors
+    hover = FlightController(base).mix(base.mass * GRAVITY, [0.0, 0.0, 0.0])
+    r = np.asarray(hover) / (base.mass * GRAVITY / 4.0)
+    x = np.pi * s.vibration_hz * np.sqrt(r) / fs
+    att = np.abs(np.sinc(x / np.pi))  # numpy's sinc is sin(pi u) / (pi u)
+    gain = float(np.sum((r * att) ** 2) / 2.0)
+    if gain < 1e-4:
+        return None, len(hf), f"a {s.vibration_hz:g} Hz rotor sampled at {fs:.0f} Hz leaves nothing to measure"
+    amp = math.sqrt(max(ms, 0.0) / gain)
+    return (
+        amp,
+        len(hf),
+        f"vibration from {len(hf)} hover IMU samples at {fs:.0f} Hz (in-band RMS {math.sqrt(max(ms, 0)):.3f} m/s^2)",
+    )
+
+
 def _plain(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: _plain(v) for k, v in obj.items()}
@@ -173,6 +225,7 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
     hover, n_h = fit_hover(log, g)
     tau, n_l, r2 = fit_lag(log, g)
     drag, n_d = fit_drag(log, g, m, base.drag.rotor)
+    vib, n_v, vib_note = fit_vibration(log, base)
     data = base.model_dump(mode="json")
     data["name"] = name or f"{base.name}_fit"
     data["description"] = f"fitted from {log.path.name} on {base.name}"
@@ -196,9 +249,15 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
         data["drag"]["linear"][0], data["drag"]["linear"][1] = drag
     else:
         notes.append(f"drag not identifiable (horizontal speed below {MIN_SPEED} m/s): kept")
+    if vib is not None:
+        data["sensors"]["vibration"] = min(vib, 50.0)
+        notes.append(vib_note)
+    else:
+        notes.append(f"rotor vibration not identifiable ({vib_note}): kept")
     data = _plain(data)
     vehicle_from_mapping(dict(data), "<fitted vehicle>")  # must validate before anyone writes it
-    return FitResult(hover, per_rotor, m, tau, drag, data, base, {"hover": n_h, "lag": n_l, "drag": n_d}, notes)
+    samples = {"hover": n_h, "lag": n_l, "drag": n_d, "vibration": n_v}
+    return FitResult(hover, per_rotor, m, tau, drag, vib, data, base, samples, notes)
 
 
 def write_vehicle(result: FitResult, path: Path | str, source: str = "") -> Path:
@@ -206,7 +265,7 @@ def write_vehicle(result: FitResult, path: Path | str, source: str = "") -> Path
     path = Path(path)
     est = result.as_dict()
     head = [f"# Fitted by `tmdc-console logs fit` from {source or 'a log'} on the base {result.base.name}."]
-    for k in ("hover_thrust_pct", "max_thrust_per_rotor_N", "mass_kg", "motor_tau_s", "drag_linear_xy"):
+    for k in ("hover_thrust_pct", "max_thrust_per_rotor_N", "mass_kg", "motor_tau_s", "drag_linear_xy", "vibration_m_s2"):
         head.append(f"#   {k}: {est[k]}")
     head += [f"#   note: {n}" for n in result.notes]
     text = "\n".join(head) + "\n" + yaml.safe_dump(result.vehicle, sort_keys=False)
