@@ -46,6 +46,22 @@ class Trace:
     phase: np.ndarray
     flying: np.ndarray
 
+    @classmethod
+    def from_rows(cls, rows: list[tuple]) -> Trace:
+        """A trace from per-call tuples in field order (what the run loops collect)."""
+        if not rows:
+            z = np.zeros((0, 3))
+            e = np.zeros(0)
+            return cls(e, z, z, z, z, e, np.zeros((0, 3), bool), e, e, e, e, z, np.zeros(0, int), np.zeros(0, bool))
+        c = list(zip(*rows, strict=True))
+        return cls(
+            *(np.array(c[i]) for i in range(6)),
+            np.array(c[6], bool),
+            *(np.array(c[i]) for i in range(7, 12)),
+            np.array(c[12], int),
+            np.array(c[13], bool),
+        )
+
 
 @dataclass
 class Metrics:

@@ -101,24 +101,6 @@ def resolve_gains(profile: str | None, overrides: Mapping[str, Any] | None = Non
     return g.with_updates(dict(overrides)) if overrides else g
 
 
-def estimate_duration(sc: Scenario) -> float:
-    """Rough simulated length of a scenario (s), for scheduling the longest runs first."""
-    if sc.duration:
-        return sc.duration
-    total = 0.0
-    for ph in sc.phases:
-        prm = ph.params
-        if ph.kind == "takeoff":
-            total += prm.z / prm.vz + 4.0
-        elif ph.kind == "land":
-            total += 0.5 / abs(prm.vz) + 2.0
-        elif ph.kind == "circle":
-            total += prm.laps * prm.period
-        else:
-            total += getattr(prm, "duration", 0.0)
-    return max(total, 1.0)
-
-
 # ---- the run ----------------------------------------------------------------------------------
 def run_case(case: Case | Mapping[str, Any]) -> dict[str, Any]:
     """Fly one case headless (no recording, no plots) and return its result row.

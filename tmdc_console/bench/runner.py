@@ -18,7 +18,8 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .cases import Case, estimate_duration, resolve_scenario, run_case
+from ..loop.runner import expected_duration
+from .cases import Case, resolve_scenario, run_case
 
 Runner = Callable[[Sequence[Case], int], list[dict[str, Any]]]
 
@@ -41,7 +42,7 @@ def _order(cases: Sequence[Case]) -> list[int]:
 
     def cost(c: Case) -> float:
         try:
-            d = estimate_duration(resolve_scenario(c.scenario))
+            d = expected_duration(resolve_scenario(c.scenario))
         except Exception:  # noqa: BLE001 - a bad case fails in its worker, with its message
             d = 0.0
         return d * (1.5 if c.controller == "tmaf-gt" else 1.0)

@@ -70,6 +70,25 @@ def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> N
         raise ValueError(f"unknown event {kind!r}")
 
 
+def expected_duration(scenario: Scenario) -> float:
+    """A guess of a scenario's simulated length (s) from its phases' nominal durations
+    (progress bars; the benchmark schedules the longest runs first by it)."""
+    if scenario.duration:
+        return scenario.duration
+    total = 0.0
+    for ph in scenario.phases:
+        prm = ph.params
+        if ph.kind == "takeoff":
+            total += prm.z / prm.vz + 4.0
+        elif ph.kind == "land":
+            total += 0.5 / abs(prm.vz) + 2.0
+        elif ph.kind == "circle":
+            total += prm.laps * prm.period
+        else:
+            total += getattr(prm, "duration", 0.0)
+    return max(total, 1.0)
+
+
 class SimRun:
     """One simulated flight of a scenario with one controller. Step it, or :meth:`run` it."""
 
@@ -220,39 +239,7 @@ class SimRun:
             pl.drain_imu()
 
     def trace(self) -> Trace:
-        rows = self._rows
-        if not rows:
-            z = np.zeros((0, 3))
-            return Trace(
-                np.zeros(0),
-                z,
-                z,
-                z,
-                z,
-                np.zeros(0),
-                np.zeros((0, 3), bool),
-                *(np.zeros(0) for _ in range(4)),
-                z,
-                np.zeros(0, int),
-                np.zeros(0, bool),
-            )
-        cols = list(zip(*rows, strict=True))
-        return Trace(
-            t=np.array(cols[0]),
-            p=np.array(cols[1]),
-            v=np.array(cols[2]),
-            rpy=np.array(cols[3]),
-            p_sp=np.array(cols[4]),
-            yaw_sp=np.array(cols[5]),
-            pos_mode=np.array(cols[6], dtype=bool),
-            thrust=np.array(cols[7]),
-            gamma=np.array(cols[8]),
-            d_gamma=np.array(cols[9]),
-            e_a=np.array(cols[10]),
-            p_est=np.array(cols[11]),
-            phase=np.array(cols[12], dtype=int),
-            flying=np.array(cols[13], dtype=bool),
-        )
+        return Trace.from_rows(self._rows)
 
     def metrics(self) -> Metrics:
         lim = self.controller.gains.limits
@@ -280,20 +267,7 @@ class SimRun:
 
     def expected_duration(self) -> float:
         """A guess of the run length (s) for progress bars: the phases' nominal durations."""
-        if self.scenario.duration:
-            return self.scenario.duration
-        total = 0.0
-        for ph in self.scenario.phases:
-            prm = ph.params
-            if ph.kind == "takeoff":
-                total += prm.z / prm.vz + 4.0
-            elif ph.kind == "land":
-                total += 0.5 / abs(prm.vz) + 2.0
-            elif ph.kind == "circle":
-                total += prm.laps * prm.period
-            else:
-                total += getattr(prm, "duration", 0.0)
-        return max(total, 1.0)
+        return expected_duration(self.scenario)
 
     def close(self) -> None:
         self.plant.close()

@@ -13,8 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..analysis.metrics import Trace
 from ..core import Gains, make_controller
 from ..core.frames import euler_to_quat
@@ -140,30 +138,7 @@ class LinkRun:
             self.on_event(self.plant.time, ev)
 
     def trace(self) -> Trace:
-        rows = self._rows
-        if not rows:
-            z = np.zeros((0, 3))
-            return Trace(
-                np.zeros(0),
-                z,
-                z,
-                z,
-                z,
-                np.zeros(0),
-                np.zeros((0, 3), bool),
-                *(np.zeros(0) for _ in range(4)),
-                z,
-                np.zeros(0, int),
-                np.zeros(0, bool),
-            )
-        c = list(zip(*rows, strict=True))
-        return Trace(
-            *(np.array(c[i]) for i in range(6)),
-            np.array(c[6], bool),
-            *(np.array(c[i]) for i in range(7, 12)),
-            np.array(c[12], int),
-            np.array(c[13], bool),
-        )
+        return Trace.from_rows(self._rows)
 
     def close(self) -> None:
         try:
