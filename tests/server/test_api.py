@@ -78,6 +78,27 @@ def test_gains_read_schema_change_and_refusals(client):
     assert sim_time(client) >= t0  # the flight went on through the refusals
     assert client.post("/api/gains/undo").json()["values"]["tmaf"]["beta_z"] == 0.02
     assert client.post("/api/gains/reset", json=["tmaf.alpha_z"]).json()["values"]["tmaf"]["alpha_z"] == 0.6
+
+
+def test_gains_patch_takes_dotted_keys_like_the_python_api(client):
+    r = client.patch("/api/gains", json={"tmaf.alpha_z": 0.7})
+    assert r.status_code == 200, r.json()
+    assert r.json()["values"]["tmaf"]["alpha_z"] == 0.7 and set(r.json()["applied"]) == {"tmaf.alpha_z"}
+    # dotted and nested mixed, one request
+    r = client.patch("/api/gains", json={"tmaf": {"beta_z": 0.03}, "tmaf.alpha_z": 0.65, "pid_v.kp_z": 1.7})
+    assert r.status_code == 200 and set(r.json()["applied"]) == {"tmaf.beta_z", "tmaf.alpha_z", "pid_v.kp_z"}
+    # refusals name the field, in either form
+    for body, loc in (
+        ({"tmaf.alpha_z": 5}, ["body", "tmaf", "alpha_z"]),
+        ({"tmaf.alpha_zz": 1}, ["body", "tmaf", "alpha_zz"]),
+        ({"nonsense.x": 1}, ["body", "nonsense"]),
+    ):
+        r = client.patch("/api/gains", json=body)
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == loc, r.json()
+    r = client.patch("/api/gains", json={"tmaf": {"alpha_z": 0.8}, "tmaf.alpha_z": 0.9})
+    assert r.status_code == 422 and "twice" in r.json()["detail"][0]["msg"]
+    assert client.get("/api/gains").json()["values"]["tmaf"]["alpha_z"] == 0.65  # refused: nothing changed
+    client.post("/api/gains/reset")
     assert client.post("/api/gains/reset").json()["changed"] == {}
     assert client.post("/api/gains/reset", json=["tmaf.bad"]).status_code == 422
 

@@ -6,7 +6,7 @@ import time
 from typing import Any
 
 from fastapi import APIRouter, Path
-from pydantic import BaseModel, Field, create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from ...core import GainError, Gains, block_names, spec, specs
 from ...core.gains import _BLOCKS
@@ -34,9 +34,35 @@ def _optional_block(block: str) -> type[BaseModel]:
     return create_model(f"{cls.__name__}Patch", __config__={"extra": "forbid"}, **fields)
 
 
-#: A partial update of any blocks, generated from the gain declarations (ranges in the schema).
+class _DottedOrNested(BaseModel):
+    """Accepts ``{"tmaf": {"alpha_z": 0.7}}``, ``{"tmaf.alpha_z": 0.7}`` or both mixed, as the
+    Python API does: dotted keys are folded into their block before validation."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fold_dotted_keys(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or not any(isinstance(k, str) and "." in k for k in data):
+            return data
+        out: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items() if "." not in k}
+        for key, value in data.items():
+            if "." not in key:
+                continue
+            block, _, name = key.partition(".")
+            fields = out.setdefault(block, {})
+            if not isinstance(fields, dict):
+                raise ValueError(f"{key!r} and {block!r} both given: use one form for a block")
+            if name in fields and fields[name] != value:
+                raise ValueError(f"{key!r} given twice with different values ({fields[name]!r} and {value!r})")
+            fields[name] = value
+        return out
+
+
+#: A partial update of any blocks, generated from the gain declarations (ranges in the schema);
+#: dotted keys (``"tmaf.alpha_z"``) are accepted beside the nested blocks.
 GainsPatch: type[BaseModel] = create_model(
-    "GainsPatch", __config__={"extra": "forbid"}, **{b: (_optional_block(b) | None, None) for b in block_names()}
+    "GainsPatch", __base__=_DottedOrNested, **{b: (_optional_block(b) | None, None) for b in block_names()}
 )
 
 
@@ -62,7 +88,12 @@ def gains_schema() -> list[dict[str, Any]]:
     return [s.__dict__ | {"key": s.key} for s in specs()]
 
 
-@router.patch("", summary="Change any gains (nested blocks); applied on the next tick, bumplessly")
+@router.patch(
+    "",
+    summary="Change any gains (nested blocks or dotted keys); applied on the next tick, bumplessly",
+    description='Nested `{"tmaf": {"alpha_z": 0.7}}` and dotted `{"tmaf.alpha_z": 0.7}` (as in the Python API) '
+    "are the same request and can be mixed. One undo step.",
+)
 def patch_gains(patch: GainsPatch, session: SessionDep) -> dict[str, Any]:  # type: ignore[valid-type]
     flat = {f"{b}.{f}": v for b, fields in patch.model_dump(exclude_none=True).items() for f, v in fields.items()}
     return _apply(session, flat)
