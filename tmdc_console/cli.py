@@ -1,12 +1,19 @@
-"""``tmdc-console`` command line: one entry point, a subcommand per job."""
+"""``tmdc-console`` command line: one entry point, a subcommand per job.
+
+Start-up is kept short: building the parser imports no numpy, pydantic, PyBullet, viser or
+pymavlink (every subcommand module imports what it needs inside its functions, the packages
+export lazily), so ``--help`` and the small commands answer at once and ``run`` / ``sweep`` reach
+their first tick sooner (``tests/benchmarks/bench_startup.py`` measures it).
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+from collections.abc import Callable
 
-from .core import PRESETS
+from .core.preset_names import PRESET_NAMES
 
 #: modules that add subcommands: each defines register(subparsers)
 SUBCOMMAND_MODULES = (".server.cli", ".hil.cli", ".logio.cli", ".bench.cli", ".sweep.cli")
@@ -14,6 +21,31 @@ SUBCOMMAND_MODULES = (".server.cli", ".hil.cli", ".logio.cli", ".bench.cli", ".s
 
 class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose arguments may be added only when it is used: ``defer(fn)`` calls
+    ``fn(parser)`` before this (sub)parser parses or prints its help, so a subcommand whose
+    options live in a heavy module costs nothing unless it is the one asked for."""
+
+    def __init__(self, *args, **kwargs) -> None:  # noqa: ANN002, ANN003
+        super().__init__(*args, **kwargs)
+        self._deferred: list[Callable[[argparse.ArgumentParser], None]] = []
+
+    def defer(self, fn: Callable[[argparse.ArgumentParser], None]) -> None:
+        self._deferred.append(fn)
+
+    def _populate(self) -> None:
+        while self._deferred:
+            self._deferred.pop(0)(self)
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201
+        self._populate()
+        return super().parse_known_args(args, namespace)
+
+    def format_help(self) -> str:
+        self._populate()
+        return super().format_help()
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -35,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tmdc-console", description="Tune, dry-run and review the TMDC quadrotor controller.")
+    parser = Parser(prog="tmdc-console", description="Tune, dry-run and review the TMDC quadrotor controller.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("demo", help="headless closed-loop demo of every preset on a point mass")
@@ -43,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="fly one scenario headless: metrics.json, plots and a recording")
     p.add_argument("scenario", help="a scenario file, or a name in sim/scenarios/ (e.g. hover_push)")
-    p.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS), help="controller preset (default: tmdc)")
+    p.add_argument("--controller", "-c", default="tmdc", choices=PRESET_NAMES, help="controller preset (default: tmdc)")
     p.add_argument("--seed", type=int, default=None, help="noise seed (default: the scenario's)")
     p.add_argument("--out", "-o", default=None, help="folder for metrics.json, run.png and the recording")
     p.add_argument("--vehicle", default=None, help="a vehicle file or a name in sim/vehicles/ (default: the scenario's)")

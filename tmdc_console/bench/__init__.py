@@ -9,9 +9,23 @@
 - :mod:`.suite` -- the whole benchmark (``tmdc-console bench``).
 """
 
-from .cases import Case, metric_value, run_case
-from .runner import run_cases
-from .tuner import SPACES, ChatterConstrainedRmse, Score, TuneResult, tune, tune_many
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .cases import Case, metric_value, run_case
+    from .runner import run_cases
+    from .tuner import SPACES, ChatterConstrainedRmse, Score, TuneResult, tune, tune_many
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        **dict.fromkeys(("Case", "metric_value", "run_case"), ".cases"),
+        "run_cases": ".runner",
+        **dict.fromkeys(("SPACES", "ChatterConstrainedRmse", "Score", "TuneResult", "tune", "tune_many"), ".tuner"),
+    },
+)
 
 __all__ = [
     "SPACES",

@@ -12,15 +12,30 @@ user's own simulator::
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .controller import PRESETS, Controller, Preset, preset_for
-from .gains import GRAVITY, GainError, Gains, GainSpec, block_names, spec, specs
-from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
+from .._lazy import lazy_exports
+from .preset_names import PRESET_NAMES
+
+if TYPE_CHECKING:
+    from .controller import PRESETS, Controller, Preset, preset_for
+    from .gains import GRAVITY, GainError, Gains, GainSpec, block_names, spec, specs
+    from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
+
+# numpy and pydantic load on first use of a name, not on `import tmdc_console.core`
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        **dict.fromkeys(("PRESETS", "Controller", "Preset", "preset_for"), ".controller"),
+        **dict.fromkeys(("GRAVITY", "GainError", "Gains", "GainSpec", "block_names", "spec", "specs"), ".gains"),
+        **dict.fromkeys(("AxisMode", "Command", "Diagnostics", "Estimate", "Setpoint"), ".types"),
+    },
+)
 
 __all__ = [
     "GRAVITY",
     "PRESETS",
+    "PRESET_NAMES",
     "AxisMode",
     "Command",
     "Controller",
@@ -46,8 +61,11 @@ def make_controller(preset: str = "tmdc", gains: Gains | dict[str, Any] | None =
     (``{"tmaf.alpha_z": 0.5}``) applied over the paper's defaults; refused values raise
     :class:`GainError` naming the field and its range.
     """
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    from .controller import Controller
+    from .gains import Gains
+
+    if preset not in PRESET_NAMES:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESET_NAMES)}")
     if gains is None or isinstance(gains, Gains):
         g = gains or Gains()
     else:

@@ -28,6 +28,7 @@ from .baselines import DaLaw, MiLaw
 from .frames import rot_z, wrap_angle
 from .gains import Gains
 from .pid import Pid
+from .preset_names import PRESET_NAMES
 from .schedule import LoopClock
 from .tmaf import TmafLaw
 from .types import AxisMode, Command, Diagnostics, Estimate, Setpoint
@@ -55,6 +56,8 @@ PRESETS: dict[str, Preset] = {
     "da": Preset("da", "da", "dmc", "Direct acceleration feedback on z + DMC: isolates the thrust law."),
     "mi": Preset("mi", "mi", "gt", "Model inversion + geometric tracking: the classic cascade."),
 }
+if tuple(PRESETS) != PRESET_NAMES:  # the command line lists PRESET_NAMES without importing this module
+    raise ImportError(f"preset_names.PRESET_NAMES {PRESET_NAMES} does not match PRESETS {tuple(PRESETS)}")
 
 
 def preset_for(thrust_law: str, attitude_law: str) -> Preset:

@@ -15,12 +15,30 @@ NED/FRD <-> ENU/FLU conversions live only in :mod:`.frames`.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
-from .link import LinkError, MavLink, TlogWriter, read_tlog
-from .plant import ArmingRefused, Failsafe, LinkState, LinkStatus, MavlinkPlant
-from .profile import LinkProfile, ProfileError, load_profile, resolve_profile
-from .state import StateDecoder, TlogReplay
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .link import LinkError, MavLink, TlogWriter, read_tlog
+    from .plant import ArmingRefused, Failsafe, LinkState, LinkStatus, MavlinkPlant
+    from .profile import LinkProfile, ProfileError, load_profile, resolve_profile
+    from .session import AsyncRecorder, HilResult, HilSession
+    from .state import StateDecoder, TlogReplay
+    from .world import HilWorld
+
+# pymavlink, and PyBullet for the simulation parts, load on first use
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        **dict.fromkeys(("LinkError", "MavLink", "TlogWriter", "read_tlog"), ".link"),
+        **dict.fromkeys(("ArmingRefused", "Failsafe", "LinkState", "LinkStatus", "MavlinkPlant"), ".plant"),
+        **dict.fromkeys(("LinkProfile", "ProfileError", "load_profile", "resolve_profile"), ".profile"),
+        **dict.fromkeys(("StateDecoder", "TlogReplay"), ".state"),
+        **dict.fromkeys(("HilSession", "HilResult", "AsyncRecorder"), ".session"),
+        "HilWorld": ".world",
+    },
+)
 
 __all__ = [
     "ArmingRefused",
@@ -43,15 +61,3 @@ __all__ = [
     "read_tlog",
     "resolve_profile",
 ]
-
-
-def __getattr__(name: str) -> Any:  # the simulation parts load PyBullet: only when asked for
-    if name in ("HilSession", "HilResult", "AsyncRecorder"):
-        from . import session
-
-        return getattr(session, name)
-    if name == "HilWorld":
-        from .world import HilWorld
-
-        return HilWorld
-    raise AttributeError(name)

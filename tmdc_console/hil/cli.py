@@ -18,8 +18,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from .profile import HIL_DIR, ProfileError, load_profile, resolve_profile
-
 LOGS_DIR = Path(__file__).resolve().parent.parent.parent / "logs"
 
 
@@ -33,6 +31,8 @@ def _profile(args: argparse.Namespace, **overrides: Any) -> Any:
     base = args.profile or args.link
     if args.profile and args.link:
         overrides["url"] = args.link
+    from .profile import resolve_profile  # noqa: PLC0415
+
     return resolve_profile(base, **overrides)
 
 
@@ -179,6 +179,12 @@ def _kill(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _vehicle_arguments(p: argparse.ArgumentParser) -> None:
+    from .vehicle import add_arguments  # noqa: PLC0415
+
+    add_arguments(p)
+
+
 def _vehicle(args: argparse.Namespace) -> int:
     from .vehicle import run  # noqa: PLC0415
 
@@ -198,6 +204,8 @@ def _keygen(args: argparse.Namespace) -> int:
 
 
 def _profiles(args: argparse.Namespace) -> int:
+    from .profile import HIL_DIR, ProfileError, load_profile  # noqa: PLC0415
+
     for f in sorted(HIL_DIR.glob("*.yaml")):
         try:
             p = load_profile(f)
@@ -209,8 +217,7 @@ def _profiles(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``hil`` and its subcommands to the main CLI."""
-    from ..core import PRESETS  # noqa: PLC0415
-    from .vehicle import add_arguments  # noqa: PLC0415
+    from ..core.preset_names import PRESET_NAMES  # noqa: PLC0415
 
     hil = subparsers.add_parser("hil", help="hardware in the loop over MAVLink: fly, watch, kill, test vehicle")
     sub = hil.add_subparsers(dest="hil_command", required=True)
@@ -219,7 +226,7 @@ def register(subparsers: Any) -> None:
     _add_link(p)
     p.add_argument("--arm", action="store_true", help="really arm and fly (default: dry run, nothing is armed or sent)")
     p.add_argument("--scenario", default="thl_open", help="scenario file or name in sim/scenarios/ (default thl_open)")
-    p.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
+    p.add_argument("--controller", "-c", default="tmdc", choices=PRESET_NAMES)
     p.add_argument("--gains", default=None, help="gain profile (YAML) over the paper's defaults")
     p.add_argument("--out", "-o", default=None, help="session folder (default logs/hil/<time>-<scenario>)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many s (dry runs)")
@@ -239,7 +246,7 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_kill)
 
     p = sub.add_parser("vehicle", help="run the PX4-style MAVLink test vehicle (sim or hil mode)")
-    add_arguments(p)
+    p.defer(_vehicle_arguments)  # the test vehicle's module loads PyBullet and pymavlink: only for this command
     p.set_defaults(func=_vehicle)
 
     p = sub.add_parser("keygen", help="write a new MAVLink 2 signing key file (hex)")

@@ -14,52 +14,40 @@ API for the console's log panel::
 Every failure is a :class:`LogError` (a ValueError) naming the file and the problem.
 """
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from .._lazy import lazy_exports
 from .errors import LogError
-from .loader import grid, load_log
-from .mapping import Mapping, load_mapping, mapping_from_dict
-from .model import FlightLog, LogEvent, Phase, Series, TopicStat
-from .normalize import Grid
 
 if TYPE_CHECKING:
     from .compare import CompareResult, compare_log, scenario_for_log
     from .fit import FitResult, fit_vehicle, write_vehicle
+    from .loader import grid, load_log
+    from .mapping import Mapping, load_mapping, mapping_from_dict
+    from .model import FlightLog, LogEvent, Phase, Series, TopicStat
+    from .normalize import Grid
     from .replay import ReplayResult, replay_log
     from .report import write_compare, write_replay, write_report
     from .trace import log_metrics, to_trace
 
-# The review tools (simulation, plots) are imported on first use: importing the package to read
-# a log does not pay for them (matplotlib, the simulator, scipy.signal).
-_LAZY = {
-    "CompareResult": "compare",
-    "compare_log": "compare",
-    "scenario_for_log": "compare",
-    "FitResult": "fit",
-    "fit_vehicle": "fit",
-    "write_vehicle": "fit",
-    "ReplayResult": "replay",
-    "replay_log": "replay",
-    "write_compare": "report",
-    "write_replay": "report",
-    "write_report": "report",
-    "log_metrics": "trace",
-    "to_trace": "trace",
-}
-_SUBMODULES = {"compare", "fit", "replay", "report", "trace", "phases", "ulog", "cli"}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
-    elif name in _SUBMODULES:
-        value = import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value
-    return value
-
+# Everything but the error type is imported on first use: `tmdc-console logs --help` does not
+# load rosbags or scipy, and reading a log does not load the review tools (matplotlib, the
+# simulator, scipy.signal).
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        **dict.fromkeys(("grid", "load_log"), ".loader"),
+        **dict.fromkeys(("Mapping", "load_mapping", "mapping_from_dict"), ".mapping"),
+        **dict.fromkeys(("FlightLog", "LogEvent", "Phase", "Series", "TopicStat"), ".model"),
+        "Grid": ".normalize",
+        **dict.fromkeys(("CompareResult", "compare_log", "scenario_for_log"), ".compare"),
+        **dict.fromkeys(("FitResult", "fit_vehicle", "write_vehicle"), ".fit"),
+        **dict.fromkeys(("ReplayResult", "replay_log"), ".replay"),
+        **dict.fromkeys(("write_compare", "write_replay", "write_report"), ".report"),
+        **dict.fromkeys(("log_metrics", "to_trace"), ".trace"),
+        **dict.fromkeys(("compare", "fit", "replay", "report", "trace", "phases", "ulog", "cli"), ""),
+    },
+)
 
 __all__ = [
     "CompareResult",

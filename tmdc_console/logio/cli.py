@@ -123,7 +123,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``logs`` with its sub-subcommands to the main CLI."""
-    from ..core import PRESETS
+    from ..core.preset_names import PRESET_NAMES
 
     p = subparsers.add_parser("logs", help="review flight logs: ROS 1/2 bags, PX4 ULog")
     sub = p.add_subparsers(dest="logs_command", required=True)
@@ -144,7 +144,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q = sub.add_parser("compare", help="fly the log again in simulation, align, show residuals")
     common(q)
     q.add_argument("--vehicle", default=None, help="a vehicle file or a name in sim/vehicles/ (default paper_quad)")
-    q.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
+    q.add_argument("--controller", "-c", default="tmdc", choices=PRESET_NAMES)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--align", default="auto", choices=("auto", "event", "xcorr"))
     q.add_argument("--out", "-o", default=None, help="folder for compare.json, compare.png, compare.html")
@@ -158,7 +158,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.set_defaults(func=_fit)
     q = sub.add_parser("replay", help="open loop: the logged state into a controller, commands compared")
     common(q)
-    q.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
+    q.add_argument("--controller", "-c", default="tmdc", choices=PRESET_NAMES)
     q.add_argument("--gains", default=None, help="a gain profile (YAML)")
     q.add_argument("--out", "-o", default=None, help="folder for replay.json and replay.png")
     q.set_defaults(func=_replay)

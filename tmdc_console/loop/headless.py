@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..analysis.plots import plot_run
 from ..core import Gains
 from ..profiles import load_profile
 from ..recording import Recorder
@@ -151,6 +150,8 @@ def run_headless(
             events = [(t, ev.kind) for t, ev in result.plan.fired]
             crash = result.metrics.crash
             title = f"{sc.name} - {controller} - seed {seed}" + (f" - CRASH: {crash['reason']}" if crash else "")
+            from ..analysis.plots import plot_run  # matplotlib: after the flight, not before its first tick
+
             result.files["plot"] = plot_run(result.trace, events, out_dir / "run.png", title)
     return result
 

@@ -4,9 +4,24 @@ Write with :class:`Recorder`, read back as numpy arrays with :func:`load_recordi
 and their frames are listed in :data:`TOPICS`.
 """
 
-from .reader import Recording, RecordingError, load_recording
-from .schema import MSG_DEFINITIONS, TOPICS, TopicInfo, make_typestore, topics_markdown
-from .writer import Recorder, RecorderError, specific_force_body
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .reader import Recording, RecordingError, load_recording
+    from .schema import MSG_DEFINITIONS, TOPICS, TopicInfo, make_typestore, topics_markdown
+    from .writer import Recorder, RecorderError, specific_force_body
+
+# a run that records needs only the writer; reading (rosbags' AnyReader) loads on first use
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        **dict.fromkeys(("Recording", "RecordingError", "load_recording"), ".reader"),
+        **dict.fromkeys(("MSG_DEFINITIONS", "TOPICS", "TopicInfo", "make_typestore", "topics_markdown"), ".schema"),
+        **dict.fromkeys(("Recorder", "RecorderError", "specific_force_body"), ".writer"),
+    },
+)
 
 __all__ = [
     "MSG_DEFINITIONS",

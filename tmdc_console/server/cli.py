@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..core import PRESETS
+from ..core.preset_names import PRESET_NAMES
 
 DEFAULT_PORT = 8000
 
@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT})")
     p.add_argument("--vehicle", default="paper_quad", help="vehicle file or name in sim/vehicles/")
-    p.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
+    p.add_argument("--controller", "-c", default="tmdc", choices=PRESET_NAMES)
     p.add_argument("--gains", default=None, help="a gain profile to start from")
     p.add_argument("--speed", type=float, default=1.0, choices=(0.25, 0.5, 1.0, 2.0, 4.0), help="wall-clock pacing (default x1)")
     p.add_argument("--workspace", default="open", choices=("open", "constrained"))
@@ -42,6 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def serve(args: argparse.Namespace) -> int:
+    print("TMDC Console: starting (the URL follows once it answers) ...", flush=True)
     import uvicorn
 
     from ..profiles import load_profile
@@ -73,17 +74,29 @@ def serve(args: argparse.Namespace) -> int:
     app = create_app(cfg)
     shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     url = f"http://{shown}:{args.port}/" + (f"?token={token}" if token else "")
-    print(f"TMDC Console: open {url}", flush=True)
-    if token:
-        print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
-    if args.link:
-        print(
-            f"  flying the vehicle on {args.link} in DRY RUN: nothing is sent or armed until you say so in the Link tab",
-            flush=True,
-        )
-    print("  REST API and its schema: /docs    stop: Ctrl-C", flush=True)
-    sys.stdout.flush()
-    uvicorn.run(
+
+    def announce() -> None:
+        print(f"TMDC Console: open {url}", flush=True)
+        if token:
+            print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
+        if args.link:
+            print(
+                f"  flying the vehicle on {args.link} in DRY RUN: nothing is sent or armed until you say so in the Link tab",
+                flush=True,
+            )
+        print("  REST API and its schema: /docs    stop: Ctrl-C", flush=True)
+        sys.stdout.flush()
+
+    class Server(uvicorn.Server):
+        """uvicorn, saying where the console is once it accepts connections -- not before."""
+
+        async def startup(self, sockets=None) -> None:  # noqa: ANN001
+            await super().startup(sockets)
+            if self.started and not self.should_exit:
+                announce()
+
+    config = uvicorn.Config(
         app, host=args.host, port=args.port, log_level="warning", ws_max_size=64 * 1024 * 1024, ws_per_message_deflate=False
     )
+    Server(config).run()
     return 0

@@ -2,6 +2,15 @@
 (or a suite), on a local process pool or on a Ray cluster, reusing the benchmark's cases and
 runner."""
 
-from .spec import SweepError, SweepSpec, load_sweep, sweep_from_mapping
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .spec import SweepError, SweepSpec, load_sweep, sweep_from_mapping
+
+__getattr__, __dir__ = lazy_exports(
+    __name__, dict.fromkeys(("SweepError", "SweepSpec", "load_sweep", "sweep_from_mapping"), ".spec")
+)
 
 __all__ = ["SweepError", "SweepSpec", "load_sweep", "sweep_from_mapping"]

@@ -6,14 +6,14 @@ import argparse
 import os
 from pathlib import Path
 
-from .run import local_runner
-
 
 def _runner(args: argparse.Namespace):  # noqa: ANN202
     if args.ray:
         from .ray_runner import ray_runner
 
         return ray_runner(args.ray)
+    from .run import local_runner
+
     return local_runner
 
 
