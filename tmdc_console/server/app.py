@@ -18,6 +18,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from .. import __version__
 from ..core import Gains
@@ -105,7 +106,8 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
                 with contextlib.redirect_stdout(io.StringIO()):
                     server.stop()
 
-    app = FastAPI(
+    # /docs and /redoc from assets shipped in a wheel, not a CDN: labs and airfields are often offline
+    app = FastAPIOffline(
         title="TMDC Console",
         version=__version__,
         summary="Tune, dry-run and review the TMDC quadrotor controller: everything the browser UI does.",
