@@ -130,6 +130,24 @@ def recovery_time(
     return None
 
 
+def event_response(t: np.ndarray, err: np.ndarray, t0: float) -> dict[str, Any]:
+    """The response to an event at ``t0`` over the samples given (the caller picks the window:
+    in flight, every axis in position mode): peak offset from the set point in z (m; and its
+    sign) and horizontally, and the recovery times (s after t0) back within 2 cm for 1 s.
+    ``err`` is (N, 3), truth minus set point, world frame."""
+    ez, exy = err[:, 2], np.hypot(err[:, 0], err[:, 1])
+    rz = recovery_time(t, ez, t0)
+    rxy = recovery_time(t, exy, t0)
+    return {
+        "peak_z": float(np.abs(ez).max()),
+        "peak_z_signed": float(ez[np.argmax(np.abs(ez))]),
+        "peak_xy": float(exy.max()),
+        "recovery_z_s": rz,
+        "recovery_xy_s": rxy,
+        "recovered": rz is not None and rxy is not None,
+    }
+
+
 def step_response(t: np.ndarray, y: np.ndarray, t0: float, y0: float, y1: float, band: float = 0.02) -> dict[str, float | None]:
     """Rise time 10-90 % (s), overshoot (% of the step) and settling time into +-``band`` of
     the target (or 5 % of the step if larger) for a step from y0 to y1 at t0."""
@@ -204,16 +222,7 @@ def compute_metrics(
         at = np.flatnonzero(tr.t >= te)
         entry["in_flight"] = bool(at.size and tr.flying[at[0]] and tr.pos_mode[at[0]].all())
         if entry["in_flight"] and w.any():
-            ez, exy = err[w, 2], np.hypot(err[w, 0], err[w, 1])
-            entry["peak_z"] = float(np.abs(ez).max())
-            entry["peak_z_signed"] = float(ez[np.argmax(np.abs(ez))])
-            entry["peak_xy"] = float(exy.max())
-            tw = tr.t[w]
-            rz = recovery_time(tw, err[w, 2], te)
-            rxy = recovery_time(tw, np.hypot(err[w, 0], err[w, 1]), te)
-            entry["recovery_z_s"] = rz
-            entry["recovery_xy_s"] = rxy
-            entry["recovered"] = rz is not None and rxy is not None
+            entry.update(event_response(tr.t[w], err[w], te))
         m.events.append(entry)
     if crash is not None:
         m.crash = {"t": float(crash.t), "reason": crash.reason}

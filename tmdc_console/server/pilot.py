@@ -8,6 +8,7 @@ whether a person or a YAML file is flying. All methods are called from the loop 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..core.types import AxisMode, Estimate, Setpoint
@@ -33,6 +34,9 @@ class ManualPilot:
     yaw: float = 0.0
     phases: list[PhaseRecord] = field(default_factory=list)
     done: bool = False
+    #: called with a short description each time the person changes a set point (take-off,
+    #: hover, land, an axis, yaw): the session puts it on its event timeline
+    on_setpoint: Callable[[str], None] | None = None
 
     def __post_init__(self) -> None:
         self._fired: list[tuple[float, Event]] = []
@@ -92,6 +96,7 @@ class ManualPilot:
             raise ValueError("set points apply in flight: take off first")
         i = "xyz".index(axis)
         m = AxisMode(mode)
+        was = self.modes[i]
         if m is AxisMode.POSITION:
             lim = (0.05, 3.0) if axis == "z" else (-3.5, 3.5)
             if not lim[0] <= value <= lim[1]:
@@ -106,12 +111,15 @@ class ManualPilot:
         if self.state == "takeoff":
             self.state = "flying"
         self._new_phase("step" if m is AxisMode.POSITION else "velocity")
+        what = f"{axis}* = {value:g} m" if m is AxisMode.POSITION else f"v{axis}* = {value:g} m/s"
+        self._said(what + (f" ({m.value} mode)" if was is not m else ""))
 
     def set_yaw(self, yaw: float) -> None:
         if not math.isfinite(yaw):
             raise ValueError(f"yaw set point must be a finite number, got {yaw!r}")
         self.yaw = math.remainder(yaw, 2 * math.pi)
         self._sp = None
+        self._said(f"yaw* {math.degrees(self.yaw):.0f} deg")
 
     def step(self, axis: str, delta: float) -> tuple[float, float]:
         """A set-point step for the tuning assistant; returns (from, to)."""
@@ -128,7 +136,7 @@ class ManualPilot:
     def setpoint(self, t: float, est: Estimate) -> Setpoint:
         self._t, self._est = t, est
         if self.state == "takeoff" and est.p[2] >= self.target_z - HANDOVER:
-            self._enter("flying")
+            self._enter("flying", "take-off: hand-over to position hold")
         if self.state == "landing" and est.on_ground:
             self._landed_at = self._landed_at if self._landed_at is not None else t
             if t - self._landed_at > 1.0:
@@ -168,15 +176,20 @@ class ManualPilot:
             return Setpoint.vertical_velocity(LAND_VZ, x, y, self.yaw)
         return Setpoint(p=self.p, v=self.v, yaw=self.yaw, modes=tuple(self.modes))
 
-    def _enter(self, state: str) -> None:
+    def _enter(self, state: str, why: str | None = None) -> None:
         self.state = state
         self._sp = None
         self._landed_at = None
         kind = {"takeoff": "takeoff", "flying": "hover", "landing": "land"}.get(state)
         if kind:
             self._new_phase(kind)
+            self._said(why or {"takeoff": f"take off to {self.target_z:g} m", "hover": "hover here", "land": "land"}[kind])
         elif self.phases and self.phases[-1].end is None:
             self.phases[-1].end = self._t
+
+    def _said(self, what: str) -> None:
+        if self.on_setpoint is not None:
+            self.on_setpoint(what)
 
     def _new_phase(self, kind: str) -> None:
         self._sp = None

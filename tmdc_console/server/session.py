@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.metrics import Trace, recovery_time, step_response
+from ..analysis.metrics import Trace, step_response
 from ..core import PRESETS, Gains
 from ..core.types import AxisMode
 from ..loop.headless import provenance
@@ -38,6 +38,7 @@ from ..scenarios.model import Event
 from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
 from .pilot import ManualPilot
 from .telemetry import INDEX, TelemetryRing
+from .timeline import Timeline
 
 log = logging.getLogger(__name__)
 
@@ -108,11 +109,17 @@ class Session:
         self.reference_label = ""
         self.overlay: dict[str, Any] | None = None  # the flight log loaded as the reference
         self.steps: list[StepResult] = []
-        self.events_log: list[tuple[float, str, dict]] = []
+        #: this flight's events, disturbances and tuning actions alike, each with its response
+        self.timeline = Timeline()
+        #: sim time of the latest arming (flight time counts from it); None before the first
+        self.armed_at: float | None = None
+        self._was_armed = False
+        self._quiet_tuning = False  # inside a profile load: its gains and preset are one event
         self.last_gain_change: dict[str, Any] | None = None
         self.pacing_errors: deque[float] = deque(maxlen=2000)
         self.recording_dir: Path | None = None
-        self._undo: list[Gains] = []
+        #: undo stack: the gains before each change, and the preset when the change switched it
+        self._undo: list[tuple[Gains, str | None]] = []
         self._queue: queue.Queue[tuple[Callable[[Session], Any], Future | None]] = queue.Queue()
         self._step_budget = 0.0
         self._stop = threading.Event()
@@ -223,6 +230,7 @@ class Session:
         est = run.last_estimate
         sp = run.last_setpoint
         tr = run.view() if link else plant.truth()
+        self._track_arming(tr.t)
         roll, pitch, yaw = tr.rpy
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
         modes = [m is AxisMode.POSITION for m in sp.modes]
@@ -253,6 +261,7 @@ class Session:
                 float(modes[1]),
                 float(modes[2]),
                 float(not est.on_ground),
+                tr.t - self.armed_at if self.armed_at is not None else math.nan,
             )
         )
         spec = self.vehicle
@@ -278,6 +287,8 @@ class Session:
         self._finish_steps(tr.t)
         if int(tr.t * 80) % 8 == 0:
             self._refresh_status()
+        if int(tr.t * 80) % 40 == 0:  # twice a second: measure (and maybe freeze) the open event
+            self.timeline.update(self.telemetry, tr.t)
 
     # ---- runs ---------------------------------------------------------------------------------
     def _new_run(self, scenario: Scenario | None = None, seed: int = 0) -> None:
@@ -302,7 +313,7 @@ class Session:
                 recorder = Recorder(
                     self.recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
                 )
-        self.pilot = ManualPilot()
+        self.pilot = ManualPilot(on_setpoint=self._on_setpoint)
         if self.link is not None:
             from .link_run import LinkRun
 
@@ -313,7 +324,9 @@ class Session:
             self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
         self.run.on_event = self._on_event
         self.telemetry.clear()
-        self.events_log = []
+        self.timeline = Timeline()
+        self.armed_at = None
+        self._was_armed = False
         self.steps = []
         self._refresh_status()
 
@@ -323,7 +336,42 @@ class Session:
             run.close()
 
     def _on_event(self, t: float, ev: Event) -> None:
-        self.events_log.append((t, ev.kind, ev.params.model_dump()))
+        params = ev.params.model_dump()
+        self._add_event(ev.kind, params, _describe_event(ev.kind, params), t)
+
+    # ---- the event timeline and the flight clock (loop thread) ----------------------------------
+    def flight_time(self, t: float) -> float | None:
+        """Seconds since the latest arming at sim time ``t`` (None before the first arming)."""
+        return None if self.armed_at is None else t - self.armed_at
+
+    def _add_event(self, kind: str, params: dict[str, Any], label: str, t: float | None = None) -> None:
+        t = self.run.plant.time if t is None else t
+        self._track_arming(t)  # an arming in the same command (take off) starts the flight clock first
+        self.timeline.add(self.telemetry, kind, t, self.flight_time(t), params, label)
+        self._notify("event")
+
+    def _tuning_event(self, kind: str, params: dict[str, Any], label: str) -> None:
+        if not self._quiet_tuning:
+            self._add_event(kind, params, label)
+
+    def _on_setpoint(self, what: str) -> None:
+        self._add_event("setpoint", {"what": what}, what)
+
+    def _track_arming(self, t: float) -> None:
+        """Flight time starts at each arming; disarming or a crash ends the flight's open event."""
+        armed = self.pilot.armed if isinstance(self.run.plan, ManualPilot) else True
+        if armed and not self._was_armed:
+            self.armed_at = t
+        elif self._was_armed and not armed:
+            self.timeline.end_flight(self.telemetry, t, "disarmed")
+        self._was_armed = armed
+        if getattr(self.run.plant, "crash", None) is not None and self.timeline.last() and self.timeline.last().open:
+            self.timeline.end_flight(self.telemetry, t, "crashed")
+
+    @property
+    def events_log(self) -> list[tuple[float, str, dict[str, Any]]]:
+        """(sim time, kind, params) of this flight's events, oldest first."""
+        return [(e.t, e.kind, e.params) for e in list(self.timeline.events)]
 
     @property
     def is_link(self) -> bool:
@@ -400,10 +448,14 @@ class Session:
         changed = gains.diff(self.gains)
         if not changed:
             return {}
-        self._undo.append(self.gains)
-        del self._undo[:-100]
+        if not self._quiet_tuning:  # a profile load pushes its own single undo step
+            self._undo.append((self.gains, None))
+            del self._undo[:-100]
         self.gains = gains
         self.run.set_gains(gains)
+        self._tuning_event(
+            "gains", {"changed": {k: list(v) for k, v in changed.items()}, "note": note}, _describe_gains(changed, note)
+        )
         now = time.time()
         self.last_gain_change = {
             "keys": list(changed),
@@ -418,17 +470,31 @@ class Session:
     def undo_gains(self) -> bool:
         if not self._undo:
             return False
-        prev = self._undo.pop()
+        prev, preset = self._undo.pop()
+        changed = prev.diff(self.gains)
         self.gains = prev
         self.run.set_gains(prev)
+        label = _describe_gains(changed, "undo")
+        if preset is not None and preset != self.preset:
+            self._quiet_tuning = True
+            try:
+                self.set_preset(preset)
+            finally:
+                self._quiet_tuning = False
+            label += f", preset back to {preset}"
+        self._tuning_event(
+            "gains", {"changed": {k: list(v) for k, v in changed.items()}, "note": "undo", "preset": preset}, label
+        )
         self._notify("gains")
         return True
 
     def set_preset(self, preset: str) -> None:
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
-        self.preset = preset
+        old, self.preset = self.preset, preset
         self.run.set_preset(preset)
+        if old != preset:
+            self._tuning_event("preset", {"from": old, "to": preset}, f"preset {old} -> {preset}")
         self._notify("preset")
 
     def set_vehicle(self, name: str) -> None:
@@ -478,18 +544,54 @@ class Session:
             },
         )
 
-    def load_profile(self, name: str) -> dict[str, tuple[Any, Any]]:
+    def profile_path(self, name: str) -> Path:
         path = self.profiles_dir / f"{_safe_name(name)}.yaml"
         if not path.exists():
             raise ValueError(f"no profile named {name!r} in {self.profiles_dir}")
-        return self.load_profile_file(path, note=f"profile {name}")
+        return path
 
-    def load_profile_file(self, path: Path, note: str | None = None) -> dict[str, tuple[Any, Any]]:
-        """Apply a profile file (an auto-tune's best_profile.yaml, say) and its preset."""
+    def profile_preview(self, path: Path | str, name: str | None = None) -> dict[str, Any]:
+        """What loading a profile file would change, before it is loaded: the gains it sets
+        that differ from those in force (key -> [in force, profile]), its preset, and whether
+        it is the paper's table itself. Any thread: reads the file and the gains in force."""
         gains, meta = load_profile(path)
-        changed = self.set_gains(gains, note=note or f"profile {path}")
-        if meta.get("preset") in PRESETS and meta["preset"] != self.preset:
-            self.set_preset(meta["preset"])
+        preset = meta.get("preset") if meta.get("preset") in PRESETS else None
+        return {
+            "name": name or Path(path).stem,
+            "path": str(path),
+            "preset": preset,
+            "preset_in_force": self.preset,
+            "changes": {k: [a, b] for k, (a, b) in gains.diff(self.gains).items()},
+            "identical_to_paper": not gains.diff(),
+            "from_paper": {k: [a, b] for k, (a, b) in gains.diff().items()},
+            "note": meta.get("note", ""),
+            "meta": meta,
+        }
+
+    def load_profile(self, name: str) -> dict[str, tuple[Any, Any]]:
+        return self.load_profile_file(self.profile_path(name), note=f"profile {name}", name=name)
+
+    def load_profile_file(self, path: Path, note: str | None = None, name: str | None = None) -> dict[str, tuple[Any, Any]]:
+        """Apply a profile file (an auto-tune's best_profile.yaml, say) and its preset: one event
+        on the timeline and one undo step, which restores the gains and the preset before it."""
+        preview = self.profile_preview(path, name)
+        gains, _ = load_profile(path)
+        old_gains, old_preset = self.gains, self.preset
+        self._quiet_tuning = True
+        try:
+            changed = self.set_gains(gains, note=note or f"profile {path}")
+            if preview["preset"] is not None and preview["preset"] != self.preset:
+                self.set_preset(preview["preset"])
+        finally:
+            self._quiet_tuning = False
+        if changed or self.preset != old_preset:
+            self._undo.append((old_gains, old_preset if self.preset != old_preset else None))
+            del self._undo[:-100]
+        label = f"profile {preview['name']}: " + (
+            "the paper's table" if preview["identical_to_paper"] else f"{len(preview['from_paper'])} gains off the paper's"
+        )
+        label += f", {len(changed)} changed" + (f", preset {old_preset} -> {self.preset}" if self.preset != old_preset else "")
+        self._add_event("profile", {k: preview[k] for k in ("name", "path", "preset", "changes", "identical_to_paper")}, label)
         return changed
 
     def profiles(self) -> list[str]:
@@ -526,6 +628,8 @@ class Session:
         pe = list(self.pacing_errors)
         self.status = {
             "t": round(pl.time, 3),
+            "flight_t": None if self.armed_at is None else round(pl.time - self.armed_at, 3),
+            "armed_at": self.armed_at,
             "speed": self.speed,
             "paused": self.paused,
             "preset": self.preset,
@@ -545,8 +649,9 @@ class Session:
         }
 
     def live_metrics(self, window: float = 10.0) -> dict[str, Any]:
-        """RMSE over the last ``window`` s in position hold, the last event's peak and recovery,
-        the last tuning steps -- computed from the telemetry ring (plant time)."""
+        """RMSE over the last ``window`` s in position hold, this flight's events with their
+        peak and recovery (``last_event`` the newest), the last tuning steps -- from the
+        telemetry ring; times on the sim clock, ``t_flight`` / ``flight_t`` since arming."""
         rows = self.telemetry.window(60.0)
         out: dict[str, Any] = {"window_s": window}
         if rows.shape[0] < 2:
@@ -558,18 +663,13 @@ class Session:
             err = rows[m, INDEX[ax]] - rows[m, INDEX[f"{ax}_sp"]]
             out[f"rmse_{ax}"] = float(np.sqrt(np.mean(err**2))) if err.size > 10 else None
         out["max_tilt_deg"] = float(np.nanmax(rows[recent, INDEX["tilt_deg"]])) if recent.any() else None
-        if self.events_log:
-            te, kind, params = self.events_log[-1]
-            after = t >= te
-            ez = rows[after, INDEX["z"]] - rows[after, INDEX["z_sp"]]
-            ok = np.isfinite(ez)
-            out["last_event"] = {
-                "kind": kind,
-                "t": te,
-                "params": params,
-                "peak_z": float(np.abs(ez[ok]).max()) if ok.any() else None,
-                "recovery_z_s": recovery_time(t[after][ok], ez[ok], te) if ok.any() else None,
-            }
+        events = self.timeline.as_list()
+        if events:
+            # measured from the timeline: each event's window is frozen when it closes, so a
+            # later event is never charged to an earlier one
+            out["last_event"] = events[-1]
+            out["events"] = events[-12:]
+        out["flight_t"] = self.flight_time(float(t[-1]))
         out["steps"] = [s.__dict__ for s in self.steps[-6:]]
         return out
 
@@ -603,6 +703,23 @@ class Session:
         self.reference = dataclasses.replace(tr, t=tr.t + offset)
         self.reference_label = f"log {self.overlay['name']} ({offset:+.2f} s)"
         self.overlay["offset"] = offset
+
+
+def _describe_event(kind: str, params: dict[str, Any]) -> str:
+    """A short label for a scenario event on the timeline."""
+    if kind == "push":
+        f = params.get("force") or (0, 0, 0)
+        return f"push {math.sqrt(sum(x * x for x in f)):.0f} N for {params.get('duration', 0):g} s"
+    if kind == "grasp":
+        return f"grasp {params.get('mass', 0):g} kg" + (f" ({params['where']})" if params.get("where") else "")
+    return kind
+
+
+def _describe_gains(changed: dict[str, tuple[Any, Any]], note: str) -> str:
+    """``alpha_z 0.6 -> 0.7`` style label for a gain change (the first few keys)."""
+    parts = [f"{k} {a:g} -> {b:g}" if not isinstance(a, bool) else f"{k} {a} -> {b}" for k, (a, b) in list(changed.items())[:3]]
+    more = f" (+{len(changed) - 3} more)" if len(changed) > 3 else ""
+    return ", ".join(parts) + more + (f" [{note}]" if note and note not in ("slider", "api") else "")
 
 
 def _safe_name(name: str) -> str:

@@ -7,7 +7,8 @@ import threading
 
 import numpy as np
 
-#: One row per controller call. Units: s, m, m/s, %, m/s^2, rad, deg.
+#: One row per controller call. Units: s, m, m/s, %, m/s^2, rad, deg. ``t`` is the sim clock,
+#: ``t_flight`` the same instant counted from the latest arming (NaN before the first).
 FIELDS: tuple[str, ...] = (
     "t",
     "x",
@@ -34,6 +35,7 @@ FIELDS: tuple[str, ...] = (
     "pos_y",
     "pos_z",
     "flying",
+    "t_flight",
 )
 INDEX = {name: i for i, name in enumerate(FIELDS)}
 
@@ -74,6 +76,16 @@ class TelemetryRing:
                 return newest, np.empty((0, len(FIELDS)))
             idx = np.arange(newest - n, newest) % self.capacity
             return newest, self._data[idx].copy()
+
+    def newer_than(self, t0: float) -> np.ndarray:
+        """Rows with a sim time after ``t0`` (oldest first), copying only the newest rows."""
+        k = 512
+        while True:
+            seq = self._seq
+            _, rows = self.since(max(seq - k, 0))
+            if rows.shape[0] == 0 or rows[0, 0] <= t0 or k >= min(seq, self.capacity):
+                return rows[rows[:, 0] > t0]
+            k *= 4
 
     def window(self, seconds: float) -> np.ndarray:
         """Rows of the last ``seconds`` of plant time (oldest first)."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, HTTPException, Path
 from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 from ...core import GainError, Gains, block_names, spec, specs
@@ -149,7 +149,19 @@ def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
     return {"saved": str(path)}
 
 
-@router.post("/profiles/load", summary="Load a named profile (bumpless)")
+@router.get(
+    "/profiles/{name}/diff",
+    summary="What loading a profile would change: its gains that differ from those in force, its preset",
+)
+def profile_diff(name: str, session: SessionDep) -> dict[str, Any]:
+    try:
+        return session.profile_preview(session.profile_path(name), name)
+    except ValueError as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from None
+
+
+@router.post("/profiles/load", summary="Load a named profile and its preset (bumpless; one undo step)")
 def load_profile(req: ProfileRequest, session: SessionDep) -> dict[str, Any]:
+    preview = session.profile_preview(session.profile_path(req.name), req.name) if req.name in session.profiles() else None
     run_on_loop(session, lambda s: s.load_profile(req.name))
-    return gains_view(session.gains)
+    return gains_view(session.gains) | {"loaded": preview, "preset": session.preset}

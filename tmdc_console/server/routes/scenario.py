@@ -36,12 +36,18 @@ def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     return {"kind": ev.kind, "t": session.run.plant.time, "params": ev.params.model_dump()}
 
 
-@router.get("/scenario/events", summary="Events applied in this flight")
+@router.get(
+    "/scenario/events",
+    summary="This flight's events -- disturbances and tuning actions -- with each one's response",
+    description="Each event: kind, t (sim clock, s), t_flight (s since arming), params, label, and its response "
+    "(peak_z, peak_xy in m; recovery_z_s, recovery_xy_s in s after the event) measured until its window closes "
+    "(closed_by: recovered, the next event, the flight's end, or 20 s), then frozen.",
+)
 def events(session: SessionDep) -> list[dict[str, Any]]:
-    return [{"t": t, "kind": k, "params": p} for t, k, p in session.events_log]
+    return session.timeline.as_list()
 
 
-@router.get("/metrics", summary="Live metrics: recent RMSE, the last event's peak and recovery, tuning steps")
+@router.get("/metrics", summary="Live metrics: recent RMSE, this flight's events with their response, tuning steps")
 def metrics(session: SessionDep) -> dict[str, Any]:
     return session.live_metrics()
 
