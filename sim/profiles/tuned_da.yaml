@@ -1,7 +1,17 @@
 meta:
   name: tuned_da
   preset: da
-  note: Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.
+  note: No trial of the equal-effort search beat the paper's gains, so this profile
+    IS the paper's table (loading it sets the preset and the defaults). Of the other
+    23 trials 5 crashed, 12 broke the chatter limit and 6 flew but scored worse (the
+    best of them 0.0328 m) than the paper's 0.0287 m.
+  identical_to_paper: true
+  trial_outcomes:
+    crashed: 5
+    over_chatter_limit: 12
+    feasible_not_better: 6
+    better_than_paper: 0
+    best_feasible_other_m: 0.03279754840060779
   method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
     local sigma 0.3, 1/4 local sigma 0.15 (unit box)'
   budget_trials: 24

@@ -2,6 +2,13 @@ meta:
   name: tuned_tmaf-gt
   preset: tmaf-gt
   note: Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.
+  identical_to_paper: false
+  trial_outcomes:
+    crashed: 11
+    over_chatter_limit: 3
+    feasible_not_better: 0
+    better_than_paper: 9
+    best_feasible_other_m: 0.03389138495572831
   method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
     local sigma 0.3, 1/4 local sigma 0.15 (unit box)'
   budget_trials: 24

@@ -2,6 +2,13 @@ meta:
   name: tuned_tmdc
   preset: tmdc
   note: Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.
+  identical_to_paper: false
+  trial_outcomes:
+    crashed: 4
+    over_chatter_limit: 2
+    feasible_not_better: 8
+    better_than_paper: 9
+    best_feasible_other_m: 0.027315863885282878
   method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
     local sigma 0.3, 1/4 local sigma 0.15 (unit box)'
   budget_trials: 24

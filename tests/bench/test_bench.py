@@ -118,3 +118,29 @@ def test_the_console_lists_and_loads_the_shipped_tuned_profiles():
             assert s.preset == c and s.gains == gains
     finally:
         s.stop()
+
+
+def test_a_tuned_profile_that_kept_the_paper_gains_says_so():
+    """tuned_da is the paper's table (no trial beat it): its file and the console say so."""
+    from tmdc_console.bench.tuner import TuneResult
+    from tmdc_console.server.session import Session
+
+    doc = json.loads((REPO_ROOT / "sim" / "bench" / "results.json").read_text())
+    s = Session(record=False, profiles_dir=REPO_ROOT / "sim" / "profiles")
+    try:
+        for c in CONTROLLERS:
+            gains, meta = load_profile(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
+            t = doc["tuning"][c]
+            res = TuneResult(
+                c, t["space"], t["budget"], t["seeds"], doc["tuning"]["_scenario"], t["objective"], t["trials"], t["best"]
+            )
+            assert meta["identical_to_paper"] is (gains.diff() == {}) is (t["best"] == 0), c
+            assert meta["trial_outcomes"] == res.outcomes()  # what the tuner writes, from the committed trials
+            preview = s.profile_preview(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
+            assert preview["identical_to_paper"] is meta["identical_to_paper"]
+        _, meta = load_profile(REPO_ROOT / "sim" / "profiles" / "tuned_da.yaml")
+        out = meta["trial_outcomes"]
+        assert meta["identical_to_paper"] and "IS the paper's table" in meta["note"]
+        assert out["better_than_paper"] == 0 and out["crashed"] + out["over_chatter_limit"] + out["feasible_not_better"] == 23
+    finally:
+        s.stop()

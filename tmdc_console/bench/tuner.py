@@ -245,13 +245,46 @@ class TuneResult:
             "best": self.best,
         }
 
+    def outcomes(self) -> dict[str, Any]:
+        """How the trials after trial 0 (the paper's gains) ended: crashed, over a chatter
+        limit (flew, but infeasible), feasible but not better, and better than trial 0."""
+        p = self.trials[0]
+        rest = self.trials[1:]
+        crashed_n = sum(1 for t in rest if (t.get("details") or {}).get("crashes"))
+        over = sum(1 for t in rest if not t["feasible"] and not (t.get("details") or {}).get("crashes"))
+        feasible = [t for t in rest if t["feasible"]]
+        better = [t for t in feasible if not p["feasible"] or (t["score"] is not None and t["score"] < p["score"])]
+        best_other = min((t["score"] for t in feasible if t["score"] is not None), default=None)
+        return {
+            "crashed": crashed_n,
+            "over_chatter_limit": over,
+            "feasible_not_better": len(feasible) - len(better),
+            "better_than_paper": len(better),
+            "best_feasible_other_m": best_other,
+        }
+
     def meta(self) -> dict[str, Any]:
-        """The ``meta`` block of the tuned profile: how it was tuned."""
+        """The ``meta`` block of the tuned profile: how it was tuned, and -- when no trial beat
+        the paper's gains -- that the profile is the paper's table, and why."""
         b, p = self.best_trial, self.trials[0]
+        out = self.outcomes()
+        note = "Equal-effort tuning by `tmdc-console bench`; load it with the matching preset."
+        if self.best == 0:
+            worse = (
+                f" (the best of them {out['best_feasible_other_m']:.4f} m)" if out["best_feasible_other_m"] is not None else ""
+            )
+            note = (
+                f"No trial of the equal-effort search beat the paper's gains, so this profile IS the paper's table "
+                f"(loading it sets the preset and the defaults). Of the other {len(self.trials) - 1} trials "
+                f"{out['crashed']} crashed, {out['over_chatter_limit']} broke the chatter limit and "
+                f"{out['feasible_not_better']} flew but scored worse{worse} than the paper's {p['score']:.4f} m."
+            )
         return {
             "name": f"tuned_{self.controller}",
             "preset": self.controller,
-            "note": "Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.",
+            "note": note,
+            "identical_to_paper": self.best == 0,
+            "trial_outcomes": out,
             "method": "seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4 local sigma 0.3, 1/4 local sigma 0.15 (unit box)",
             "budget_trials": self.budget,
             "runs": self.budget * len(self.seeds),
