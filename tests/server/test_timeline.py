@@ -97,3 +97,38 @@ def test_flight_time_counts_from_arming_and_the_sim_clock_stays(client):
     assert after and abs(after[0][i_f]) < 0.02 and all(abs(r[i_t] - s["armed_at"] - r[i_f]) < 1e-6 for r in after)
     takeoff = next(e for e in events(client) if e["label"].startswith("take off"))
     assert abs(takeoff["t_flight"]) < 0.05 and takeoff["t"] > 2.0
+
+
+def test_named_references_are_kept_across_a_restart_and_compared_side_by_side(client):
+    from tmdc_console.server.session import Session
+
+    airborne(client, 0.5)
+    client.post("/api/scenario/events", json={"kind": "push", "params": {"force": [0, 0, -15], "duration": 0.3}})
+    wait_for(lambda: (lambda e: e if e["kind"] == "push" and not e["open"] else None)(events(client)[-1]), timeout=60)
+    r = client.post("/api/references", json={"name": "paper push"})
+    assert r.status_code == 200, r.json()
+    st = r.json()
+    assert st["active"]["name"] == "paper push" and "paper gains" in st["active"]["label"] and "tmdc" in st["active"]["label"]
+    assert [k["name"] for k in st["kept"]][:1] == ["paper push"]
+    assert client.post("/api/references", json={"name": "../x"}).status_code == 422
+    # B: other gains, the same push
+    client.put("/api/gains/tmaf.alpha_z", json={"value": 1.2})
+    client.post("/api/scenario/events", json={"kind": "push", "params": {"force": [0, 0, -15], "duration": 0.3}})
+    wait_for(lambda: (lambda e: e if e["kind"] == "push" and not e["open"] else None)(events(client)[-1]), timeout=60)
+    client.put("/api/references/align", json={"align": "last event"})
+    ab = client.get("/api/references/ab").json()
+    assert ab["A"].startswith("'paper push'") and ab["B"].startswith("live:") and "1 gains off" in ab["B"]
+    assert ab["aligned"] == "A's last push on B's" and ab["shift_s"] > 0
+    peak = next(r for r in ab["rows"] if r["metric"] == "last push: peak z (m)")
+    assert peak["A"] is not None and peak["B"] is not None and peak["A"] != peak["B"]
+    # a restart: the kept reference is still there, with its series and its metrics
+    s = Session(record=False, logs_dir=client.app.state.session.logs_dir)
+    try:
+        assert "paper push" in s.references.names()
+        ref = s.select_reference("paper push")
+        assert ref.t.size > 100 and {"z", "thrust", "d_gamma", "x_err", "tilt_deg", "roll_cmd_deg"} <= set(ref.series)
+        assert any(e["kind"] == "push" for e in ref.metrics["events"])
+    finally:
+        s.stop()
+    assert client.delete("/api/references/paper push").json()["active"] is None
+    client.post("/api/gains/reset")

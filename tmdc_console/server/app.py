@@ -26,7 +26,7 @@ from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_proxy
 from .auth import TokenGuard
-from .routes import flight, gains, link, logs, scenario, session, sweeps, telemetry
+from .routes import flight, gains, link, logs, references, scenario, session, sweeps, telemetry
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -120,6 +120,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         scenario.router,
         telemetry.router,
         logs.router,
+        references.router,
         link.router,
         sweeps.router,
         viser_proxy.router,

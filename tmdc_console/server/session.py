@@ -9,7 +9,6 @@ can never stall the loop.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import queue
@@ -36,6 +35,7 @@ from ..recording import Recorder
 from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
 from ..scenarios.model import Event
 from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
+from . import references as refs
 from .pilot import ManualPilot
 from .telemetry import INDEX, TelemetryRing
 from .timeline import Timeline
@@ -105,8 +105,13 @@ class Session:
         self.telemetry = TelemetryRing()
         self.scene = SceneState()
         self.status: dict[str, Any] = {}
-        self.reference: Trace | None = None  # the A/B overlay: a previous flight or a flight log
-        self.reference_label = ""
+        #: A of the A/B comparison (B is the live flight): a kept flight or a flight log
+        self.reference: refs.Reference | None = None
+        self.references = refs.ReferenceStore(self.logs_dir / "references")
+        #: how A is lined up with B: "flight time" (both since arming) or "last event" (A's newest
+        #: disturbance on B's newest of the same kind), plus ``reference_offset`` s
+        self.reference_align = "flight time"
+        self.reference_offset = 0.0
         self.overlay: dict[str, Any] | None = None  # the flight log loaded as the reference
         self.steps: list[StepResult] = []
         #: this flight's events, disturbances and tuning actions alike, each with its response
@@ -324,6 +329,7 @@ class Session:
             self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
         self.run.on_event = self._on_event
         self.telemetry.clear()
+        self._run_started = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
         self.timeline = Timeline()
         self.armed_at = None
         self._was_armed = False
@@ -429,10 +435,14 @@ class Session:
         return self.run.plant.status().as_dict() if self.is_link else None
 
     def reset(self, scenario: str | None = None, seed: int = 0, keep_reference: bool = True) -> None:
-        """New flight (loop thread): the finished one becomes the A/B reference."""
-        if keep_reference and self.run.plant.time > 1.0:
-            self.reference = self.run.trace()
-            self.reference_label = f"{self.status.get('scenario', '')} [{self.preset}] previous"
+        """New flight (loop thread): the finished one is kept as the reference 'previous', and
+        becomes A unless another reference is chosen."""
+        if keep_reference and self.armed_at is not None and self.run.plant.time - self.armed_at > 1.0:
+            try:
+                prev = self.keep_reference(PREVIOUS, select=self.reference is None or self.reference.name == PREVIOUS)
+                log.info("kept the finished flight as reference %r", prev.name)
+            except (OSError, ValueError):
+                log.exception("could not keep the finished flight as a reference")
         self._close_run()
         self._new_run(load_scenario(scenario) if scenario else None, seed)
         self.paused = False
@@ -676,6 +686,107 @@ class Session:
     def trace(self) -> Trace:
         return self.run.trace()
 
+    # ---- A/B references ---------------------------------------------------------------------------
+    def keep_reference(self, name: str, select: bool = True) -> refs.Reference:
+        """Keep this flight (as far as the telemetry ring reaches) as reference ``name``: saved
+        under logs/references/, so it outlives a restart; with ``select`` it becomes A."""
+        rows = self.telemetry.newer_than(-math.inf)
+        if rows.shape[0] < 2:
+            raise ValueError("nothing flown yet to keep")
+        started = self.recording_dir.parent.name[:17] if self.recording_dir else ""
+        if started:
+            started = datetime.strptime(started[:15], "%Y%m%d-%H%M%S").strftime("%Y-%m-%d %H:%M:%S")
+        presets = [self.preset] + [e.params.get("to") for e in self.timeline.events if e.kind == "preset"]
+        meta = {
+            "kept": refs.now_label(),
+            "flight_started": started or self._run_started,
+            "recording": self.recording_dir.parent.name if self.recording_dir else None,
+            "scenario": self.status.get("scenario", ""),
+            "vehicle": self.vehicle.name,
+            "preset": self.preset,
+            "presets_flown": sorted({p for p in presets if p}),
+            "gains_changed": {k: v[1] for k, v in self.gains.diff().items()},
+            "armed_at": self.armed_at,
+            "sim_t": float(rows[-1, INDEX["t"]]),
+        }
+        ref = refs.from_rows(name, rows, self.armed_at, meta, self._metrics_snapshot())
+        self.references.save(ref)
+        if select:
+            self.reference = ref
+        self._notify("reference")
+        return ref
+
+    def select_reference(self, name: str | None) -> refs.Reference | None:
+        """Use a kept reference as A (None: no reference)."""
+        self.reference = None if name is None else self.references.load(name)
+        self._notify("reference")
+        return self.reference
+
+    def delete_reference(self, name: str) -> None:
+        self.references.delete(name)
+        if self.reference is not None and self.reference.kind == "flight" and self.reference.name == name:
+            self.reference = None
+        self._notify("reference")
+
+    def set_reference_align(self, align: str, offset: float = 0.0) -> None:
+        if align not in ALIGNS:
+            raise ValueError(f"align must be one of {', '.join(ALIGNS)}, got {align!r}")
+        if not math.isfinite(offset) or abs(offset) > 3600:
+            raise ValueError(f"offset must be a finite number of seconds within +-3600, got {offset!r}")
+        self.reference_align, self.reference_offset = align, float(offset)
+        if self.overlay is not None and self.reference is not None and self.reference.kind == "log":
+            self.overlay["offset"] = float(offset)
+
+    def reference_shift(self) -> tuple[float, str]:
+        """Seconds to subtract from B's flight time to read A, and how it was lined up."""
+        ref = self.reference
+        if ref is None:
+            return 0.0, ""
+        if self.reference_align == "last event":
+            b = refs.last_event(self.timeline.as_list())
+            a = refs.last_event(ref.metrics.get("events", []), b["kind"]) if b else None
+            if a is not None and a.get("t_flight") is not None and b.get("t_flight") is not None:
+                return b["t_flight"] - a["t_flight"] + self.reference_offset, f"A's last {b['kind']} on B's"
+            return self.reference_offset, "no matching event in A and B: by flight time"
+        return self.reference_offset, "by flight time"
+
+    def _metrics_snapshot(self) -> dict[str, Any]:
+        m = self.live_metrics()
+        return {k: m.get(k) for k in ("window_s", "rmse_x", "rmse_y", "rmse_z", "max_tilt_deg")} | {
+            "events": self.timeline.as_list()
+        }
+
+    def ab_metrics(self) -> dict[str, Any]:
+        """A and B side by side: what each is, RMSE over their last 10 s in position hold, and
+        for every kind of disturbance either has, the newest one's peak and recovery."""
+        ref = self.reference
+        b = self._metrics_snapshot()
+        a = ref.metrics if ref is not None else {}
+        rows: list[dict[str, Any]] = [
+            {"metric": f"RMSE {ax} (m, last {b.get('window_s') or 10:g} s)", "A": a.get(f"rmse_{ax}"), "B": b.get(f"rmse_{ax}")}
+            for ax in "xyz"
+        ]
+        rows.append({"metric": "max tilt (deg)", "A": a.get("max_tilt_deg"), "B": b.get("max_tilt_deg")})
+        kinds = [k for k in refs.DISTURBANCES if any(e["kind"] == k for e in a.get("events", []) + b["events"])]
+        for k in kinds:
+            ea, eb = refs.last_event(a.get("events", []), k), refs.last_event(b["events"], k)
+            for key, what in (("peak_z", "peak z (m)"), ("recovery_z_s", "back within 2 cm (s)"), ("peak_xy", "peak xy (m)")):
+                rows.append({"metric": f"last {k}: {what}", "A": (ea or {}).get(key), "B": (eb or {}).get(key)})
+        shift, how = self.reference_shift()
+        return {
+            "A": ref.label if ref is not None else None,
+            "A_kind": ref.kind if ref is not None else None,
+            "B": f"live: {self.status.get('scenario', '')} flight, {self.preset}, "
+            + (f"{len(self.gains.diff())} gains off the paper's" if self.gains.diff() else "paper gains")
+            + (
+                f", flight time {self.flight_time(self.run.plant.time):.0f} s" if self.armed_at is not None else ", not armed yet"
+            ),
+            "align": self.reference_align,
+            "shift_s": shift,
+            "aligned": how,
+            "rows": rows,
+        }
+
     # ---- flight-log overlay -------------------------------------------------------------------
     def load_overlay(self, path: str | Path, offset: float = 0.0) -> dict[str, Any]:
         """Import a flight log (bag, MCAP, ULog, or one of our recordings) as the A/B reference
@@ -683,7 +794,9 @@ class Session:
         from ..logio import load_log, log_metrics, to_trace
 
         log = load_log(Path(path))
-        self._overlay_trace = to_trace(log)
+        tr = to_trace(log)
+        self.reference = refs.from_trace(Path(path).name, tr, 0.0, {"file": Path(path).name, "path": str(path)})
+        self.reference_align = "flight time"
         self.overlay = {
             "name": Path(path).name,
             "path": str(path),
@@ -697,12 +810,14 @@ class Session:
         """Shift the loaded log on the time axis (s): log time + offset = plot time."""
         if not math.isfinite(offset) or abs(offset) > 3600:
             raise ValueError(f"offset must be a finite number of seconds within +-3600, got {offset!r}")
-        tr = getattr(self, "_overlay_trace", None)
-        if tr is None:
+        if self.overlay is None or self.reference is None or self.reference.kind != "log":
             raise ValueError("no log loaded: load one first")
-        self.reference = dataclasses.replace(tr, t=tr.t + offset)
-        self.reference_label = f"log {self.overlay['name']} ({offset:+.2f} s)"
+        self.reference_offset = float(offset)
         self.overlay["offset"] = offset
+
+
+PREVIOUS = "previous"  # the reference name a reset keeps the finished flight under
+ALIGNS = ("flight time", "last event")
 
 
 def _describe_event(kind: str, params: dict[str, Any]) -> str:

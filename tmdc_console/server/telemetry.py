@@ -40,10 +40,15 @@ FIELDS: tuple[str, ...] = (
 INDEX = {name: i for i, name in enumerate(FIELDS)}
 
 
+#: rows the ring keeps: about 20 minutes of flight at the ~100 controller calls a second (25 MB),
+#: so a kept A/B reference holds a whole console flight
+CAPACITY = 100 * 60 * 20
+
+
 class TelemetryRing:
     """The last ``capacity`` rows, each with a sequence number (1, 2, ...)."""
 
-    def __init__(self, capacity: int = 80 * 120) -> None:
+    def __init__(self, capacity: int = CAPACITY) -> None:
         self.capacity = capacity
         self._data = np.full((capacity, len(FIELDS)), np.nan)
         self._seq = 0
@@ -87,10 +92,13 @@ class TelemetryRing:
                 return rows[rows[:, 0] > t0]
             k *= 4
 
+    def newest_t(self) -> float | None:
+        with self._lock:
+            return None if self._seq == 0 else float(self._data[(self._seq - 1) % self.capacity, 0])
+
     def window(self, seconds: float) -> np.ndarray:
         """Rows of the last ``seconds`` of plant time (oldest first)."""
-        _, rows = self.since(0)
-        if rows.shape[0] == 0:
-            return rows
-        t = rows[:, 0]
-        return rows[t >= t[-1] - seconds]
+        t = self.newest_t()
+        if t is None:
+            return np.empty((0, len(FIELDS)))
+        return self.newer_than(t - seconds - 1e-9)

@@ -1,0 +1,73 @@
+"""/api/references: A/B references -- keep the live flight under a name (saved, so it outlives a
+restart), choose which one is A, line A up with the live flight B, compare their metrics."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
+
+from ..deps import SessionDep, run_on_loop
+from ..session import ALIGNS
+
+router = APIRouter(prefix="/api/references", tags=["A/B references"])
+
+NamePattern = r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$"
+
+
+class KeepRequest(BaseModel):
+    name: str = Field(pattern=NamePattern, description="a name for the kept flight (an existing one is replaced)")
+
+
+class ActiveRequest(BaseModel):
+    name: str | None = Field(None, pattern=NamePattern, description="the reference to show as A; null for none")
+
+
+class AlignRequest(BaseModel):
+    align: Literal[ALIGNS] = Field("flight time", description="'flight time' (both since arming) or 'last event'")  # type: ignore[valid-type]
+    offset: float = Field(0.0, ge=-3600, le=3600, allow_inf_nan=False, description="s added to A's time")
+
+
+def _state(session) -> dict[str, Any]:  # noqa: ANN001
+    ref = session.reference
+    return {
+        "active": None if ref is None else {"name": ref.name, "kind": ref.kind, "label": ref.label, "meta": ref.meta},
+        "align": session.reference_align,
+        "offset": session.reference_offset,
+        "kept": session.references.summaries(),
+    }
+
+
+@router.get("", summary="Kept references (newest first) and the one shown as A")
+def list_references(session: SessionDep) -> dict[str, Any]:
+    return _state(session)
+
+
+@router.post("", summary="Keep the live flight as a named reference and show it as A")
+def keep(req: KeepRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.keep_reference(req.name))
+    return _state(session)
+
+
+@router.put("/active", summary="Show a kept reference as A (or none)")
+def set_active(req: ActiveRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.select_reference(req.name))
+    return _state(session)
+
+
+@router.put("/align", summary="Line A up with B: by flight time, or A's newest disturbance on B's; plus an offset")
+def set_align(req: AlignRequest, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.set_reference_align(req.align, req.offset))
+    return _state(session)
+
+
+@router.delete("/{name}", summary="Forget a kept reference")
+def delete(name: str, session: SessionDep) -> dict[str, Any]:
+    run_on_loop(session, lambda s: s.delete_reference(name))
+    return _state(session)
+
+
+@router.get("/ab", summary="A and B side by side: what each is, RMSE, the newest disturbance of each kind")
+def ab(session: SessionDep) -> dict[str, Any]:
+    return session.ab_metrics()
