@@ -1,10 +1,13 @@
 """End to end in a real headless Chromium (Debian's, driven by Playwright): the page, the
-3D scene, a slider per gain, a slider that changes the controller, a push that the telemetry
-shows recovering, a grasp that puts the payload in the gripper on screen, and a sweep's
-robustness map in the Tune tab."""
+3D scene, a slider per gain found by the Gains tab's filter, units that never wrap, a slider
+that changes the controller, every plot drawing current data (read back from the page), a push
+that the telemetry shows recovering, a grasp that puts the payload in the gripper on screen, a
+kept A/B reference overlaid on every plot, a profile load that shows its diff first, and a
+sweep's robustness map in the Tune tab."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
@@ -23,7 +26,7 @@ import pytest
 
 from tmdc_console.core import specs
 
-from .browser import ARGS, CHROMIUM
+from .browser import ARGS, CHROMIUM, PLOTTED_JS
 
 pytestmark = pytest.mark.browser
 
@@ -61,11 +64,10 @@ def wait_for(fn, timeout: float, what: str):  # noqa: ANN001
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
-@pytest.fixture(scope="module")
-def console(tmp_path_factory):
+@contextlib.contextmanager
+def served(root: Path, speed: str = "2"):  # noqa: ANN201
+    """`tmdc-console serve` on a free port with its logs and profiles under ``root``; yields the base URL."""
     assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `sh tests/run` installs Debian's chromium package"
-    root = tmp_path_factory.mktemp("e2e")
-    write_a_sweep(root / "logs" / "sweeps" / "e2e")
     port = free_port()
     proc = subprocess.Popen(
         [
@@ -76,7 +78,7 @@ def console(tmp_path_factory):
             "--port",
             str(port),
             "--speed",
-            "2",
+            speed,
             "--logs-dir",
             str(root / "logs"),
             "--profiles-dir",
@@ -96,6 +98,14 @@ def console(tmp_path_factory):
             proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+@pytest.fixture(scope="module")
+def console(tmp_path_factory):
+    root = tmp_path_factory.mktemp("e2e")
+    write_a_sweep(root / "logs" / "sweeps" / "e2e")
+    with served(root) as base:
+        yield base
 
 
 def write_a_sweep(out: Path) -> None:
@@ -120,6 +130,44 @@ def write_a_sweep(out: Path) -> None:
     run_sweep(sweep_from_mapping(spec), out, workers=2, progress=False)
 
 
+#: slider labels whose unit (in parentheses) is drawn on more than one line
+UNITS_ON_ONE_LINE_JS = """() => {
+  const out = [], walk = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  for (let n = walk.nextNode(); n; n = walk.nextNode()) {
+    const m = /^[a-z_0-9]+ (\\(.+\\))$/.exec(n.textContent);
+    if (!m) continue;
+    const r = document.createRange();
+    r.setStart(n, n.textContent.length - m[1].length); r.setEnd(n, n.textContent.length);
+    const tops = new Set([...r.getClientRects()].map(b => Math.round(b.top)));
+    if (tops.size > 1) out.push(n.textContent);
+  }
+  return out;
+}"""
+
+
+def text_input(page, label: str):  # noqa: ANN001, ANN201
+    """viser's text input whose row is labelled ``label`` (its <label> is not tied to the input)."""
+    return page.locator(f"xpath=//label[normalize-space(.)='{label}']/ancestor::div[.//input][1]//input").first
+
+
+def pick_option(page, label: str, option: str) -> None:  # noqa: ANN001
+    """Choose ``option`` in viser's (Mantine) dropdown labelled ``label``."""
+    page.get_by_label(label).first.click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def fresh_plots(page, flight_t: float) -> list[dict] | None:  # noqa: ANN001
+    """The page's charts if every one has data up to within 1.5 s of ``flight_t`` and every
+    series has finite values; None otherwise."""
+    plots = page.evaluate(PLOTTED_JS)
+    if len(plots) < 6:
+        return None
+    for p in plots:
+        if p["x_last"] is None or abs(p["x_last"] - flight_t) > 1.5 or min(p["finite"][1:]) < 10:
+            return None
+    return plots
+
+
 def green_pixels(png: bytes) -> int:
     """Pixels of the payload's green (shaded by the scene's lights, so judged by hue)."""
     from matplotlib import image
@@ -140,23 +188,31 @@ def test_console_in_a_real_browser(console):
         )
         try:
             page = ctx.new_page()
+            page.set_default_timeout(90_000)  # a busy 2-core machine: other work shares the CPU
             page.goto(base + "/viser/")
             # the 3D scene: viser's WebGL canvas is up
             page.locator("canvas").first.wait_for(timeout=60_000)
             page.get_by_role("tab", name="Gains").wait_for(timeout=60_000)
             assert page.evaluate("() => !!document.querySelector('canvas').getContext('webgl2') || true")
 
-            # a slider for every declared gain, no more, no less
+            # the Gains tab: blocks in the paper's tuning order, TMAF first, one block at a time
             page.get_by_role("tab", name="Gains").click()
             sliders = page.locator('[role="slider"]')
             gains = [s for s in specs() if s.kind == "gain"]
-            wait_for(lambda: sliders.count() == len(gains), 30, "the gain sliders")
-            assert sliders.count() == len(gains)
-
-            # move TMAF alpha_z by keyboard: three steps of 0.01 -> the server reports 0.63
-            idx = [s.key for s in gains].index("tmaf.alpha_z")
-            alpha = sliders.nth(idx)
+            tmaf = [s for s in gains if s.block == "tmaf"]
+            wait_for(lambda: sliders.count() == len(tmaf), 30, "TMAF's sliders")
+            # "all blocks": a slider for every declared gain, no more, no less
+            pick_option(page, "Block", "all blocks")
+            wait_for(lambda: sliders.count() == len(gains), 30, "every gain's slider")
+            # no unit wraps inside itself (a label may wrap only between name and unit)
+            broken = page.evaluate(UNITS_ON_ONE_LINE_JS)
+            assert broken == [], f"units wrapped mid-token: {broken}"
+            # the filter finds alpha_z by name: one slider left
+            text_input(page, "Filter").fill("alpha_z")
+            wait_for(lambda: sliders.count() == 1, 30, "the filter to leave alpha_z")
+            alpha = sliders.first
             assert float(alpha.get_attribute("aria-valuenow")) == pytest.approx(0.6)
+            # move TMAF alpha_z by keyboard: three steps of 0.01 -> the server reports 0.63
             alpha.focus()
             for _ in range(3):
                 page.keyboard.press("ArrowRight")
@@ -166,6 +222,10 @@ def test_console_in_a_real_browser(console):
                 20,
                 "alpha_z = 0.63 on the server",
             )
+            # ... and by description words: "jerk error" finds the three beta gains
+            text_input(page, "Filter").fill("jerk error")
+            wait_for(lambda: sliders.count() == 3, 30, "the three beta gains")
+            text_input(page, "Filter").fill("")
 
             # take off from the Fly tab and hover
             page.get_by_role("tab", name="Fly").click()
@@ -176,6 +236,18 @@ def test_console_in_a_real_browser(console):
                 "a hover at 0.5 m",
             )
             page.wait_for_timeout(2000)
+
+            # every plot draws its series with current data (read back from the page's charts)
+            flight_t = api(base, "/api/session")["flight_t"]
+            plots = wait_for(lambda: fresh_plots(page, api(base, "/api/session")["flight_t"]), 30, "every plot to show the hover")
+            z_plot = next(p for p in plots if "z*" in p["labels"])
+            assert abs(z_plot["last"][1] - 0.5) < 0.05 and abs(z_plot["last"][2] - 0.5) < 1e-6  # z and z* at the hover
+            thrust = next(p for p in plots if "thrust" in p["labels"])
+            assert 40 < thrust["last"][1] < 65 and thrust["y"][1] - thrust["y"][0] >= 4.0  # a readable y range
+            print(
+                f"plots at flight time {flight_t:.1f} s: "
+                + ", ".join(f"{p['labels'][1]} x_last {p['x_last']:.1f}" for p in plots)
+            )
 
             # push 15 N from the Scenario tab: the telemetry shows a dip that recovers
             page.get_by_role("tab", name="Scenario").click()
@@ -216,6 +288,39 @@ def test_console_in_a_real_browser(console):
             page.screenshot(path=str(ARTIFACTS / "console.png"))
             print(f"payload pixels before {before}, after {after_px}; screenshot {ARTIFACTS / 'console.png'}")
             assert after_px > before + 40
+
+            # keep this flight as A/B reference "A1": every plot gets A's series beside B's
+            page.get_by_role("tab", name="Logs").click()
+            text_input(page, "Keep as").fill("A1")
+            page.get_by_role("button", name="Keep this flight as A/B reference").click()
+            wait_for(lambda: (api(base, "/api/references")["active"] or {}).get("name") == "A1", 20, "A1 as the reference")
+            plots = wait_for(
+                lambda: (
+                    lambda ps: ps if ps and all(any(lab.startswith("A ") for lab in p["labels"]) for p in ps[:-1]) else None
+                )(page.evaluate(PLOTTED_JS)),
+                30,
+                "A's series on every plot",
+            )
+            for p in plots[:-1]:  # all but the events chart
+                a_cols = [i for i, lab in enumerate(p["labels"]) if lab.startswith("A ")]
+                assert a_cols and all(p["finite"][i] > 10 for i in a_cols), p
+            page.get_by_role("tab", name="Metrics").click()
+            page.get_by_text("A and B side by side").wait_for(timeout=20_000)
+            page.screenshot(path=str(ARTIFACTS / "console_ab.png"))
+
+            # loading a profile shows what it changes first; the dialog's Load applies it
+            api(base, "/api/gains/profiles/save", {"name": "e2e"})
+            page.wait_for_timeout(5500)  # the dropdown lists the profiles folder every 5 s
+            api(base, "/api/gains/tmaf.alpha_z", {"value": 0.7}, method="PUT")
+            page.get_by_role("tab", name="Gains").click()
+            page.get_by_text("Profiles", exact=True).click()
+            pick_option(page, "Saved profiles", "e2e")
+            page.get_by_role("button", name="Load profile...").click()
+            page.get_by_text("Against the gains in force it would change").wait_for(timeout=20_000)
+            page.get_by_text("tmaf.alpha_z").last.wait_for(timeout=5_000)
+            assert api(base, "/api/gains")["values"]["tmaf"]["alpha_z"] == 0.7  # nothing loaded yet
+            page.get_by_role("button", name="Load (one undo step)").click()
+            wait_for(lambda: api(base, "/api/gains")["values"]["tmaf"]["alpha_z"] == 0.63, 20, "the profile's alpha_z")
 
             # the Tune tab shows the sweep's robustness map (the newest figure in logs/sweeps)
             page.get_by_role("tab", name="Tune").click()

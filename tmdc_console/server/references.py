@@ -66,7 +66,8 @@ class Reference:
         )
         if len(gains) > 3:
             g += f" +{len(gains) - 3}"
-        span = f"{self.t[0]:.0f}-{self.t[-1]:.0f} s" if self.t.size else "empty"
+        start = max(float(self.t[0]), 0.0) if m.get("armed_at") is not None else float(self.t[0]) if self.t.size else 0.0
+        span = f"{start:.0f}-{self.t[-1]:.0f} s" if self.t.size else "empty"
         return f"'{self.name}': {m.get('scenario', '?')} flight of {m.get('flight_started', '?')}, {m.get('preset', '?')}, {g}; flight time {span}; kept {m.get('kept', '?')}"
 
 

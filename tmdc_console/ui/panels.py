@@ -1,10 +1,16 @@
-"""The console's GUI (viser), generated from the declarations it shows.
+"""The console's GUI (viser), generated from the declarations it shows -- one view per browser tab.
+
+Each tab gets its own GUI and 3D scene (:class:`TabView`), built when it connects, and its own
+pump thread: it sends the tab a frame (scene, plots, status, metrics), then waits until the
+page has processed it (a round trip through the page's message queue) before the next. A slow
+page -- software WebGL, a busy CPU -- therefore gets fewer, fresh frames instead of a backlog
+that grows without bound, and its clicks are not stuck behind seconds of queued drawing.
 
 - Main panel (docked right): session controls and status, then tabs Fly / Gains / Scenario /
-  Tune / Logs. Every declared gain gets a slider (range, step, unit and description from its
-  declaration, description as hover text) with -10 % / +10 % / reset buttons; switches get
-  checkboxes. No other control is a slider, so the page has exactly one slider per gain.
-- Plots panel (docked left): live uPlot charts at the scene rate and the live metrics.
+  Tune / Logs / Link. The Gains tab (:mod:`.gains_tab`) has one slider per declared gain.
+- Plots panel (docked left): a View choice (3D + plots, light 3D + plots, plots only), live
+  uPlot charts with the A/B reference overlaid, and Metrics (events with their frozen
+  response, A and B side by side).
 
 Callbacks run on viser's thread pool; they never touch the controller: they hand work to the
 session's loop (``Session.submit``), which applies it between two ticks.
@@ -12,40 +18,32 @@ session's loop (``Session.submit``), which applies it between two ticks.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import threading
 import time
 from typing import Any
 
-import numpy as np
 import viser
-import viser.uplot as uplot
 
-from ..core import PRESETS, Gains, spec, specs
-from ..core.gains import block_names
+from ..core import PRESETS
 from ..scenarios.model import SCENARIO_DIR
-from ..server.session import SPEEDS, Session
-from ..server.telemetry import INDEX
+from ..server.session import ALIGNS, SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
-from .scene import SceneView
+from .gains_tab import GainsTab
+from .plots import LivePlots
+from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
 from .sweeps_panel import SweepsPanel
 
 log = logging.getLogger(__name__)
 
-SCENE_HZ = 30.0
-#: event kinds on the events chart, with their level and colour
-EVENT_LEVELS = (
-    ("grasp", "#2ca02c"),
-    ("release", "#bcbd22"),
-    ("push", "#d62728"),
-    ("fan", "#1f77b4"),
-    ("gusts", "#17becf"),
-    ("other", "#7f7f7f"),
-)
-PLOT_POINTS = 240
+FRAME_HZ = 30.0  # the most frames a tab gets a second
+ACK_TIMEOUT = 10.0  # s to wait for a page to confirm a frame before sending the next anyway
+#: the tab's layout: the 3D view with every detail, a light 3D view for software renderers, or
+#: no 3D view at all (the plots fill the page)
+VIEWS = ("3D + plots", "light 3D + plots", "plots only")
+VIEW_KEY = "tmdc_view"  # browser localStorage: the tab remembers its view across reloads
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
 
@@ -56,6 +54,9 @@ TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops aroun
 
 Each step below is measured after 6 s: rise time (10-90 %), overshoot, settling (2 cm or 5 %).
 """
+#: hides the 3D canvas of a tab in the plots-only layout (uPlot's canvases are inside .uplot);
+#: a hidden canvas is out of view, and viser then renders nothing at all
+HIDE_3D = "<style>canvas:not(.uplot canvas){display:none !important}</style>"
 
 
 def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
@@ -63,43 +64,139 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
 
 
 class ConsoleUI:
-    """All of the browser UI for one :class:`Session`."""
+    """All of the browser UI for one :class:`Session`: a :class:`TabView` per connected tab."""
 
     def __init__(self, server: viser.ViserServer, session: Session, jobs: JobRunner | None = None) -> None:
-        self.server = server
-        self.session = session
-        self.jobs = jobs
-        self.scene = SceneView(server)
-        self.sliders: dict[str, viser.GuiSliderHandle] = {}
-        self.switches: dict[str, viser.GuiCheckboxHandle] = {}
-        self._stop = threading.Event()
-        self._frame = 0
-        self._last_frame_t = time.perf_counter()
-        self._plots_frozen = False
-        self._building = True
-        self._window = 20.0
+        self.server, self.session, self.jobs = server, session, jobs
+        self.views: dict[int, TabView] = {}
+        self._lock = threading.Lock()
+        self._running = False
         server.gui.configure_theme(control_width="large", show_share_button=False, brand_color=(40, 90, 160))
         server.gui.set_panel_label("TMDC Console")
-        self._build_main()
-        self._build_plots()
-        self._building = False
-        self.scene.build(session.vehicle, session.workspace)
         session.on_change(self._on_session_change)
         server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
 
-    # ---- lifecycle ----------------------------------------------------------------------------
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._publish_loop, name="tmdc-ui", daemon=True)
+        self._running = True
+
+    def stop(self) -> None:
+        self._running = False
+        with self._lock:
+            views = list(self.views.values())
+        for v in views:
+            v.stop()
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        view = TabView(client, self.session, self.jobs)
+        with self._lock:
+            self.views[client.client_id] = view
+        view.start()
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            view = self.views.pop(client.client_id, None)
+        if view is not None:
+            view.stop()
+
+    def _on_session_change(self, what: str) -> None:
+        """Session changed (loop thread): every tab mirrors it without re-sending."""
+        with self._lock:
+            views = list(self.views.values())
+        for v in views:
+            try:
+                v.on_session_change(what)
+            except Exception:  # a tab that is going away must not disturb the others
+                log.exception("tab %s failed to follow %s", v.client.client_id, what)
+
+
+class TabView:
+    """The GUI, 3D scene and plots of one browser tab, and the pump that feeds them."""
+
+    def __init__(self, client: viser.ClientHandle, session: Session, jobs: JobRunner | None) -> None:
+        self.client, self.gui, self.session, self.jobs = client, client.gui, session, jobs
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._due: dict[str, float] = {}
+        self.page_ms: float | None = None  # how long the page took to confirm the last frame
+        self.frames = 0
+        self.view = self._stored_view()
+        self.scene = SceneView(client, light=self.view == "light 3D + plots")
+        self._last_frame = time.perf_counter()
+        self._build_main()
+        self._build_plots()
+        self._apply_view(initial=True)
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+        client.camera.position = CAMERA_POSITION
+        client.camera.look_at = CAMERA_LOOK_AT
+
+    # ---- lifecycle ------------------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._pump, name=f"tmdc-tab-{self.client.client_id}", daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
         self._stop.set()
 
-    def _on_connect(self, client: viser.ClientHandle) -> None:
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = (-2.6, -2.6, 1.6)
-        client.camera.look_at = (0.0, 0.0, 0.3)
+    def _stored_view(self) -> str:
+        try:
+            v = self.client.local_storage.get_item(VIEW_KEY, timeout=3.0)
+        except (RuntimeError, TimeoutError):
+            v = None
+        return v if v in VIEWS else VIEWS[0]
 
+    def _pump(self) -> None:
+        """Frame, wait for the page to confirm it, frame again -- at most FRAME_HZ a second."""
+        period = 1.0 / FRAME_HZ
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            try:
+                self.frame()
+                self.client.flush()
+                self.client.local_storage.get_item("tmdc_ack", timeout=ACK_TIMEOUT)
+            except TimeoutError:
+                pass  # a stalled page: send it the next (fresh) frame anyway
+            except RuntimeError:
+                return  # the tab went away
+            except Exception:  # the UI must never stop over one bad frame
+                log.exception("UI frame failed")
+            took = time.perf_counter() - t0
+            self.page_ms = 1000 * took
+            self._stop.wait(max(0.0, period - took))
+
+    def _every(self, name: str, seconds: float) -> bool:
+        now = time.perf_counter()
+        if now >= self._due.get(name, 0.0):
+            self._due[name] = now + seconds
+            return True
+        return False
+
+    def frame(self) -> None:
+        """One frame for this tab: scene, plots; status, metrics and logs at lower rates."""
+        self.frames += 1
+        now = time.perf_counter()
+        dt, self._last_frame = now - self._last_frame, now
+        st = self.session.scene
+        with self.client.atomic():
+            if self.view != "plots only":
+                self.scene.update(st, dt * self.session.speed)
+                if self.scene.follow_clients and self._every("follow", 0.1):
+                    self.scene.follow(self.client, st)
+            self.plots.update(self.session)
+            if self._every("status", 0.2):
+                self._refresh_status()
+            if self._every("link", 0.33):
+                self._refresh_link()
+            if self._every("metrics", 0.5):
+                self._refresh_metrics()
+                self._refresh_steps()
+                self.sweeps.refresh_job()
+            if self._every("logs", 5.0):
+                self._refresh_logs()
+                self.sweeps.refresh_results()
+                self.gains.refresh_profiles()
+
+    # ---- main panel -----------------------------------------------------------------------------
     def _submit(self, ev: Any, fn, done: str | None = None) -> None:  # noqa: ANN001
         """Queue ``fn(session)`` on the loop; report refusals to the browser that asked."""
         client = getattr(ev, "client", None)
@@ -113,10 +210,9 @@ class ConsoleUI:
 
         self.session.submit(fn, wait=False).add_done_callback(report)
 
-    # ---- main panel ---------------------------------------------------------------------------
     def _build_main(self) -> None:
-        gui = self.server.gui
-        self.server.gui.main_panel.dock_right()
+        gui = self.gui
+        gui.main_panel.dock_right()
         self.status_md = gui.add_markdown("starting ...")
         ctl = gui.add_button_group("Simulation", options=("Pause", "Resume", "Step 0.1 s", "Reset"))
         ctl.on_click(self._on_sim_control)
@@ -131,7 +227,7 @@ class ConsoleUI:
         with tabs.add_tab("Fly", viser.Icon.PLANE):
             self._build_fly()
         with tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS):
-            self._build_gains()
+            self.gains = GainsTab(gui, self.session, self._submit, self.client)
         with tabs.add_tab("Scenario", viser.Icon.BOLT):
             self._build_scenario()
         with tabs.add_tab("Tune", viser.Icon.CHART_LINE):
@@ -153,7 +249,7 @@ class ConsoleUI:
             self._submit(ev, lambda s: s.reset(), "New flight")
 
     def _build_fly(self) -> None:
-        gui = self.server.gui
+        gui = self.gui
         s = self.session
         self.preset = gui.add_dropdown(
             "Controller", options=tuple(PRESETS), initial_value=s.preset, hint="Switch in flight: bumpless."
@@ -191,14 +287,9 @@ class ConsoleUI:
             gui.add_button("Set yaw").on_click(
                 lambda ev: self._submit(ev, lambda ss: ss.pilot.set_yaw(math.radians(float(self.yaw_deg.value))))
             )
-        shadows = gui.add_checkbox(
-            "Shadows",
-            initial_value=True,
-            hint="Ground shadows show the height; turn them off on a slow (software-rendered) display.",
-        )
-        shadows.on_update(lambda ev: self.scene.set_shadows(bool(ev.target.value)))
         cam = gui.add_button_group("Camera", options=("follow", "side", "top"))
         cam.on_click(lambda ev: ev.client and self.scene.camera_preset(ev.client, ev.target.value, self.session.scene))
+        gui.add_markdown("*The 3D view's detail (or none: plots only) is the **View** at the top of the plots.*")
 
     def _on_flight(self, ev: Any) -> None:
         action = ev.target.value
@@ -223,117 +314,20 @@ class ConsoleUI:
         }
         self._submit(ev, fns[action])
 
-    # ---- gains --------------------------------------------------------------------------------
-    def _build_gains(self) -> None:
-        gui = self.server.gui
-        row = gui.add_button_group("All gains", options=("Reset all to paper", "Undo"))
-        row.on_click(self._on_all_gains)
-        self.diff_md = gui.add_markdown("")
-        with gui.add_folder("Profiles", expand_by_default=False):
-            self.profile_name = gui.add_text("Profile name", initial_value="my-tuning")
-            gui.add_button("Save profile").on_click(
-                lambda ev: self._submit(
-                    ev, lambda s, n=self.profile_name.value: (s.save_profile(n), self._refresh_profiles()), "Saved"
-                )
-            )
-            self.profile_pick = gui.add_dropdown("Saved profiles", options=tuple(self.session.profiles()) or ("(none)",))
-            gui.add_button("Load profile").on_click(
-                lambda ev: self._submit(ev, lambda s, n=self.profile_pick.value: s.load_profile(n), "Loaded")
-            )
-        by_block: dict[str, list] = {b: [] for b in block_names()}
-        for sp in specs():
-            by_block[sp.block].append(sp)
-        g = self.session.gains
-        for block, items in by_block.items():
-            with gui.add_folder(items[0].block_title, expand_by_default=block in ("tmaf", "pid_v")):
-                for sp in items:
-                    hint = f"{sp.description} [{sp.unit}]" + (f" range {sp.min:g} .. {sp.max:g}" if sp.kind == "gain" else "")
-                    if sp.kind == "switch":
-                        box = gui.add_checkbox(sp.name, initial_value=bool(g.get(sp.key)), hint=sp.description)
-                        box.on_update(lambda ev, k=sp.key: ev.client and self._set_gain(ev, k, bool(ev.target.value)))
-                        self.switches[sp.key] = box
-                        continue
-                    sl = gui.add_slider(
-                        f"{sp.name} ({sp.unit})",
-                        min=sp.min,
-                        max=sp.max,
-                        step=sp.step,
-                        initial_value=float(g.get(sp.key)),
-                        hint=hint,
-                    )
-                    sl.on_update(lambda ev, k=sp.key: ev.client and self._set_gain(ev, k, float(ev.target.value)))
-                    self.sliders[sp.key] = sl
-                    nudge = gui.add_button_group("", options=("-10 %", "+10 %", "reset"))
-                    nudge.on_click(lambda ev, k=sp.key: self._nudge(ev, k, ev.target.value))
-        self._refresh_diff()
-
-    def _set_gain(self, ev: Any, key: str, value: float | bool) -> None:
-        asked = time.time()
-
-        def apply(s: Session) -> None:
-            s.set_gains(s.gains.with_updates({key: value}), note="slider", requested_wall=asked)
-
-        self._submit(ev, apply)
-
-    def _nudge(self, ev: Any, key: str, what: str) -> None:
-        sp = spec(key)
-
-        def apply(s: Session) -> None:
-            cur = float(s.gains.get(key))
-            if what == "reset":
-                new = float(sp.default)
-            else:
-                new = cur * (1.1 if what == "+10 %" else 0.9)
-                new = min(max(round(new / sp.step) * sp.step, sp.min), sp.max)
-            s.set_gains(s.gains.with_updates({key: new}), note=what)
-
-        self._submit(ev, apply)
-
-    def _on_all_gains(self, ev: Any) -> None:
-        if ev.target.value == "Undo":
-
-            def undo(s: Session) -> None:
-                if not s.undo_gains():
-                    raise ValueError("nothing to undo")
-
-            self._submit(ev, undo)
-        else:
-            self._submit(ev, lambda s: s.set_gains(Gains(), note="reset all"), "The paper's gains")
-
-    def _refresh_diff(self) -> None:
-        diff = self.session.gains.diff()
-        if not diff:
-            self.diff_md.content = "*All gains at the paper's defaults.*"
-            return
-        lines = [
-            f"- `{k}`: {a:g} → **{b:g}**" if not isinstance(a, bool) else f"- `{k}`: {a} → **{b}**" for k, (a, b) in diff.items()
-        ]
-        self.diff_md.content = "**Changed from default:**\n" + "\n".join(lines)
-
-    def _refresh_profiles(self) -> None:
-        names = tuple(self.session.profiles()) or ("(none)",)
-        self.profile_pick.options = names
-
-    def _on_session_change(self, what: str) -> None:
-        """Session changed (loop thread): mirror it in the widgets without re-sending."""
+    def on_session_change(self, what: str) -> None:
+        """Session changed (loop thread): mirror it in this tab's widgets without re-sending."""
         if what in ("gains", "reset"):
-            g = self.session.gains
-            for key, sl in self.sliders.items():
-                v = float(g.get(key))
-                if sl.value != v:
-                    sl.value = v  # fires on_update with client None: ignored there
-            for key, box in self.switches.items():
-                if box.value != bool(g.get(key)):
-                    box.value = bool(g.get(key))
-            self._refresh_diff()
+            self.gains.sync()
         if what == "preset" and self.preset.value != self.session.preset:
             self.preset.value = self.session.preset
-        if what in ("vehicle", "reset"):
+        if what in ("vehicle", "reset") and self.view != "plots only":
             self.scene.build(self.session.vehicle, self.session.workspace)
+        if what == "reference":
+            self._refresh_references()
 
     # ---- scenario panel -------------------------------------------------------------------------
     def _build_scenario(self) -> None:
-        gui = self.server.gui
+        gui = self.gui
         grasp = gui.add_button_group("Grasp", options=("centre 0.7 kg", "heavy 1.2 kg", "release"))
         grasp.on_click(self._on_grasp)
         with gui.add_folder("Off-centre grasp", expand_by_default=False):
@@ -447,7 +441,7 @@ class ConsoleUI:
 
     # ---- tuning assistant -----------------------------------------------------------------------
     def _build_tune(self) -> None:
-        gui = self.server.gui
+        gui = self.gui
         gui.add_markdown(TUNING_ORDER)
         self.step_size = {
             "z": gui.add_number("z step (m)", initial_value=0.2, min=0.02, max=1.0, step=0.01),
@@ -460,7 +454,7 @@ class ConsoleUI:
             grp.on_click(lambda ev, a=ax: self._step(ev, a, 1.0 if ev.target.value.startswith("+") else -1.0))
         self.steps_md = gui.add_markdown("*No steps yet: hover, then press a step.*")
         with gui.add_folder("Sweeps and auto-tunes", expand_by_default=False):
-            self.sweeps = SweepsPanel(self.server, self.session, self.jobs, self._submit)
+            self.sweeps = SweepsPanel(self.client, self.session, self.jobs, self._submit)
 
     def _step(self, ev: Any, axis: str, sign: float) -> None:
         size = float(self.step_size[axis].value)
@@ -486,20 +480,53 @@ class ConsoleUI:
                 lines.append(f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | measuring... | | | {changed} |")
         self.steps_md.content = "\n".join(lines)
 
-    # ---- logs -------------------------------------------------------------------------------------
+    # ---- logs and A/B references ----------------------------------------------------------------------
     def _build_logs(self) -> None:
-        gui = self.server.gui
-        gui.add_button("Keep this flight as A/B reference").on_click(
-            lambda ev: self._submit(
-                ev,
-                lambda s: (
-                    setattr(s, "reference", s.trace()),
-                    setattr(s, "reference_label", f"{s.status.get('scenario')} [{s.preset}]"),
-                ),
-                "Reference kept",
+        gui = self.gui
+        with gui.add_folder("A/B reference", expand_by_default=True):
+            self.ref_name = gui.add_text(
+                "Keep as", initial_value="A", hint="A name for this flight as a reference (kept across restarts)."
             )
-        )
+            gui.add_button("Keep this flight as A/B reference").on_click(self._keep_reference)
+            self.ref_pick = gui.add_dropdown("Show as A", options=("(none)",), initial_value="(none)")
+            self.ref_pick.on_update(lambda ev: ev.client and self._pick_reference(ev))
+            self.ref_align = gui.add_dropdown("Line A up by", options=ALIGNS, initial_value=self.session.reference_align)
+            self.ref_offset = gui.add_number("A offset (s)", initial_value=0.0, step=0.1, min=-3600.0, max=3600.0)
+            apply = gui.add_button_group("", options=("Apply alignment", "Forget this reference"))
+            apply.on_click(self._on_reference_action)
+            self.ref_md = gui.add_markdown("")
         self.logs_md = gui.add_markdown("")
+        self._refresh_references()
+
+    def _keep_reference(self, ev: Any) -> None:
+        name = self.ref_name.value.strip()
+        self._submit(ev, lambda s: s.keep_reference(name), f"Kept this flight as {name!r}")
+
+    def _pick_reference(self, ev: Any) -> None:
+        name = ev.target.value
+        self._submit(ev, lambda s: s.select_reference(None if name == "(none)" else name))
+
+    def _on_reference_action(self, ev: Any) -> None:
+        if ev.target.value == "Apply alignment":
+            align, off = self.ref_align.value, float(self.ref_offset.value)
+            self._submit(ev, lambda s: s.set_reference_align(align, off), f"A lined up by {align}")
+        else:
+            name = self.ref_pick.value
+            if name != "(none)":
+                self._submit(ev, lambda s: s.delete_reference(name), f"Forgot {name}")
+
+    def _refresh_references(self) -> None:
+        kept = self.session.references.summaries()
+        names = ("(none)", *(k["name"] for k in kept))
+        ref = self.session.reference
+        active = ref.name if ref is not None and ref.kind == "flight" and ref.name in names else "(none)"
+        if tuple(self.ref_pick.options) != names:
+            self.ref_pick.options = names
+        if self.ref_pick.value != active:
+            self.ref_pick.value = active
+        lines = [f"A now: **{ref.label}**" if ref is not None else "A now: **none**"]
+        lines += [f"- `{k['name']}`: {k['meta'].get('preset', '?')}, kept {k['meta'].get('kept', '?')}" for k in kept[:8]]
+        self.ref_md.content = "\n".join(lines)
 
     def _refresh_logs(self) -> None:
         from ..server.recordings import list_recordings
@@ -510,13 +537,11 @@ class ConsoleUI:
         for r in recs:
             mark = " *(recording now)*" if cur is not None and r["path"] == str(cur.parent) else ""
             lines.append(f"- [{r['name']}](/api/recordings/{r['name']}/download) — {r['size_mb']:.1f} MB{mark}")
-        ref = self.session.reference_label
-        lines.append(f"\nA/B reference on the plots: **{ref or 'none (reset a flight, or keep one)'}**")
         self.logs_md.content = "\n".join(lines)
 
     # ---- the MAVLink link ---------------------------------------------------------------------------
     def _build_link(self) -> None:
-        gui = self.server.gui
+        gui = self.gui
         from ..hil.profile import HIL_DIR
 
         gui.add_markdown(
@@ -625,103 +650,63 @@ class ConsoleUI:
 
     # ---- plots panel --------------------------------------------------------------------------------
     def _build_plots(self) -> None:
-        gui = self.server.gui
+        gui = self.gui
         panel = gui.add_panel()
         panel.dock_left()
         panel.set_width(560)
-        self.plots: dict[str, Any] = {}
+        self.plots_panel = panel
         with panel.add_tab("Live", viser.Icon.CHART_LINE) as tab:
-            self._live_tab = tab
-            self.window_pick = gui.add_dropdown("Window", options=("10 s", "20 s", "30 s", "60 s"), initial_value="20 s", order=1)
-            self.window_pick.on_update(lambda ev: setattr(self, "_window", float(ev.target.value.split()[0])))
-            self.freeze = gui.add_checkbox("Pause plots", initial_value=False, order=2)
-            self.freeze.on_update(lambda ev: setattr(self, "_plots_frozen", bool(ev.target.value)))
-            self._plots_have_ref = False
-            self._make_ab_plots(False)
-            self._plot("tmaf", [("dGamma (%)", "#2ca02c"), ("e_a (m/s^2)", "#9467bd")], "dGamma / e_a", order=5)
-            self._plot("xy", [("x - x*", "#1f77b4"), ("y - y*", "#ff7f0e")], "error (m)", order=6)
-            self._plot("tilt", [("tilt", "#8c564b"), ("roll*", "#e377c2"), ("pitch*", "#17becf")], "deg", order=7)
-            self._plot("events", [(f"{k} ({i + 1})", c) for i, (k, c) in enumerate(EVENT_LEVELS)], "event", order=8, height=110)
+            self.view_pick = gui.add_dropdown(
+                "View",
+                options=VIEWS,
+                initial_value=self.view,
+                order=1,
+                hint="light: no shadows or environment light, for a software (CPU) renderer; plots only: no 3D view at all. "
+                "This browser remembers it.",
+            )
+            self.view_pick.on_update(lambda ev: ev.client and self._set_view(ev.target.value))
+            self.window_pick = gui.add_dropdown("Window", options=("10 s", "20 s", "30 s", "60 s"), initial_value="20 s", order=2)
+            self.window_pick.on_update(lambda ev: setattr(self.plots, "window", float(ev.target.value.split()[0])))
+            self.freeze = gui.add_checkbox("Pause plots", initial_value=False, order=3)
+            self.freeze.on_update(lambda ev: setattr(self.plots, "frozen", bool(ev.target.value)))
+            self.ab_md = gui.add_markdown("", order=4)
+            self.hide_3d = gui.add_html(HIDE_3D, order=5, visible=False)
+            self.plots = LivePlots(gui, tab)
         with panel.add_tab("Metrics", viser.Icon.LIST):
             self.metrics_md = gui.add_markdown("")
+            self.ab_table_md = gui.add_markdown("")
 
-    def _plot(self, name: str, labels: list[tuple[str, str]], y_label: str, order: float, height: int = 165) -> None:
-        old = self.plots.pop(name, None)
-        if old is not None:
-            old.remove()
-        series = [uplot.Series(label="t (s)")] + [uplot.Series(label=lab, stroke=col, width=1.5) for lab, col in labels]
-        # while the panel is being built we are inside the tab already; later (a reference
-        # appeared) the plot must be put back into it
-        ctx = contextlib.nullcontext() if self._building else self._live_tab
-        with ctx:
-            self.plots[name] = self.server.gui.add_uplot(
-                data=tuple([np.zeros(2)] * (len(labels) + 1)),
-                series=tuple(series),
-                scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
-                axes=(uplot.Axis(label="t (s)"), uplot.Axis(label=y_label)),
-                legend=uplot.Legend(show=True),
-                height=height,
-                order=order,
-            )
-
-    def _make_ab_plots(self, with_reference: bool) -> None:
-        """z and thrust, with the A/B reference series when there is a reference."""
-        z = [("z", "#1f77b4"), ("z*", "#222222")] + ([("z reference", "#9aa5b1")] if with_reference else [])
-        thrust = [("thrust", "#d62728"), ("Gamma", "#ff9f40")] + ([("thrust reference", "#c9a0a0")] if with_reference else [])
-        self._plot("z", z, "z (m)", order=3)
-        self._plot("thrust", thrust, "thrust (%)", order=4)
-        self._plots_have_ref = with_reference
-
-    def _update_plots(self) -> None:
-        rows = self.session.telemetry.window(self._window)
-        if rows.shape[0] < 2:
+    def _set_view(self, view: str) -> None:
+        self.view = view
+        try:
+            self.client.local_storage.set_item(VIEW_KEY, view)
+        except RuntimeError:
             return
-        step = max(1, rows.shape[0] // PLOT_POINTS)
-        rows = rows[::step]
-        t = rows[:, INDEX["t"]]
-        col = lambda name: rows[:, INDEX[name]]  # noqa: E731
-        # uPlot's auto-range breaks on NaN and numpy arrays cannot carry JS nulls (gaps), so:
-        # an axis without a position set point (velocity mode) plots its set point on the
-        # vehicle itself (zero error), and the reference series exist only while there is one.
-        z, x, y = col("z"), col("x"), col("y")
-        z_sp = np.where(np.isfinite(col("z_sp")), col("z_sp"), z)
-        x_sp = np.where(np.isfinite(col("x_sp")), col("x_sp"), x)
-        y_sp = np.where(np.isfinite(col("y_sp")), col("y_sp"), y)
-        ref = self.session.reference
-        has_ref = ref is not None and ref.t.size > 1
-        if has_ref != self._plots_have_ref:
-            self._make_ab_plots(has_ref)
-        z_series = (t, z, z_sp)
-        thrust_series = (t, col("thrust"), col("gamma"))
-        if has_ref:
-            # the reference, by time since its start, clipped to where it has data
-            rt = np.clip(t, ref.t[0], ref.t[-1])
-            z_series += (np.interp(rt, ref.t, ref.p[:, 2]),)
-            thrust_series += (np.interp(rt, ref.t, ref.thrust),)
-        with self.server.atomic():
-            self.plots["z"].data = z_series
-            self.plots["thrust"].data = thrust_series
-            self.plots["tmaf"].data = (t, col("d_gamma"), col("e_a"))
-            self.plots["xy"].data = (t, x - x_sp, y - y_sp)
-            self.plots["tilt"].data = (t, col("tilt_deg"), np.degrees(col("roll_cmd")), np.degrees(col("pitch_cmd")))
-            self.plots["events"].data = (t, *self._event_marks(t))
+        self._apply_view()
 
-    def _event_marks(self, t: np.ndarray) -> list[np.ndarray]:
-        """One step series per kind of event on the same time axis as the plots above: a
-        kind's level (1, 2, ...) for 0.5 s from each event of that kind, zero otherwise."""
-        marks = [np.zeros_like(t) for _ in EVENT_LEVELS]
-        kinds = [k for k, _ in EVENT_LEVELS]
-        for te, kind, _ in self.session.events_log:
-            i = kinds.index(kind) if kind in kinds else len(kinds) - 1
-            marks[i][(t >= te) & (t < te + 0.5)] = i + 1
-        return marks
+    def _apply_view(self, initial: bool = False) -> None:
+        plots_only = self.view == "plots only"
+        self.hide_3d.visible = plots_only
+        self.plots_panel.set_width(1100 if plots_only else 560)
+        if plots_only:
+            self.scene.clear()
+        else:
+            self.scene.light = self.view == "light 3D + plots"
+            self.scene._built_for = None  # noqa: SLF001 - rebuild in the chosen detail
+            self.scene.build(self.session.vehicle, self.session.workspace)
 
     def _refresh_status(self) -> None:
         st = self.session.status
         flag = f" — **CRASH: {st['crash']}** (Reset to fly again)" if st.get("crash") else ""
         pause = " ⏸ paused" if st.get("paused") else ""
+        ft = st.get("flight_t")
+        clock = (
+            f"**flight {ft:.1f} s** · sim clock {st.get('t', 0):.1f} s"
+            if ft is not None
+            else f"**not armed** · sim clock {st.get('t', 0):.1f} s"
+        )
         self.status_md.content = (
-            f"**t = {st.get('t', 0):.1f} s** (x{st.get('speed', 1):g}){pause} · **{st.get('flight', '')}** · `{st.get('preset', '')}` · "
+            f"{clock} (x{st.get('speed', 1):g}){pause} · **{st.get('flight', '')}** · `{st.get('preset', '')}` · "
             f"{st.get('vehicle', '')} · {st.get('scenario', '')}\n\n"
             f"z = {st.get('z', 0):.3f} m · thrust {st.get('thrust', 0):.1f} % · payloads: {', '.join(st.get('payloads') or []) or 'none'}{flag}"
         )
@@ -733,58 +718,47 @@ class ConsoleUI:
             f"- RMSE x {_fmt(m.get('rmse_x'), ' m', 3)}, y {_fmt(m.get('rmse_y'), ' m', 3)}, z {_fmt(m.get('rmse_z'), ' m', 3)}"
         )
         lines.append(f"- max tilt {_fmt(m.get('max_tilt_deg'), ' deg', 1)}")
-        ev = m.get("last_event")
-        if ev:
-            rec = ev.get("recovery_z_s")
+        evs = m.get("events") or []
+        if evs:
             lines.append(
-                f"\n**Last event:** {ev['kind']} at {ev['t']:.1f} s — peak z {_fmt(ev.get('peak_z'), ' m', 3)}, "
-                + (f"back within 2 cm after {rec:.2f} s" if rec is not None else "not yet back within 2 cm for 1 s")
+                "\n**Events** (newest first; each measured until it recovers, the next event starts, the flight ends or 20 s)\n"
             )
+            lines.append("| flight t | event | peak z | back in 2 cm | peak xy | window |")
+            lines.append("|---|---|---|---|---|---|")
+            armed_at = self.session.armed_at
+            for e in evs[::-1][:10]:
+                t = e["t"] - armed_at if armed_at is not None else e["t"]  # the plots' time axis
+                rec = _fmt(e.get("recovery_z_s"), " s") if e.get("recovery_z_s") is not None else ("…" if e["open"] else "no")
+                state = "open" if e["open"] else e["closed_by"]
+                lines.append(
+                    f"| {t:.1f} s | {e['label']} | {_fmt(e.get('peak_z'), ' m', 3)} | {rec} | {_fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
+                )
         self.metrics_md.content = "\n".join(lines)
-        evs = self.session.events_log[-8:]
-        self.events_md.content = ("**Events:**\n" + "\n".join(f"- {t:.1f} s {k}" for t, k, _ in evs[::-1])) if evs else ""
+        evs = self.session.timeline.events[-8:]
+        self.events_md.content = (
+            (
+                "**Events** (flight time):\n"
+                + "\n".join(f"- {e.t - (self.session.armed_at or 0.0):.1f} s {e.label}" for e in evs[::-1])
+            )
+            if evs
+            else ""
+        )
+        self._refresh_ab()
 
-    def _publish_loop(self) -> None:
-        period = 1.0 / SCENE_HZ
-        next_t = time.perf_counter()
-        while not self._stop.is_set():
-            now = time.perf_counter()
-            dt, self._last_frame_t = now - self._last_frame_t, now
-            try:
-                self.publish(dt)
-            except Exception:  # the UI must never stop over one bad frame
-                log.exception("UI frame failed")
-            next_t += period
-            delay = next_t - time.perf_counter()
-            if delay < -0.5:
-                next_t = time.perf_counter()
-            elif delay > 0:
-                time.sleep(delay)
-
-    def publish(self, dt: float) -> None:
-        """One UI frame: scene, plots; status, metrics and logs at lower rates."""
-        self._frame += 1
-        st = self.session.scene
-        self.scene.update(st, dt * self.session.speed)
-        for cid in list(self.scene.follow_clients):
-            client = self.server.get_clients().get(cid)
-            if client is None:
-                self.scene.follow_clients.discard(cid)
-            elif self._frame % 3 == 0:
-                self.scene.follow(client, st)
-        if not self._plots_frozen:
-            self._update_plots()
-        if self._frame % 6 == 0:
-            self._refresh_status()
-        if self._frame % 10 == 0:
-            self._refresh_link()
-        if self._frame % 15 == 0:
-            self._refresh_metrics()
-            self._refresh_steps()
-            self.sweeps.refresh_job()
-        if self._frame % 150 == 1:
-            self._refresh_logs()
-            self.sweeps.refresh_results()
+    def _refresh_ab(self) -> None:
+        ab = self.session.ab_metrics()
+        if ab["A"] is None:
+            self.ab_md.content = "*A/B: no reference (Logs tab: keep this flight, or pick a kept one).*"
+            self.ab_table_md.content = ""
+            return
+        self.ab_md.content = (
+            f"**A** (dashed) {ab['A']}  \n**B** {ab['B']}  \nlined up {ab['aligned']} (A shifted {ab['shift_s']:+.1f} s)"
+        )
+        lines = ["\n**A and B side by side**\n", "| | A | B |", "|---|---|---|"]
+        for r in ab["rows"]:
+            unit_digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
+            lines.append(f"| {r['metric']} | {_fmt(r['A'], '', unit_digits)} | {_fmt(r['B'], '', unit_digits)} |")
+        self.ab_table_md.content = "\n".join(lines)
 
 
-__all__ = ["ConsoleUI"]
+__all__ = ["VIEWS", "ConsoleUI", "TabView"]

@@ -1,5 +1,7 @@
-"""The 3D view (viser): the vehicle built from its vehicle file, its gripper, payloads, the set
-point, a fading trail, the workspace walls and the fan region. World frame ENU (viser's +z up).
+"""The 3D view (viser) of one browser tab: the vehicle built from its vehicle file, its gripper,
+payloads, the set point, a fading trail, the workspace walls and the fan region. World frame ENU
+(viser's +z up). The light scene, for software (CPU) renderers, has no shadows, no environment
+lighting, no trail and no translucent rotor discs.
 """
 
 from __future__ import annotations
@@ -38,11 +40,19 @@ def _quat_between(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float, fl
     return tuple(float(x) for x in q / np.linalg.norm(q))  # type: ignore[return-value]
 
 
-class SceneView:
-    """Builds the static scene once per vehicle/workspace and moves it at the scene rate."""
+#: where a tab's camera starts: close enough that a 0.15 kg payload in the jaw is more than a
+#: few pixels, looking at the hovering vehicle and its 1 m arm
+CAMERA_POSITION = (-1.25, -1.55, 1.0)
+CAMERA_LOOK_AT = (0.3, 0.0, 0.35)
 
-    def __init__(self, server: viser.ViserServer) -> None:
-        self.server = server
+
+class SceneView:
+    """Builds the static scene once per vehicle/workspace/lightness and moves it each frame.
+    ``client`` is the browser tab (its own scene), or the server (every tab)."""
+
+    def __init__(self, client: viser.ClientHandle | viser.ViserServer, light: bool = False) -> None:
+        self.server = client  # anything with .scene and .atomic()
+        self.light = light
         self._spin = [0.0, 0.0, 0.0, 0.0]
         self._trail: deque[np.ndarray] = deque(maxlen=TRAIL + 1)
         self._payload_handles: dict[str, object] = {}
@@ -50,21 +60,42 @@ class SceneView:
         self._fan_handle = None
         self._built_for: tuple | None = None
         self.follow_clients: set[int] = set()
-        #: ground shadows help judge height, and cost most of a software (CPU) renderer's frame
-        self.shadows = True
 
-    def set_shadows(self, on: bool) -> None:
-        self.shadows = on
-        self.server.scene.configure_default_lights(cast_shadow=on)
+    @property
+    def shadows(self) -> bool:
+        """Ground shadows help judge height, and cost most of a software renderer's frame."""
+        return not self.light
+
+    def set_light(self, light: bool) -> None:
+        """Switch between the full and the light scene (rebuilt at once)."""
+        if light != self.light:
+            self.light = light
+            spec, ws = self._spec, self._workspace
+            self._built_for = None
+            self.build(spec, ws)
+
+    def clear(self) -> None:
+        """Nothing in the 3D view (the plots-only layout): no node to update or draw."""
+        self.server.scene.reset()
+        self._built_for = None
+        self._payload_handles.clear()
+        self._fan_handle = None
 
     # ---- static parts -----------------------------------------------------------------------
     def build(self, spec: VehicleSpec, workspace: str, wall_clearance: float = 0.10) -> None:
-        key = (spec.name, spec.source, workspace)
+        key = (spec.name, spec.source, workspace, self.light)
+        self._spec, self._workspace = spec, workspace
         if key == self._built_for:
             return
         self._built_for = key
         sc = self.server.scene
         sc.reset()
+        if self.light:
+            sc.configure_environment_map(None)  # image-based lighting is per-pixel work on a CPU
+            self._env_off = True
+        elif getattr(self, "_env_off", False):
+            sc.configure_environment_map("city", environment_intensity=0.8)
+            self._env_off = False
         self._payload_handles.clear()
         self._jaw_closed = None
         self._fan_handle = None
@@ -110,14 +141,15 @@ class SceneView:
                 position=tuple(hub / 2),
                 wxyz=_quat_about("z", math.atan2(y, x)),
             )
-            sc.add_cylinder(
-                f"/vehicle/rotor{i}/disc",
-                radius=spec.rotors.radius,
-                height=0.004,
-                color=ROTOR_BLUE,
-                position=(x, y, z + 0.03),
-                opacity=0.25,
-            )
+            if not self.light:  # translucent discs are the costliest thing a CPU renderer draws here
+                sc.add_cylinder(
+                    f"/vehicle/rotor{i}/disc",
+                    radius=spec.rotors.radius,
+                    height=0.004,
+                    color=ROTOR_BLUE,
+                    position=(x, y, z + 0.03),
+                    opacity=0.25,
+                )
             spin = sc.add_frame(f"/vehicle/rotor{i}/spin", show_axes=False, position=(x, y, z + 0.035))
             sc.add_box(
                 f"/vehicle/rotor{i}/spin/blade", color=(40, 60, 120), dimensions=(2 * spec.rotors.radius * 0.95, 0.03, 0.006)
@@ -162,10 +194,11 @@ class SceneView:
         fade = np.linspace(0.0, 1.0, TRAIL + 1)[:, None]
         cols = (BACKGROUND - fade * (BACKGROUND - TRAIL_COLOUR)).astype(np.uint8)
         self._trail_colors = np.stack([cols[:-1], cols[1:]], 1)
-        self.trail = sc.add_line_segments(
-            "/trail", points=pts, colors=self._trail_colors, thickness=2.5, thickness_units="screen"
+        self.trail = (
+            None
+            if self.light
+            else sc.add_line_segments("/trail", points=pts, colors=self._trail_colors, thickness=2.5, thickness_units="screen")
         )
-        self._spec = spec
 
     def _set_jaw(self, closed: bool, finger_length: float) -> None:
         """Three fingers about the jaw: spread 35 deg open, 8 deg closed around the payload."""
@@ -180,6 +213,8 @@ class SceneView:
 
     # ---- per frame --------------------------------------------------------------------------
     def update(self, st: SceneState, dt: float) -> None:
+        if self._built_for is None:
+            return
         spec = self._spec
         p = np.array(st.p)
         with self.server.atomic():
@@ -193,7 +228,7 @@ class SceneView:
             self.setpoint.position = st.p_sp
             self._trail.append(p.astype(np.float32))
             hist = np.array(self._trail)
-            if len(hist) >= 2:
+            if len(hist) >= 2 and self.trail is not None:
                 pad = np.repeat(hist[:1], TRAIL + 1 - len(hist), axis=0)
                 hist = np.concatenate([pad, hist])
                 self.trail.points = np.stack([hist[:-1], hist[1:]], 1)

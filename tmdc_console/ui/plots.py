@@ -1,0 +1,226 @@
+"""The live plots of one browser tab: what each plot draws, its A/B overlay, and a y range that
+reads well (never narrower than the plot's resolution, so tick labels never repeat, and held
+until the data leaves it, so the axis does not jump every frame).
+
+x is flight time (s since arming; the sim clock before the first arming). The A series (a kept
+flight or a flight log) is drawn at B's x minus the alignment shift, NaN where A has no data.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import viser.uplot as uplot
+
+from ..server.session import Session
+from ..server.telemetry import INDEX
+
+#: points per series sent to the page (the window is decimated to this)
+PLOT_POINTS = 240
+A_DASH = (5.0, 3.0)
+#: event kinds on the events chart, with their level and colour
+EVENT_LEVELS = (
+    ("grasp", "#2ca02c"),
+    ("release", "#bcbd22"),
+    ("push", "#d62728"),
+    ("fan", "#1f77b4"),
+    ("gusts", "#17becf"),
+    ("tuning", "#9467bd"),
+    ("other", "#7f7f7f"),
+)
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """One chart: its series (label, colour, key), y label, and the smallest y span it shows."""
+
+    name: str
+    y_label: str
+    series: tuple[tuple[str, str, str], ...]
+    min_span: float  # y units: the axis never shows less, so its ticks stay distinct
+    ref: tuple[str, ...] = ()  # keys of the A series overlaid (see references.SERIES)
+    height: int = 140
+
+
+PLOTS = (
+    PlotSpec("z", "z (m)", (("z", "#1f77b4", "z"), ("z*", "#222222", "z_sp")), 0.1, ("z",)),
+    PlotSpec("thrust", "thrust %", (("thrust", "#d62728", "thrust"), ("Γ", "#ff9f40", "gamma")), 4.0, ("thrust", "gamma")),
+    PlotSpec("tmaf", "dΓ %, e_a", (("dΓ (%)", "#2ca02c", "d_gamma"), ("e_a (m/s²)", "#9467bd", "e_a")), 0.5, ("d_gamma", "e_a")),
+    PlotSpec("xy", "error (m)", (("x - x*", "#1f77b4", "x_err"), ("y - y*", "#ff7f0e", "y_err")), 0.04, ("x_err", "y_err")),
+    PlotSpec(
+        "tilt",
+        "deg",
+        (("tilt", "#8c564b", "tilt_deg"), ("roll*", "#e377c2", "roll_cmd_deg"), ("pitch*", "#17becf", "pitch_cmd_deg")),
+        4.0,
+        ("tilt_deg", "roll_cmd_deg", "pitch_cmd_deg"),
+    ),
+)
+A_COLOURS = {"z": "#8fb4d9", "thrust": "#e39a9b", "gamma": "#f2c89b", "d_gamma": "#96cc96", "e_a": "#c4b1dc"}
+A_COLOURS |= {
+    "x_err": "#8fb4d9",
+    "y_err": "#f5bf8f",
+    "tilt_deg": "#c3a59f",
+    "roll_cmd_deg": "#f0b6df",
+    "pitch_cmd_deg": "#8ed4de",
+}
+
+
+def live_series(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Every plotted series of the live flight from telemetry rows. An axis without a position
+    set point (velocity mode) plots its set point on the vehicle (zero error): a page cannot
+    draw a gap from a numpy array."""
+    col = lambda name: rows[:, INDEX[name]]  # noqa: E731
+    sp = {a: np.where(np.isfinite(col(f"{a}_sp")), col(f"{a}_sp"), col(a)) for a in "xyz"}
+    return {
+        "z": col("z"),
+        "z_sp": sp["z"],
+        "thrust": col("thrust"),
+        "gamma": col("gamma"),
+        "d_gamma": col("d_gamma"),
+        "e_a": col("e_a"),
+        "x_err": col("x") - sp["x"],
+        "y_err": col("y") - sp["y"],
+        "tilt_deg": col("tilt_deg"),
+        "roll_cmd_deg": np.degrees(col("roll_cmd")),
+        "pitch_cmd_deg": np.degrees(col("pitch_cmd")),
+    }
+
+
+def nice_step(span: float) -> float:
+    """1, 2 or 5 x 10^k near span / 5."""
+    raw = max(span, 1e-12) / 5.0
+    mag = 10 ** math.floor(math.log10(raw))
+    return next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
+
+
+def y_range(lo: float, hi: float, prev: tuple[float, float] | None, min_span: float) -> tuple[float, float]:
+    """A y range for data in [lo, hi]: at least ``min_span`` wide, rounded outward to a nice
+    step; ``prev`` is kept while the data stays inside it and fills more than a third of it."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return prev or (-min_span / 2, min_span / 2)
+    need = max(hi - lo, min_span)
+    if prev is not None and prev[0] <= lo and hi <= prev[1] and (prev[1] - prev[0]) <= 3.0 * need:
+        return prev
+    mid = 0.5 * (lo + hi)
+    span = need * 1.3
+    step = nice_step(span)
+    return (math.floor((mid - span / 2) / step) * step, math.ceil((mid + span / 2) / step) * step)
+
+
+class LivePlots:
+    """The charts of one tab. ``update`` is called by the tab's pump, so a slow page gets
+    fewer, fresher frames instead of a backlog."""
+
+    def __init__(self, gui: Any, tab: Any) -> None:
+        self.gui, self.tab = gui, tab
+        self.handles: dict[str, Any] = {}
+        self.ranges: dict[str, tuple[float, float]] = {}
+        self.with_ref: bool | None = None
+        self.window = 20.0
+        self.frozen = False
+        self.events_handle: Any = None
+
+    def _make(self, with_ref: bool) -> None:
+        """Drop every chart; each is made again on its next frame (with or without A's series)."""
+        for h in self.handles.values():
+            h.remove()
+        self.handles.clear()
+        self.ranges.clear()
+        self.with_ref = with_ref
+
+    def _chart(self, i: int, p: PlotSpec, yr: tuple[float, float]) -> Any:
+        """The chart of ``p`` with y range ``yr``. A new range makes a new chart: viser keeps a
+        chart's x zoom across option changes in a way that freezes a live x axis, and a y range
+        changes rarely (it is held until the data leaves it)."""
+        h = self.handles.get(p.name)
+        if h is not None and self.ranges.get(p.name) == yr:
+            return h
+        if h is not None:
+            h.remove()
+        series = [uplot.Series(label="t (s)")] + [uplot.Series(label=lab, stroke=c, width=1.5) for lab, c, _ in p.series]
+        if self.with_ref:
+            series += [uplot.Series(label=f"A {k}", stroke=A_COLOURS.get(k, "#999999"), width=1.5, dash=A_DASH) for k in p.ref]
+        ctx = self.tab if self.tab is not None else contextlib.nullcontext()
+        with ctx:
+            h = self._uplot(p.name, series, p.y_label, p.height, 10 + i, yr)
+        self.handles[p.name], self.ranges[p.name] = h, yr
+        return h
+
+    def _events_chart(self) -> Any:
+        h = self.handles.get("events")
+        if h is None:
+            levels = [uplot.Series(label="t (s)")] + [
+                uplot.Series(label=f"{k} ({i + 1})", stroke=c, width=1.5) for i, (k, c) in enumerate(EVENT_LEVELS)
+            ]
+            ctx = self.tab if self.tab is not None else contextlib.nullcontext()
+            with ctx:
+                h = self._uplot("events", levels, "event", 105, 20, (0.0, len(EVENT_LEVELS) + 0.5), x_label=True)
+            self.handles["events"] = h
+        return h
+
+    def _uplot(self, name: str, series: list, y_label: str, height: int, order: float, yr: tuple, x_label: bool = False) -> Any:
+        n = len(series)
+        return self.gui.add_uplot(
+            data=tuple([np.zeros(2)] * n),
+            series=tuple(series),
+            scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=False, range=yr)},
+            axes=(
+                uplot.Axis(label="flight time (s)" if x_label else "", size=28, labelSize=16 if x_label else 0, space=60),
+                uplot.Axis(label=y_label, size=52, labelSize=18, labelGap=2, gap=3, space=24),
+            ),
+            legend=uplot.Legend(show=True),
+            height=height,
+            padding=(10, 24, 0, 0),  # room above the top tick label
+            order=order,
+        )
+
+    def update(self, session: Session) -> None:
+        if self.frozen:
+            return
+        rows = session.telemetry.window(self.window)
+        ref = session.reference
+        has_ref = ref is not None and ref.t.size > 1
+        if self.with_ref is None or has_ref != self.with_ref:
+            self._make(has_ref)
+        if rows.shape[0] < 2:
+            return
+        rows = rows[:: max(1, rows.shape[0] // PLOT_POINTS)]
+        t = rows[:, INDEX["t"]]
+        x = t - session.armed_at if session.armed_at is not None else t
+        live = live_series(rows)
+        shift = session.reference_shift()[0] if has_ref else 0.0
+        for p in PLOTS:
+            ys = [live[k] for _, _, k in p.series]
+            if has_ref:
+                xa = x - shift
+                for k in p.ref:
+                    if k in ref.series:
+                        a = np.interp(xa, ref.t, ref.series[k])
+                        a[(xa < ref.t[0]) | (xa > ref.t[-1])] = np.nan
+                    else:
+                        a = np.full_like(x, np.nan)
+                    ys.append(a)
+            both = np.concatenate([y[np.isfinite(y)] for y in ys] or [np.zeros(1)])
+            lo, hi = (float(both.min()), float(both.max())) if both.size else (math.nan, math.nan)
+            yr = y_range(lo, hi, self.ranges.get(p.name), p.min_span)
+            self._chart(PLOTS.index(p), p, yr).data = (x, *ys)
+        self._events_chart().data = (x, *event_marks(t, session.events_log))
+
+
+def event_marks(t: np.ndarray, events: list[tuple[float, str, dict]]) -> list[np.ndarray]:
+    """One step series per kind of event on the plots' time axis: a kind's level (1, 2, ...)
+    for 0.5 s from each event of that kind, zero otherwise. Tuning actions share one level."""
+    marks = [np.zeros_like(t) for _ in EVENT_LEVELS]
+    kinds = [k for k, _ in EVENT_LEVELS]
+    for te, kind, _ in events:
+        k = "tuning" if kind in ("gains", "preset", "profile", "setpoint") else kind
+        i = kinds.index(k) if k in kinds else len(kinds) - 1
+        marks[i][(t >= te) & (t < te + 0.5)] = i + 1
+    return marks
+
+
+__all__ = ["EVENT_LEVELS", "PLOTS", "LivePlots", "PlotSpec", "event_marks", "live_series", "nice_step", "y_range"]
