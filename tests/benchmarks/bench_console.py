@@ -93,7 +93,9 @@ def measure(page, base: str, presses: int, seconds: float, clients: list[WsClien
     ws_rates = [((c.rows - a) / seconds, (c.msgs - b) / seconds) for c, (a, b) in zip(clients, r0, strict=True)]
     # slider latency: ArrowRight / ArrowLeft alternately on TMAF alpha_z
     page.get_by_role("tab", name="Gains").click()
-    slider = page.locator('[role="slider"]').nth(20)  # tmaf.alpha_z in declaration order
+    filt = page.locator("xpath=//label[normalize-space(.)='Filter']/ancestor::div[.//input][1]//input").first
+    filt.fill("alpha_z")  # the Gains tab's filter leaves tmaf.alpha_z's slider alone
+    slider = page.locator('[role="slider"]').first
     lat, server_part = [], []
     for k in range(presses):
         slider.focus()
@@ -171,19 +173,17 @@ def main() -> None:
                 c.start()
             time.sleep(1.0)
             r3 = measure(page, base, args.presses, args.seconds, three)
-            # the same tab with the scene's shadows off (the Fly tab's checkbox)
-            page.get_by_role("tab", name="Fly").click()
-            page.get_by_text("Shadows").click()
-            page.wait_for_timeout(1500)
-            rs = measure(page, base, args.presses, args.seconds, three)
-            # and with its 3D canvas hidden: how much of the latency is the software (CPU)
-            # WebGL renderer keeping the page's main thread busy
-            page.evaluate(
-                "() => document.querySelectorAll('canvas').forEach(c => { if (!c.closest('.uplot')) c.style.display = 'none'; })"
-            )
-            r0 = measure(page, base, args.presses, args.seconds, three)
+            # the same tab in the light 3D view, then in the plots-only layout (the View choice)
+            for view in ("light 3D + plots", "plots only"):
+                page.get_by_label("View").first.click()
+                page.get_by_role("option", name=view, exact=True).click()
+                page.wait_for_timeout(2500)
+                if view.startswith("light"):
+                    rs = measure(page, base, args.presses, args.seconds, three)
+                else:
+                    r0 = measure(page, base, args.presses, args.seconds, three)
             ctx.close()
-        print(f"{'':44s} {'1 tab + 1 ws':>14s} {'1 tab + 3 ws':>14s} {'no shadows, 3 ws':>17s} {'3D hidden, 3 ws':>16s}")
+        print(f"{'':44s} {'1 tab + 1 ws':>14s} {'1 tab + 3 ws':>14s} {'light 3D, 3 ws':>17s} {'plots only, 3 ws':>16s}")
         for key in r1:
             print(
                 f"{key:44s} {str(_round(r1[key])):>14s} {str(_round(r3[key])):>14s} {str(_round(rs[key])):>17s} {str(_round(r0[key])):>16s}"
