@@ -159,8 +159,10 @@ def geodetic_to_ned(lat: float, lon: float, alt: float, home: tuple[float, float
 
 
 def pressure_hpa(alt_amsl: float) -> float:
-    """ISA static pressure (hPa) at an altitude (m AMSL), troposphere formula."""
-    return 1013.25 * (1.0 - 2.25577e-5 * alt_amsl) ** 5.25588
+    """ISA static pressure (hPa) at an altitude (m AMSL), troposphere formula; the altitude is
+    held to -1 km .. 11 km (the formula's range: far above it its base turns negative)."""
+    alt = min(max(float(alt_amsl), -1000.0), 11000.0) if math.isfinite(alt_amsl) else 0.0
+    return 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
 
 
 #: Earth's magnetic field at the default HIL home (Zurich, WMM 2020), gauss, NED
