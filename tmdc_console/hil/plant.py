@@ -665,7 +665,11 @@ class MavlinkPlant(Plant):
                 with self._cond:
                     seq0 = self._dec.seq
                     for r in rx:
-                        self._handle(r)
+                        try:
+                            self._handle(r)
+                        except Exception as exc:  # noqa: BLE001 - one odd message must not stop the link thread
+                            self._rejected["handler_error"] += 1
+                            self._last_error = f"{r.msg.get_type()} not understood: {exc!r}"[:200]
                     self._cond.notify_all()
                     cb = self._on_trigger if self._dec.seq != seq0 else None
                 if cb is not None:

@@ -11,6 +11,7 @@ world with gravity removed; ``on_ground`` from the same land detector as the sim
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -78,6 +79,9 @@ class StateDecoder:
 
     def feed(self, kind: str, m: Any, t: float) -> bool:
         """One state message arrived at ``t`` (s). True if accepted (fresh, in order, used)."""
+        if not _finite_sample(kind, m):  # what PX4 sends for "unknown" (NaN) is never flown on
+            self.rejected["non_finite"] += 1
+            return False
         tv = (m.time_usec * 1e-6) if hasattr(m, "time_usec") else m.time_boot_ms * 1e-3
         why = self.fresh[kind].check(tv, t)
         if why is not None:
@@ -146,6 +150,29 @@ class StateDecoder:
         roll, pitch, yaw = att.rpy
         a = linear_accel_enu(imu.f_frd, euler_to_matrix(roll, pitch, yaw)) if imu is not None else np.zeros(3)
         return Estimate(t=t, p=p, v=pos.v, a=a, roll=roll, pitch=pitch, yaw=yaw, omega=att.omega, on_ground=on_ground)
+
+
+#: the fields each state message is used for (all must be finite for the sample to count)
+USED_FIELDS = {
+    "ATTITUDE": ("roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed"),
+    "LOCAL_POSITION_NED": ("x", "y", "z", "vx", "vy", "vz"),
+    "ODOMETRY": ("x", "y", "z", "vx", "vy", "vz", "rollspeed", "pitchspeed", "yawspeed"),
+    "HIGHRES_IMU": ("xacc", "yacc", "zacc", "xgyro", "ygyro", "zgyro"),
+    "SCALED_IMU": (),
+}
+
+
+def _finite_sample(kind: str, m: Any) -> bool:
+    try:
+        vals = [float(getattr(m, f)) for f in USED_FIELDS[kind]]
+        if kind == "ODOMETRY":
+            q = [float(x) for x in m.q]
+            if not 0.5 < math.sqrt(sum(x * x for x in q)) < 1.5:
+                return False
+            vals += q
+    except (TypeError, ValueError, OverflowError):
+        return False
+    return all(math.isfinite(v) for v in vals)
 
 
 class TlogReplay(Plant):

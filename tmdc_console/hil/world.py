@@ -19,6 +19,7 @@ as PX4 expects at start-up. The world is paced to the wall clock (x1), since the
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Any
@@ -37,6 +38,12 @@ from .sensors import ImuModel
 
 HIL_SENSOR_ALL_FIELDS = 0x1FFF  # acc, gyro, mag, abs/diff pressure, pressure_alt, temperature
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+
+
+def _unit(x: float) -> float:
+    """An actuator output clamped to 0..1; NaN (or inf) is 0: a rotor never gets a non-finite force."""
+    x = float(x)
+    return min(max(x, 0.0), 1.0) if math.isfinite(x) else 0.0
 
 
 class HilWorld:
@@ -161,7 +168,7 @@ class HilWorld:
             self._await_actuators(t_us)
             with self._cond:
                 c = self._controls
-            motors = [f_max * min(max(float(c[self.motor_map[i]]), 0.0), 1.0) for i in range(4)]
+            motors = [f_max * _unit(c[self.motor_map[i]]) for i in range(4)]
             with self._lock:
                 self.plant.open_loop_motors = motors
                 self.plant.advance(self.plant.time + period)
