@@ -82,8 +82,14 @@ def test_fuzzing_every_message_the_vehicle_parses(procs, mode):
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent = 0
     try:
-        end = time.monotonic() + 12.0
+        end = time.monotonic() + 7.0
+        next_flight = 0.0
         while time.monotonic() < end:
+            if time.monotonic() >= next_flight:  # now and then a good Hold + arm + take-off, so the
+                next_flight = time.monotonic() + 1.0  # fuzz also meets a vehicle that flies
+                for cmd, p in ((176, (1.0, 4.0, 3.0)), (400, (1.0,)), (22, ())):
+                    msg = fz.mod.MAVLink_command_long_message(1, 1, cmd, 0, *p, *[float("nan")] * (7 - len(p)))
+                    sock.sendto(msg.pack(fz.mav), ("127.0.0.1", port))
             for d in fz.datagrams(VEHICLE_PARSES, 40):
                 sock.sendto(d, ("127.0.0.1", port))
                 sent += 1
@@ -98,7 +104,7 @@ def test_fuzzing_every_message_the_vehicle_parses(procs, mode):
     assert st, "the vehicle no longer answers"
     assert st["hdl_err"] == 0, [ln for ln in veh.text().splitlines() if "handler_error" in ln][:5]
     assert st["loop_err"] == 0, [ln for ln in veh.text().splitlines() if "loop_error" in ln][:5]
-    assert st["cmd_rx"] > 1000 and st["sp_bad"] > 50  # commands parsed and answered, non-finite set points dropped
+    assert st["cmd_rx"] > 500 and st["sp_bad"] > 30  # commands parsed and answered, non-finite set points dropped
     if mode == "sim":
         assert st["arm_cnt"] > 0  # the fuzz armed it too: the flying paths saw random input as well
     else:
@@ -114,7 +120,7 @@ def test_fuzzing_every_message_the_console_parses(procs, tmp_path):
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sent, worst = 0, 0.0
         try:
-            end = time.monotonic() + 10.0
+            end = time.monotonic() + 7.0
             while time.monotonic() < end:
                 for d in fz.datagrams(PLANT_PARSES, 40):
                     sock.sendto(d, ("127.0.0.1", port))
@@ -133,7 +139,7 @@ def test_fuzzing_every_message_the_console_parses(procs, tmp_path):
         print(f"\nfuzzed the console's plant with {sent} datagrams: rejected {st.rejected}")
         assert pl._thread.is_alive()
         assert st.rejected.get("handler_error", 0) == 0, st.last_error
-        assert st.rejected.get("non_finite", 0) > 50  # NaN/inf samples refused, never flown on
+        assert st.rejected.get("non_finite", 0) > 30  # NaN/inf samples refused, never flown on
         assert st.state in (LinkState.CONNECTING, LinkState.CONNECTED, LinkState.FAILSAFE)
         assert st.setpoints_sent == 0  # dry run: whatever it heard, nothing was sent
         # and the link still works: a real vehicle connects

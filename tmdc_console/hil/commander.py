@@ -32,7 +32,16 @@ KNOWN_MODES = ("OFFBOARD", *AUTO_MODES, *MANUAL_MODES)
 #: mode_req_prevent_arming (PX4 mode_requirements.cpp), of the modes above
 PREVENT_ARMING = ("AUTO.RTL", "AUTO.LAND")
 #: COM_OBL_RC_ACT -> the mode the offboard-loss failsafe switches to (None: disarm; "": none)
-LOSS_ACTIONS = {0: "AUTO.LOITER", 1: "AUTO.LOITER", 2: "AUTO.LAND", 3: "AUTO.RTL", 4: "AUTO.LAND", 5: "AUTO.LOITER", 6: None, 7: ""}
+LOSS_ACTIONS = {
+    0: "AUTO.LOITER",
+    1: "AUTO.LOITER",
+    2: "AUTO.LAND",
+    3: "AUTO.RTL",
+    4: "AUTO.LAND",
+    5: "AUTO.LOITER",
+    6: None,
+    7: "",
+}
 LOSS_PARAM = {"AUTO.LAND": 4, "AUTO.LOITER": 5, "DISARM": 6}
 
 

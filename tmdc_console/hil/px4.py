@@ -44,12 +44,9 @@ CMD_TEST_PUSH = 31010
 #: USER_2: report counters as NAMED_VALUE_INT messages (rx counts, rejects, arming state).
 CMD_TEST_STATS = 31011
 
-# PX4 parameter defaults the test vehicle follows (commander_params.yaml)
-COM_OF_LOSS_T = 1.0  #: s without offboard set points before the offboard-loss failsafe
-COM_DISARM_PRFLT = 10.0  #: s armed without taking off before auto-disarm
-COM_DISARM_LAND = 2.0  #: s landed after a flight before auto-disarm
-OFFBOARD_PROOF_OF_LIFE = 1.0  #: s of continuous set points (> 2 Hz) before offboard may be entered
-OFFBOARD_MIN_RATE = 2.0  #: Hz: a gap longer than 1/this breaks the proof of life
+#: s without offboard set points before the offboard-loss failsafe (PX4's COM_OF_LOSS_T default);
+#: the test vehicle's other parameters are in :mod:`.params`
+COM_OF_LOSS_T = 1.0
 
 
 def custom_mode(name: str) -> int:
