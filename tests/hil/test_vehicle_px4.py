@@ -229,3 +229,40 @@ def test_offboard_loss_failsafe_is_critical(script):
     s.pump(0.2)
     assert any("not possible" in t for t in s.texts_since(i))
     assert s.mode("AUTO.LOITER") == 0 and s.hb_mode() == ("AUTO.LOITER", True, 4)  # the user took over: ACTIVE
+
+
+def test_offboard_position_and_velocity_set_points(script):
+    s = script
+    s.link.send(s.mod.MAVLink_param_set_message(1, 1, b"MIS_TAKEOFF_ALT", 1.0, MAV_PARAM_TYPE_REAL32))
+    s.wait("PARAM_VALUE", lambda m: m.param_id == "MIS_TAKEOFF_ALT")
+    assert s.command(400, 1.0) == 0 and s.command(22) == 0
+    s.wait("HEARTBEAT", lambda m: px4.mode_name(m.base_mode, m.custom_mode) == "AUTO.LOITER" and m.base_mode & 128, 15.0)
+    mod = s.mod
+
+    def pos_sp(n: float, e: float, d: float) -> None:  # MAVSDK's set_position_ned: velocities, accelerations ignored
+        s.link.send(
+            mod.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0b0000_1111_1111_1000, n, e, d, *[NAN] * 6, 0.0, NAN)
+        )
+
+    def vel_sp(vn: float) -> None:  # set_velocity_ned: positions and accelerations ignored
+        s.link.send(
+            mod.MAVLink_set_position_target_local_ned_message(
+                0, 1, 1, 1, 0b0000_1111_1100_0111, NAN, NAN, NAN, vn, 0.0, 0.0, *[NAN] * 3, 0.0, NAN
+            )
+        )
+
+    pos_sp(1.0, 0.5, -1.5)
+    assert s.mode("OFFBOARD") == 0
+    end = time.monotonic() + 6.0
+    while time.monotonic() < end:
+        pos_sp(1.0, 0.5, -1.5)
+        s.pump(0.1)
+    p = s.wait("LOCAL_POSITION_NED")
+    assert abs(p.x - 1.0) < 0.25 and abs(p.y - 0.5) < 0.25 and abs(p.z + 1.5) < 0.25, p
+    end = time.monotonic() + 2.0
+    while time.monotonic() < end:
+        vel_sp(0.5)
+        s.pump(0.1)
+    p = s.wait("LOCAL_POSITION_NED")
+    assert 0.3 < p.vx < 0.7 and abs(p.z + 1.5) < 0.3, p  # flying north at the asked speed, altitude kept
+    assert s.command(21) == 0
