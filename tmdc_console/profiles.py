@@ -2,10 +2,17 @@
 
 A profile lists only what it changes or everything; missing fields take the paper's defaults.
 Files carry an optional ``meta`` mapping (name, note, preset) that is not a gain.
+
+Two places hold named profiles: the shipped ones in ``sim/profiles/`` (the benchmark's tuned
+gains; read-only to the console) and the user's own, saved from the console into a folder
+outside the package (``--profiles-dir``; by default ``$XDG_DATA_HOME/tmdc-console/profiles``,
+i.e. ``~/.local/share/tmdc-console/profiles``).
 """
 
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -14,9 +21,28 @@ import yaml
 from .core.gains import GainError, Gains
 from .datafiles import read_yaml
 
+SHIPPED_PROFILES = Path(__file__).resolve().parent.parent / "sim" / "profiles"
+#: a profile name: a letter first, then letters, digits, ``_`` or ``-``; at most 64 characters
+PROFILE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,63}")
+
 
 class ProfileError(ValueError):
     """A profile file could not be read; the message names the file and the problem."""
+
+
+def user_profiles_dir() -> Path:
+    """Where the console saves the user's profiles by default (outside the package)."""
+    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(base) / "tmdc-console" / "profiles"
+
+
+def check_profile_name(name: str) -> str:
+    """``name`` if it is a usable profile name, else ProfileError saying what one looks like."""
+    if not isinstance(name, str) or not PROFILE_NAME.fullmatch(name):
+        raise ProfileError(
+            f"not a usable profile name: {name!r} (a letter, then letters, digits, '_' or '-'; at most 64 characters)"
+        )
+    return name
 
 
 def gains_from_mapping(data: Any, source: str = "<profile>") -> tuple[Gains, dict[str, Any]]:

@@ -106,10 +106,10 @@ def test_a_shipped_tuned_profile_gives_the_metrics_the_committed_table_reports()
         assert res.metrics.event("push")["peak_z"] == pytest.approx(cell["values"][0], rel=1e-12), c
 
 
-def test_the_console_lists_and_loads_the_shipped_tuned_profiles():
+def test_the_console_lists_and_loads_the_shipped_tuned_profiles(tmp_path):
     from tmdc_console.server.session import Session
 
-    s = Session(record=False, profiles_dir=REPO_ROOT / "sim" / "profiles")
+    s = Session(record=False, profiles_dir=tmp_path)  # the user's folder is empty: the shipped ones are on offer
     try:
         assert {f"tuned_{c}" for c in CONTROLLERS} <= set(s.profiles())
         for c in CONTROLLERS:

@@ -7,6 +7,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 
@@ -25,7 +26,7 @@ def wait_for(predicate, timeout=30.0, poll=0.05):  # noqa: ANN001
 def client(tmp_path_factory):
     root = tmp_path_factory.mktemp("console")
     cfg = ConsoleConfig(speed=4.0, logs_dir=root / "logs", profiles_dir=root / "profiles", ui=False)
-    with TestClient(create_app(cfg)) as c:
+    with local_client(create_app(cfg)) as c:
         yield c
 
 

@@ -202,14 +202,15 @@ def test_openapi_documents_everything(client):
 def test_a_flight_log_overlays_the_plots_with_a_time_offset(client, tmp_path):
     from tmdc_console.loop.headless import run_headless
 
-    run_headless("hover_gripper", out=tmp_path / "flight", plots=False)
-    r = client.post("/api/logs/overlay", json={"path": str(tmp_path / "flight" / "recording"), "offset": 2.5})
+    logs = client.app.state.session.logs_dir  # the API opens logs from the logs folder only
+    run_headless("hover_gripper", out=logs / "flight", plots=False)
+    r = client.post("/api/logs/overlay", json={"path": "flight", "offset": 2.5})
     assert r.status_code == 200, r.json()
     body = r.json()
     assert body["offset"] == 2.5 and any(p["kind"] == "hover" for p in body["summary"]["phases"])
     assert client.get("/api/logs/overlay").json()["name"] == "recording"
     assert client.put("/api/logs/overlay/offset", json={"offset": -1.0}).json()["offset"] == -1.0
-    bad = tmp_path / "junk.bag"
+    bad = logs / "junk.bag"
     bad.write_bytes(b"\x00\x01not a bag at all" * 50)
     r = client.post("/api/logs/overlay", json={"path": str(bad)})
     assert r.status_code == 422 and "junk.bag" in r.json()["detail"][0]["msg"]

@@ -7,9 +7,9 @@ from __future__ import annotations
 import time
 
 import pytest
-from fastapi.testclient import TestClient
 
 from tests.hil.conftest import Proc, free_port
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .conftest import wait_for
@@ -35,7 +35,7 @@ def console(vehicle, tmp_path_factory):
     profile = root / "test_vehicle.yaml"
     profile.write_text(f"name: test_vehicle\nurl: udpout:127.0.0.1:{vehicle}\ntest_hooks: true\n")
     cfg = ConsoleConfig(logs_dir=root / "logs", profiles_dir=root / "p", ui=False, link=str(profile))
-    with TestClient(create_app(cfg)) as c:
+    with local_client(create_app(cfg)) as c:
         c.root = root
         yield c
 

@@ -1,11 +1,11 @@
 """Beyond loopback every request needs the token: REST, pages, and both websockets."""
 
 import pytest
-from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
-from tmdc_console.server.auth import is_loopback
+from tmdc_console.server.guard import is_loopback
 
 TOKEN = "s3cret-token"
 
@@ -14,7 +14,7 @@ TOKEN = "s3cret-token"
 def guarded(tmp_path_factory):
     root = tmp_path_factory.mktemp("guarded")
     cfg = ConsoleConfig(speed=1.0, logs_dir=root / "logs", profiles_dir=root / "p", ui=False, record=False, token=TOKEN)
-    with TestClient(create_app(cfg)) as c:
+    with local_client(create_app(cfg)) as c:
         yield c
 
 

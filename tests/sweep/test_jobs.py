@@ -9,8 +9,8 @@ import time
 
 import pytest
 import yaml
-from fastapi.testclient import TestClient
 
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .conftest import sweep_spec
@@ -28,12 +28,14 @@ def wait_for(predicate, timeout=120.0):  # noqa: ANN001
 @pytest.fixture()
 def console(tmp_path):
     cfg = ConsoleConfig(speed=1.0, logs_dir=tmp_path / "logs", profiles_dir=tmp_path / "profiles", record=False)
-    with TestClient(create_app(cfg)) as c:
+    with local_client(create_app(cfg)) as c:
         yield c
 
 
 def spec_file(tmp_path, scenario, name, **over) -> str:  # noqa: ANN001
-    path = tmp_path / f"{name}.yaml"
+    """A spec file of the user's, in the console's logs folder (the API opens files there only)."""
+    path = tmp_path / "logs" / f"{name}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(sweep_spec(scenario, name=name, **over)))
     return str(path)
 
@@ -97,10 +99,15 @@ def test_a_cancelled_sweep_keeps_its_cases_and_resumes(console, short_scenario, 
 def test_bad_specs_and_unknown_jobs_are_refused(console, tmp_path):
     r = console.post("/api/sweeps/jobs", json={"spec": "no_such_spec"})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "spec"]
-    bad = tmp_path / "bad.yaml"
+    bad = tmp_path / "logs" / "bad.yaml"
+    bad.parent.mkdir(parents=True, exist_ok=True)
     bad.write_text(yaml.safe_dump({"name": "bad", "scenario": "hover_push", "parameters": {"tmaf.alpha_q": {"values": [1]}}}))
     r = console.post("/api/sweeps/jobs", json={"spec": str(bad)})
     assert r.status_code == 422 and "tmaf.alpha_q" in r.json()["detail"][0]["msg"]
+    elsewhere = tmp_path / "elsewhere.yaml"  # a file outside the logs folder is not opened at all
+    elsewhere.write_text(bad.read_text())
+    r = console.post("/api/sweeps/jobs", json={"spec": str(elsewhere)})
+    assert r.status_code == 422 and "elsewhere" not in r.json()["detail"][0]["msg"]
     assert console.delete("/api/sweeps/jobs/99").status_code == 404
 
 

@@ -6,8 +6,8 @@ import io
 import time
 
 import pytest
-from fastapi.testclient import TestClient
 
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 from tmdc_console.sweep import sweep_from_mapping
 from tmdc_console.sweep.autotune import TuneSpec, autotune
@@ -46,7 +46,7 @@ def results(short_scenario, tmp_path_factory):
 def console(results):
     logs, _ = results
     cfg = ConsoleConfig(speed=2.0, logs_dir=logs, profiles_dir=logs.parent / "profiles", record=False)
-    with TestClient(create_app(cfg)) as c:
+    with local_client(create_app(cfg)) as c:
         yield c
 
 

@@ -1,5 +1,6 @@
 """The app factory: one FastAPI app = the live session + the viser UI + the REST API, on one
-origin (the viser page and websocket are relayed), with an access token beyond loopback."""
+origin (the viser page and websocket are relayed), behind the request guard (Host and Origin
+checks, an access token beyond loopback, a body limit: see :mod:`.guard`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import viser
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
@@ -21,10 +21,11 @@ from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
 from ..core import Gains
+from ..profiles import user_profiles_dir
 from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_proxy
-from .auth import TokenGuard
+from .guard import GuardPolicy, RequestGuard
 from .routes import flight, gains, link, logs, scenario, session, sweeps, telemetry
 from .session import Session
 
@@ -46,7 +47,8 @@ def _json_safe(obj: Any) -> Any:
 
 @dataclass
 class ConsoleConfig:
-    """How to run the console. ``token`` None means no token (loopback only)."""
+    """How to run the console. ``token`` None means no token (loopback only); ``host`` is the
+    bind address; ``allowed_hosts`` / ``allowed_origins`` widen the Host and Origin checks."""
 
     vehicle: str = DEFAULT_VEHICLE
     preset: str = "tmdc"
@@ -54,9 +56,12 @@ class ConsoleConfig:
     speed: float = 1.0
     workspace: str = "open"
     logs_dir: Path = field(default_factory=lambda: REPO_ROOT / "logs")
-    profiles_dir: Path = field(default_factory=lambda: REPO_ROOT / "sim" / "profiles")
+    profiles_dir: Path = field(default_factory=user_profiles_dir)
     record: bool = True
     token: str | None = None
+    host: str = "127.0.0.1"
+    allowed_hosts: tuple[str, ...] = ()
+    allowed_origins: tuple[str, ...] = ()
     ui: bool = True
     link: str | None = None  # fly a MAVLink vehicle (dry run) instead of the simulator
 
@@ -83,8 +88,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         app.state.token = cfg.token
         server = ui = None
         if cfg.ui:
-            with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own (internal) URL
-                server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            server, app.state.viser_secret = viser_proxy.start_internal_server()
             app.state.viser = server
             app.state.viser_port = server.get_port()
             from ..ui.panels import ConsoleUI
@@ -102,7 +106,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             jobs.close()
             sess.stop()
             if server is not None:
-                with contextlib.redirect_stdout(io.StringIO()):
+                with contextlib.redirect_stdout(io.StringIO()):  # viser says goodbye on stdout
                     server.stop()
 
     app = FastAPI(
@@ -138,5 +142,6 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         return JSONResponse(status_code=422, content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
 
     app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
-    app.add_middleware(TokenGuard, token=cfg.token)
+    policy = GuardPolicy.build(cfg.token, cfg.host, cfg.allowed_hosts, cfg.allowed_origins)
+    app.add_middleware(RequestGuard, policy=policy)
     return app

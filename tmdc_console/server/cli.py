@@ -36,8 +36,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="with --plant mavlink: a link URL (udpin:0.0.0.0:14540, tcp:HOST:PORT, /dev/ttyACM0,921600) or a profile in hil/; always starts in dry run",
     )
+    p.add_argument(
+        "--allowed-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="also answer requests for this Host name (without a token only loopback names are answered: DNS rebinding)",
+    )
+    p.add_argument(
+        "--allowed-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="also accept browser requests and websockets from this origin (scheme://host[:port]); others are refused",
+    )
     p.add_argument("--logs-dir", default=None, help="where sessions are recorded (default: logs/)")
-    p.add_argument("--profiles-dir", default=None, help="where gain profiles are saved (default: sim/profiles/)")
+    p.add_argument(
+        "--profiles-dir",
+        default=None,
+        help="where the console saves your gain profiles (default: ~/.local/share/tmdc-console/profiles; the shipped ones in sim/profiles/ stay read-only)",
+    )
     p.set_defaults(func=serve)
 
 
@@ -47,7 +65,7 @@ def serve(args: argparse.Namespace) -> int:
     from ..profiles import load_profile
     from ..vehicle import load_vehicle
     from .app import ConsoleConfig, create_app
-    from .auth import is_loopback, new_token
+    from .guard import GuardPolicy, is_loopback, new_token
 
     load_vehicle(args.vehicle)  # fail fast, with the file's own message
     if args.plant == "mavlink" and not args.link:
@@ -55,6 +73,7 @@ def serve(args: argparse.Namespace) -> int:
     if args.link and args.plant != "mavlink":
         raise ValueError("--link is for --plant mavlink")
     gains = load_profile(args.gains)[0] if args.gains else None
+    GuardPolicy.build(None, args.host, args.allowed_host, args.allowed_origin)  # fail fast on a bad entry
     token = None if is_loopback(args.host) else new_token()
     cfg = ConsoleConfig(
         vehicle=args.vehicle,
@@ -64,6 +83,9 @@ def serve(args: argparse.Namespace) -> int:
         workspace=args.workspace,
         record=not args.no_record,
         token=token,
+        host=args.host,
+        allowed_hosts=tuple(args.allowed_host),
+        allowed_origins=tuple(args.allowed_origin),
     )
     cfg.link = args.link
     if args.logs_dir:

@@ -4,12 +4,31 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from concurrent.futures import TimeoutError as FutureTimeout
+from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
+from pydantic import BaseModel, BeforeValidator, ConfigDict
 
 from ..sweep.jobs import JobRunner
 from .session import Session
+
+
+class StrictBody(BaseModel):
+    """A request body: strict types (JSON ``false`` or ``0`` is not a number or a bool, ``"1"`` is
+    not a number) and no unknown keys."""
+
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+def _no_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("a number is needed, not true/false")
+    return value
+
+
+#: for ``Literal[<numbers>]`` fields, which accept ``true`` for 1 even when strict
+NotBool = BeforeValidator(_no_bool)
 
 
 def get_session(request: Request) -> Session:
@@ -36,6 +55,25 @@ def run_on_loop(session: Session, fn: Callable[[Session], Any]) -> Any:
         raise HTTPException(status_code=409, detail=str(exc)) from None
     except FutureTimeout:
         raise HTTPException(status_code=503, detail="the simulation loop did not answer within 5 s") from None
+
+
+def confined_path(root: Path, path: str, loc: list[str | int]) -> Path:
+    """``path`` (relative to ``root``, or absolute) if it lies inside ``root`` and exists; else a
+    422 at ``loc`` that names only ``root`` -- paths from the API never reach the rest of the
+    disk, and the API is no oracle for what exists there."""
+    base = root.resolve()
+    try:
+        p = Path(path)
+        candidate = (p if p.is_absolute() else base / p).resolve()
+        inside = candidate == base or base in candidate.parents
+        found = inside and candidate.exists()
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        raise unprocessable(loc, f"not a usable path: {getattr(exc, 'strerror', None) or exc}") from None
+    if not inside:
+        raise unprocessable(loc, f"the API opens files in {root} only; copy the file there")
+    if not found:
+        raise unprocessable(loc, f"no {path!r} in {root}")
+    return candidate
 
 
 def unprocessable(loc: list[str | int], msg: str, kind: str = "value_error") -> HTTPException:

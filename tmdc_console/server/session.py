@@ -31,7 +31,15 @@ from ..core import PRESETS, Gains
 from ..core.types import AxisMode
 from ..loop.headless import provenance
 from ..loop.runner import SimRun
-from ..profiles import load_profile, save_profile
+from ..profiles import (
+    PROFILE_NAME,
+    SHIPPED_PROFILES,
+    ProfileError,
+    check_profile_name,
+    load_profile,
+    save_profile,
+    user_profiles_dir,
+)
 from ..recording import Recorder
 from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
 from ..scenarios.model import Event
@@ -84,14 +92,15 @@ class Session:
         preset: str = "tmdc",
         gains: Gains | None = None,
         logs_dir: Path | str = "logs",
-        profiles_dir: Path | str = "sim/profiles",
+        profiles_dir: Path | str | None = None,
         record: bool = True,
         speed: float = 1.0,
         workspace: str = "open",
         link: str | None = None,
     ) -> None:
         self.logs_dir = Path(logs_dir)
-        self.profiles_dir = Path(profiles_dir)
+        #: the user's saved profiles (the shipped ones in sim/profiles/ are read-only here)
+        self.profiles_dir = Path(profiles_dir) if profiles_dir is not None else user_profiles_dir()
         self.record = record
         self.speed = speed
         self.paused = False
@@ -466,7 +475,11 @@ class Session:
         return ev
 
     def save_profile(self, name: str) -> Path:
-        path = self.profiles_dir / f"{_safe_name(name)}.yaml"
+        """Save the gains in force as the user's profile ``name`` (in ``profiles_dir``)."""
+        check_profile_name(name)
+        if (SHIPPED_PROFILES / f"{name}.yaml").exists():
+            raise ProfileError(f"{name!r} is a shipped profile (sim/profiles/); save under another name")
+        path = self.profiles_dir / f"{name}.yaml"
         return save_profile(
             path,
             self.gains,
@@ -478,11 +491,16 @@ class Session:
             },
         )
 
+    def profile_path(self, name: str) -> Path:
+        """The file of profile ``name``: the user's, else a shipped one. ProfileError if none."""
+        check_profile_name(name)
+        for folder in (self.profiles_dir, SHIPPED_PROFILES):
+            if (folder / f"{name}.yaml").is_file():
+                return folder / f"{name}.yaml"
+        raise ProfileError(f"no profile named {name!r} (yours: {self.profiles_dir}; shipped: sim/profiles/)")
+
     def load_profile(self, name: str) -> dict[str, tuple[Any, Any]]:
-        path = self.profiles_dir / f"{_safe_name(name)}.yaml"
-        if not path.exists():
-            raise ValueError(f"no profile named {name!r} in {self.profiles_dir}")
-        return self.load_profile_file(path, note=f"profile {name}")
+        return self.load_profile_file(self.profile_path(name), note=f"profile {name}")
 
     def load_profile_file(self, path: Path, note: str | None = None) -> dict[str, tuple[Any, Any]]:
         """Apply a profile file (an auto-tune's best_profile.yaml, say) and its preset."""
@@ -493,7 +511,9 @@ class Session:
         return changed
 
     def profiles(self) -> list[str]:
-        return sorted(p.stem for p in self.profiles_dir.glob("*.yaml"))
+        """Profile names on offer: the user's and the shipped ones."""
+        names = {p.stem for folder in (self.profiles_dir, SHIPPED_PROFILES) for p in folder.glob("*.yaml")}
+        return sorted(n for n in names if PROFILE_NAME.fullmatch(n))
 
     def tuning_step(self, axis: str, size: float) -> StepResult:
         """A set-point step whose rise time, overshoot and settling are measured STEP_SETTLE s later."""
@@ -603,13 +623,6 @@ class Session:
         self.reference = dataclasses.replace(tr, t=tr.t + offset)
         self.reference_label = f"log {self.overlay['name']} ({offset:+.2f} s)"
         self.overlay["offset"] = offset
-
-
-def _safe_name(name: str) -> str:
-    keep = "".join(c if c.isalnum() or c in "-_." else "_" for c in name.strip())
-    if not keep or keep.startswith("."):
-        raise ValueError(f"not a usable profile name: {name!r}")
-    return keep[:64]
 
 
 __all__ = ["SPEEDS", "SceneState", "Session", "StepResult"]

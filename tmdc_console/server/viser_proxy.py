@@ -4,12 +4,22 @@ viser runs its own HTTP + websocket server in a thread and cannot be mounted as 
 page (one self-contained index.html in the viser package) is served from disk and the
 websocket is relayed both ways, forwarding viser's ``viser-v<version>`` subprotocol. The
 client derives its websocket URL from the page URL: page /viser/ -> ws /viser.
+
+The internal viser server listens on a random 127.0.0.1 port that any local process (or a page
+scanning ports) could reach, past the Host, Origin and token checks in front of the relay. So
+it answers only the relay: :func:`start_internal_server` draws a secret per start, the relay
+sends it in a header, and a hook placed first among viser's connection callbacks
+(``viser.infra.WebsockServer.on_client_connect`` runs them before any message flows either way)
+closes every other connection with 1008 before it sees or sends a single GUI message.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import io
+import logging
+import secrets
 from pathlib import Path
 
 import viser
@@ -18,6 +28,34 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, RedirectResponse
 
 VISER_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
+#: the header that carries the per-start secret from the relay to the internal viser server
+SECRET_HEADER = "X-TMDC-Relay"
+
+log = logging.getLogger(__name__)
+
+
+def start_internal_server() -> tuple[viser.ViserServer, str]:
+    """A viser server on a random loopback port that refuses every connection but the relay's.
+
+    Returns the server and the secret the relay must present in :data:`SECRET_HEADER`."""
+    secret = secrets.token_urlsafe(32)
+    with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own (internal) URL
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    infra = server._websock_server  # noqa: SLF001 - viser 1.x keeps its websocket server here
+
+    async def relay_only(conn) -> None:  # noqa: ANN001 - a viser.infra.WebsockClientConnection
+        raw = infra._live_connections.get(conn.client_id)  # noqa: SLF001 - the handshake's request
+        presented = raw.request.headers.get(SECRET_HEADER, "") if raw is not None and raw.request else ""
+        if raw is not None and not secrets.compare_digest(presented.encode(), secret.encode()):
+            log.warning("refused a direct connection to the internal viser port (no relay secret)")
+            await raw.close(1008, "connect through the console's /viser relay")
+
+    # first in line, before viser's own callbacks; connections accepted in the instant between
+    # the server's start and this line are dropped (they reconnect and meet the check)
+    infra._client_connect_cb.insert(0, relay_only)  # noqa: SLF001
+    infra.disconnect_all_clients()
+    return server, secret
+
 
 router = APIRouter(include_in_schema=False)
 
@@ -39,6 +77,7 @@ async def viser_ws(ws: WebSocket) -> None:
         upstream = await websockets.connect(
             f"ws://127.0.0.1:{ws.app.state.viser_port}/",
             subprotocols=requested or None,
+            additional_headers={SECRET_HEADER: ws.app.state.viser_secret},
             max_size=None,  # scene messages can exceed the 1 MiB default
             compression=None,
             open_timeout=5,

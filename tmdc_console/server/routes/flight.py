@@ -5,34 +5,34 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from fastapi import APIRouter
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 from ...core import PRESETS
-from ..deps import SessionDep, run_on_loop
+from ..deps import SessionDep, StrictBody, run_on_loop
 from ..session import Session
 
 router = APIRouter(prefix="/api/flight", tags=["flight"])
 
 
-class ArmRequest(BaseModel):
+class ArmRequest(StrictBody):
     confirm: bool = Field(False, description="required (true) to arm a vehicle on a MAVLink link")
 
 
-class TakeoffRequest(BaseModel):
+class TakeoffRequest(StrictBody):
     z: float = Field(0.5, ge=0.05, le=3.0, allow_inf_nan=False, description="hover height (m above take-off)")
 
 
-class AxisRequest(BaseModel):
+class AxisRequest(StrictBody):
     axis: Literal["x", "y", "z"]
     mode: Literal["position", "velocity"]
     value: float = Field(allow_inf_nan=False, description="m (position) or m/s (velocity), world ENU")
 
 
-class YawRequest(BaseModel):
+class YawRequest(StrictBody):
     yaw: float = Field(allow_inf_nan=False, description="heading set point (rad, ENU)")
 
 
-class PresetRequest(BaseModel):
+class PresetRequest(StrictBody):
     preset: Literal[tuple(PRESETS)]  # type: ignore[valid-type]
 
 

@@ -10,7 +10,8 @@ from pydantic import BaseModel, Field, create_model
 
 from ...core import GainError, Gains, block_names, spec, specs
 from ...core.gains import _BLOCKS
-from ..deps import SessionDep, run_on_loop, unprocessable
+from ...profiles import PROFILE_NAME
+from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 from ..session import Session
 
 router = APIRouter(prefix="/api/gains", tags=["gains"])
@@ -31,21 +32,21 @@ def _optional_block(block: str) -> type[BaseModel]:
                 float | None,
                 Field(None, ge=s.min, le=s.max, allow_inf_nan=False, description=f"{s.description} [{s.unit}]"),
             )
-    return create_model(f"{cls.__name__}Patch", __config__={"extra": "forbid"}, **fields)
+    return create_model(f"{cls.__name__}Patch", __config__=StrictBody.model_config, **fields)
 
 
 #: A partial update of any blocks, generated from the gain declarations (ranges in the schema).
 GainsPatch: type[BaseModel] = create_model(
-    "GainsPatch", __config__={"extra": "forbid"}, **{b: (_optional_block(b) | None, None) for b in block_names()}
+    "GainsPatch", __config__=StrictBody.model_config, **{b: (_optional_block(b) | None, None) for b in block_names()}
 )
 
 
-class GainValue(BaseModel):
+class GainValue(StrictBody):
     value: float | bool
 
 
-class ProfileRequest(BaseModel):
-    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+class ProfileRequest(StrictBody):
+    name: str = Field(pattern=f"^{PROFILE_NAME.pattern}$", description="a letter, then letters, digits, _ or -")
 
 
 def gains_view(g: Gains) -> dict[str, Any]:

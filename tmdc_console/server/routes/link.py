@@ -5,22 +5,23 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
-from pydantic import BaseModel, Field
+from pydantic import Field
 
-from ...hil.profile import HIL_DIR
-from ..deps import SessionDep, run_on_loop
+from ...hil.profile import HIL_DIR, looks_like_url
+from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 
 router = APIRouter(prefix="/api/link", tags=["link"])
 
 
-class PlantRequest(BaseModel):
+class PlantRequest(StrictBody):
     link: str | None = Field(
         None,
+        max_length=256,
         description="a link URL (udpin:..., udpout:..., tcp:..., /dev/ttyACM0,921600) or a profile name in hil/; null for the simulator",
     )
 
 
-class DryRunRequest(BaseModel):
+class DryRunRequest(StrictBody):
     on: bool
 
 
@@ -39,6 +40,11 @@ def profiles() -> list[str]:
 
 @router.put("", summary="Connect to a vehicle (always in dry run) or go back to the simulator")
 def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
+    if req.link is not None and not looks_like_url(req.link) and req.link not in profiles():
+        # a profile file elsewhere on the server is the command line's business (serve --link FILE)
+        raise unprocessable(
+            ["body", "link"], f"not a link URL nor a profile in hil/: {req.link!r}; profiles: {', '.join(profiles())}"
+        )
     run_on_loop(session, lambda s: s.use_plant(req.link))
     return {"plant": "mavlink" if session.is_link else "simulation", "link": session.link_status()}
 

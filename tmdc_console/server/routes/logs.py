@@ -6,33 +6,36 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 from ...logio import LogError
-from ..deps import SessionDep, run_on_loop, unprocessable
+from ..deps import SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
 
 router = APIRouter(prefix="/api/logs", tags=["logs"])
 
 
-class OverlayRequest(BaseModel):
-    path: str = Field(description="a .bag, ROS 2 bag folder, .db3, .mcap or .ulg on the server, or a recording name in logs/")
+class OverlayRequest(StrictBody):
+    path: str = Field(
+        min_length=1,
+        max_length=1024,
+        description="a recording name in logs/, or a .bag, ROS 2 bag folder, .db3, .mcap or .ulg under logs/ (relative to it)",
+    )
     offset: float = Field(0.0, allow_inf_nan=False, ge=-3600, le=3600, description="s added to the log's time")
 
 
-class OffsetRequest(BaseModel):
+class OffsetRequest(StrictBody):
     offset: float = Field(allow_inf_nan=False, ge=-3600, le=3600)
 
 
-def resolve(session, path: str) -> Path:  # noqa: ANN001
-    p = Path(path)
-    if not p.exists() and (session.logs_dir / path / "recording").is_dir():
-        p = session.logs_dir / path / "recording"
-    return p
+def resolve(logs_dir: Path, path: str) -> Path:
+    """A log inside ``logs_dir`` (a console run's folder stands for its recording)."""
+    p = confined_path(logs_dir, path, ["body", "path"])
+    return p / "recording" if (p / "recording").is_dir() else p
 
 
 @router.post("/overlay", summary="Import a flight log and overlay it on the live plots")
 def load_overlay(req: OverlayRequest, session: SessionDep) -> dict[str, Any]:
-    path = resolve(session, req.path)
+    path = resolve(session.logs_dir, req.path)
     try:
         # importing can take a while: do it here, off the loop; only the swap happens between ticks
         summary = session.load_overlay(path, req.offset)

@@ -2,23 +2,24 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any, Literal
 
 from fastapi import APIRouter
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from ...scenarios.model import EVENTS
-from ..deps import SessionDep, run_on_loop, unprocessable
+from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 
 router = APIRouter(prefix="/api", tags=["scenario"])
 
 
-class EventRequest(BaseModel):
+class EventRequest(StrictBody):
     kind: Literal[tuple(EVENTS)]  # type: ignore[valid-type]
     params: dict[str, Any] = Field(default_factory=dict, description="the event's parameters, as in a scenario file")
 
 
-class TuningStep(BaseModel):
+class TuningStep(StrictBody):
     axis: Literal["x", "y", "z", "yaw"]
     size: float = Field(allow_inf_nan=False, ge=-1.6, le=1.6, description="m, or rad for yaw")
 
@@ -26,7 +27,8 @@ class TuningStep(BaseModel):
 @router.post("/scenario/events", summary="Apply a grasp, release, push, fan, gusts, battery, rates or sensor event now")
 def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     try:
-        EVENTS[req.kind](**req.params)
+        # strict, as JSON: true/false or "1" are not numbers (a scenario file's YAML is read laxly)
+        EVENTS[req.kind].model_validate_json(json.dumps(req.params), strict=True)
     except ValidationError as exc:
         err = exc.errors()[0]
         raise unprocessable(["body", "params", *[str(x) for x in err["loc"]]], f"{req.kind}: {err['msg']}") from None

@@ -2,33 +2,33 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 from ...scenarios.model import SCENARIO_DIR
 from ...vehicle import VEHICLE_DIR
-from ..deps import SessionDep, run_on_loop, unprocessable
+from ..deps import NotBool, SessionDep, StrictBody, run_on_loop, unprocessable
 from ..session import SPEEDS
 
 router = APIRouter(prefix="/api", tags=["session"])
 
 
-class SpeedRequest(BaseModel):
-    speed: Literal[SPEEDS] = Field(description="wall-clock pacing factor")  # type: ignore[valid-type]
+class SpeedRequest(StrictBody):
+    speed: Annotated[Literal[SPEEDS], NotBool] = Field(description="wall-clock pacing factor")  # type: ignore[valid-type]
 
 
-class StepRequest(BaseModel):
+class StepRequest(StrictBody):
     seconds: float = Field(0.1, gt=0, le=10, description="plant time to advance while paused (s)")
 
 
-class ResetRequest(BaseModel):
+class ResetRequest(StrictBody):
     scenario: str | None = Field(None, description="a scenario name to run, or none for a manual flight")
     seed: int = Field(0, ge=0, le=2**31 - 1)
 
 
-class VehicleRequest(BaseModel):
+class VehicleRequest(StrictBody):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
 
 

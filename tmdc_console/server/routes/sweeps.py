@@ -7,12 +7,12 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 from ...sweep.jobs import JobBusy, shipped_specs
 from ...sweep.results import ResultSet, list_results
 from ...sweep.spec import SweepError
-from ..deps import JobsDep, SessionDep, run_on_loop, unprocessable
+from ..deps import JobsDep, SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
 from .gains import gains_view
 
 router = APIRouter(prefix="/api/sweeps", tags=["sweeps"])
@@ -49,8 +49,12 @@ def load_tuned(name: str, session: SessionDep) -> dict[str, Any]:
     return {"preset": session.preset, **gains_view(session.gains)}
 
 
-class JobRequest(BaseModel):
-    spec: str = Field(description="a spec name in sim/sweeps/ (e.g. 'vibration', 'tune_tmdc_z') or a YAML file path")
+class JobRequest(StrictBody):
+    spec: str = Field(
+        min_length=1,
+        max_length=1024,
+        description="a spec name in sim/sweeps/ (e.g. 'vibration', 'tune_tmdc_z'), or a YAML file of yours in the logs folder",
+    )
 
 
 @router.get("/specs", summary="The shipped sweep and auto-tune specs, with how many runs each plans")
@@ -64,9 +68,12 @@ def jobs(runner: JobsDep) -> list[dict[str, Any]]:
 
 
 @router.post("/jobs", summary="Start a sweep or auto-tune in the background (one at a time; a sweep resumes)")
-def start_job(body: JobRequest, runner: JobsDep) -> dict[str, Any]:
+def start_job(body: JobRequest, runner: JobsDep, session: SessionDep) -> dict[str, Any]:
+    names = sorted(s.path.stem for s in shipped_specs())
+    # a shipped name, or a file in the logs folder: the API reaches no other file (the CLI does)
+    spec = body.spec if body.spec in names else confined_path(session.logs_dir, body.spec, ["body", "spec"])
     try:
-        return runner.start(body.spec).to_dict()
+        return runner.start(spec).to_dict()
     except SweepError as exc:
         raise unprocessable(["body", "spec"], str(exc)) from None
     except JobBusy as exc:

@@ -9,7 +9,6 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Query, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
 
-from ..auth import websocket_allowed
 from ..deps import SessionDep
 from ..recordings import list_recordings, recording_file
 from ..session import Session
@@ -33,10 +32,8 @@ def telemetry(session: SessionDep, since: int = Query(0, ge=0), limit: int = Que
 @router.websocket("/telemetry/ws")
 async def telemetry_ws(ws: WebSocket) -> None:
     """Pushes new rows about 50 times a second. A slow client gets the newest rows, never a
-    backlog; a closed one just ends its task -- the loop never waits for anybody."""
-    if not websocket_allowed(ws):
-        await ws.close(code=1008)
-        return
+    backlog; a closed one just ends its task -- the loop never waits for anybody. (Host, Origin
+    and token were checked before the upgrade, by the request guard.)"""
     await ws.accept()
     session: Session = ws.app.state.session
     seq = max(session.telemetry.seq - 1, 0)
