@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
+from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .conftest import free_port
@@ -102,7 +102,7 @@ def test_mavsdk_script_beside_the_console_on_its_link(procs, mavproxy, tmp_path)
         f"name: companion\nurl: udpin:127.0.0.1:{b}\nsafety: {{geofence: {{x: [-10, 10], y: [-10, 10], z_max: 6.0}}}}\n"
     )
     cfg = ConsoleConfig(logs_dir=tmp_path / "logs", profiles_dir=tmp_path / "p", ui=False, link=str(profile))
-    with TestClient(create_app(cfg)) as console:
+    with local_client(create_app(cfg)) as console:
         time.sleep(1.0)
         procs.vehicle(f"udpout:127.0.0.1:{a}")
         seen: dict[str, set] = {"modes": set(), "armed": set()}
