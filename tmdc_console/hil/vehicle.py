@@ -64,7 +64,7 @@ from ..core.frames import euler_to_matrix, euler_to_quat, quat_to_euler, wrap_an
 from ..core.gains import GRAVITY
 from ..estimation.vibration import RotorVibration
 from ..plants.flight_controller import FlightController
-from ..plants.pybullet_plant import PyBulletPlant, Workspace
+from ..plants.pybullet_plant import PyBulletPlant
 from ..vehicle import VehicleSpec, load_vehicle
 from . import px4
 from . import vehicle_messages as msgs
@@ -89,6 +89,7 @@ from .params import encode as param_encode
 from .profile import load_key
 from .sensors import ImuModel
 from .vehicle_messages import Battery
+from .world import OPEN_WORLD
 
 MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4 = 2, 12
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
@@ -98,8 +99,6 @@ CMD_TERMINATE, CMD_REPOSITION, CMD_ARM = 185, 192, 400
 CMD_SET_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES = 511, 512, 520
 INT32_MAX = 2**31 - 1
 HOME = (47.397742, 8.545594, 488.0)  # the local origin, PX4 SITL's default home (Zurich)
-#: PX4 SITL's world has the ground and nothing else (the simulator's default has a 2.5 m ceiling)
-OPEN_WORLD = Workspace(kind="open", ceiling=0.0, bounds=(1e9, 1e9, 1e9))
 CRASH_QUIET = 1.0  # s: a crash of the same kind within this of the last one is the same contact
 
 #: default stream rates (Hz), like PX4's "onboard" MAVLink mode; 0 = off until requested

@@ -30,12 +30,15 @@ from ..core.frames import quat_to_matrix
 from ..core.gains import GRAVITY
 from ..estimation.vibration import RotorVibration
 from ..plants.base import TruthState
-from ..plants.pybullet_plant import PyBulletPlant
+from ..plants.pybullet_plant import PyBulletPlant, Workspace
 from ..vehicle import load_vehicle
 from .frames import enu_to_ned, flu_to_frd, ned_to_geodetic, pressure_hpa, quat_enu_flu_to_ned_frd
 from .profile import HilOptions
 from .sensors import ImuModel
 
+#: PX4 SITL's world: the ground and nothing else (the simulator's default workspace has a 2.5 m
+#: ceiling, which a flight controller flying its own take-off to 2.5 m would hit at ~2.2 m)
+OPEN_WORLD = Workspace(kind="open", ceiling=0.0, bounds=(1e9, 1e9, 1e9))
 HIL_SENSOR_ALL_FIELDS = 0x1FFF  # acc, gyro, mag, abs/diff pressure, pressure_alt, temperature
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 
@@ -55,7 +58,7 @@ class HilWorld:
         self.opts = opts or HilOptions()
         spec = load_vehicle(self.opts.vehicle)
         self.spec = spec
-        self.plant = PyBulletPlant(spec, seed=self.opts.seed)
+        self.plant = PyBulletPlant(spec, workspace=OPEN_WORLD, seed=self.opts.seed)
         self.plant.open_loop_motors = [0.0, 0.0, 0.0, 0.0]  # the flight controller's motors, not the emulated FC's
         self.motor_map = tuple(self.opts.motor_map) if self.opts.motor_map else (0, 1, 2, 3)
         if sorted(self.motor_map) != list(range(len(self.motor_map))) or len(self.motor_map) != 4:
