@@ -6,11 +6,12 @@ import time
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Path
-from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic import BaseModel, Field, create_model, model_validator
 
 from ...core import GainError, Gains, block_names, spec, specs
 from ...core.gains import _BLOCKS
-from ..deps import SessionDep, run_on_loop, unprocessable
+from ...profiles import PROFILE_NAME
+from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 from ..session import Session
 
 router = APIRouter(prefix="/api/gains", tags=["gains"])
@@ -31,14 +32,12 @@ def _optional_block(block: str) -> type[BaseModel]:
                 float | None,
                 Field(None, ge=s.min, le=s.max, allow_inf_nan=False, description=f"{s.description} [{s.unit}]"),
             )
-    return create_model(f"{cls.__name__}Patch", __config__={"extra": "forbid"}, **fields)
+    return create_model(f"{cls.__name__}Patch", __config__=StrictBody.model_config, **fields)
 
 
-class _DottedOrNested(BaseModel):
+class _DottedOrNested(StrictBody):
     """Accepts ``{"tmaf": {"alpha_z": 0.7}}``, ``{"tmaf.alpha_z": 0.7}`` or both mixed, as the
     Python API does: dotted keys are folded into their block before validation."""
-
-    model_config = ConfigDict(extra="forbid")
 
     @model_validator(mode="before")
     @classmethod
@@ -66,12 +65,12 @@ GainsPatch: type[BaseModel] = create_model(
 )
 
 
-class GainValue(BaseModel):
+class GainValue(StrictBody):
     value: float | bool
 
 
-class ProfileRequest(BaseModel):
-    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+class ProfileRequest(StrictBody):
+    name: str = Field(pattern=f"^{PROFILE_NAME.pattern}$", description="a letter, then letters, digits, _ or -")
 
 
 def gains_view(g: Gains) -> dict[str, Any]:
