@@ -34,3 +34,12 @@ def sweep_spec(scenario: str, **over) -> dict:
     }
     spec.update(over)
     return spec
+
+
+def tune_panel(console):  # noqa: ANN001, ANN201
+    """The Tune tab's "Sweeps and auto-tunes" section of a console app, as a browser tab builds it
+    (here on the server's own GUI, no browser needed); refresh it the way a tab's pump does."""
+    from tmdc_console.ui.sweeps_panel import SweepsPanel
+
+    st = console.app.state
+    return SweepsPanel(st.viser, st.session, st.jobs, lambda ev, fn, done=None: st.session.submit(fn, wait=False))

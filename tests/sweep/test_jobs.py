@@ -13,7 +13,7 @@ import yaml
 from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
 
-from .conftest import sweep_spec
+from .conftest import sweep_spec, tune_panel
 
 
 def wait_for(predicate, timeout=120.0):  # noqa: ANN001
@@ -73,9 +73,10 @@ def test_a_sweep_runs_in_the_background_and_its_map_reaches_the_tune_tab(console
     assert listing[("sweep", "bg")]["summary"].startswith("4 cases (tmdc)")
     # the flight went on meanwhile
     assert console.get("/api/session").json()["t"] > 1.0
-    panel = console.app.state.ui.sweeps
+    panel = tune_panel(console)
     panel.refresh_job()
     assert "finished: 4 runs" in panel.job_md.content
+    panel.refresh_results()
     wait_for(lambda: panel.result_image.visible and "sweep bg:" in panel.result_pick.value, 20)
 
 
@@ -112,7 +113,7 @@ def test_bad_specs_and_unknown_jobs_are_refused(console, tmp_path):
 
 
 def test_the_tune_tab_runs_and_cancels_a_shipped_spec(console):
-    panel = console.app.state.ui.sweeps
+    panel = tune_panel(console)
     label = next(k for k in panel._specs if k.startswith("sweep alpha_vs_rate"))  # noqa: SLF001
     panel.spec_pick.value = label
     panel._run(None)  # noqa: SLF001 - what the Run button calls

@@ -13,7 +13,7 @@ from tmdc_console.sweep import sweep_from_mapping
 from tmdc_console.sweep.autotune import TuneSpec, autotune
 from tmdc_console.sweep.run import run_sweep
 
-from .conftest import sweep_spec
+from .conftest import sweep_spec, tune_panel
 
 
 def wait_for(predicate, timeout=30.0):  # noqa: ANN001
@@ -70,8 +70,8 @@ def test_the_api_lists_the_results_and_serves_their_figures(console):
 
 def test_the_tune_tab_shows_the_newest_figure_and_loads_the_tuned_profile(console, results):
     _, rep = results
-    ui = console.app.state.ui.sweeps
-    labels = wait_for(lambda: list(ui._results), 20)  # noqa: SLF001 - the panel's own index
+    ui = tune_panel(console)
+    labels = wait_for(lambda: (ui.refresh_results(), list(ui._results))[1], 20)  # noqa: SLF001 - the panel's own index
     assert "sweep t: maps/map0_push_peak_z_tmdc.png" in labels
     ui.result_pick.value = "autotune quick: autotune.png"
     wait_for(lambda: ui.result_image.visible and ui.result_profile.visible, 10)
