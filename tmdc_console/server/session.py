@@ -706,7 +706,8 @@ class Session:
     # ---- A/B references ---------------------------------------------------------------------------
     def keep_reference(self, name: str, select: bool = True) -> refs.Reference:
         """Keep this flight (as far as the telemetry ring reaches) as reference ``name``: saved
-        under logs/references/, so it outlives a restart; with ``select`` it becomes A."""
+        under logs/references/, so it outlives a restart; with ``select`` it becomes A. Any
+        thread (it only reads snapshots); call it off the loop, the file takes a moment."""
         rows = self.telemetry.newer_than(-math.inf)
         if rows.shape[0] < 2:
             raise ValueError("nothing flown yet to keep")

@@ -499,8 +499,14 @@ class TabView:
         self._refresh_references()
 
     def _keep_reference(self, ev: Any) -> None:
+        """On viser's callback thread, not the loop: writing the file must not delay a tick."""
         name = self.ref_name.value.strip()
-        self._submit(ev, lambda s: s.keep_reference(name), f"Kept this flight as {name!r}")
+        try:
+            self.session.keep_reference(name)
+        except (OSError, ValueError) as exc:
+            self.client.add_notification("Not kept", str(exc), color="red", auto_close_seconds=6.0)
+            return
+        self.client.add_notification(f"Kept this flight as {name!r}", "", color="green", auto_close_seconds=2.0)
 
     def _pick_reference(self, ev: Any) -> None:
         name = ev.target.value

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
 from ..deps import SessionDep, run_on_loop
@@ -46,7 +46,10 @@ def list_references(session: SessionDep) -> dict[str, Any]:
 
 @router.post("", summary="Keep the live flight as a named reference and show it as A")
 def keep(req: KeepRequest, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.keep_reference(req.name))
+    try:  # here, not on the loop: writing the file must not delay a tick
+        session.keep_reference(req.name)
+    except ValueError as exc:
+        raise HTTPException(status_code=409, detail=str(exc)) from None
     return _state(session)
 
 
