@@ -55,12 +55,17 @@ def _check_flight(log, clock0: float) -> None:  # noqa: ANN001
     assert abs(t_truth(ld.start) - FLIGHT.t_land[0]) < 0.6 and abs(t_truth(ld.end) - FLIGHT.t_land[1]) < 0.6
     assert np.allclose(h0.target, (0.0, 0.3, 1.0), atol=0.01) and np.allclose(h1.target, (1.0, 0.3, 1.0), atol=0.01)
     det = [e for e in log.events if e.source == "detected"]
-    assert [e.kind for e in det] == ["grasp", "push"]
-    grasp, push = det
+    assert [e.kind for e in det] == ["grasp", "push", "touchdown"]
+    grasp, push, touchdown = det
+    assert grasp.confidence >= 0.7 and push.confidence >= 0.7, (grasp.confidence, push.confidence)
+    assert not log.candidates, "nothing else looked like an event"
+    assert touchdown.t == pytest.approx(ld.end) and not touchdown.params["hard"]
+    assert all(a.end == b.start for a, b in zip(log.phases, log.phases[1:], strict=False)), "the phases partition the log"
     assert abs(t_truth(grasp.t) - FLIGHT.t_grasp) < 0.1
     assert abs(grasp.params["mass_ratio"] - FLIGHT.grasp_ratio) < 0.02
     assert abs(t_truth(push.t) - FLIGHT.t_push) < 0.1
-    assert push.params["accel"][2] < -2.0 and push.params["duration"] == pytest.approx(0.2, abs=0.1)
+    # the external acceleration (what the thrust does not explain) is the push itself: -4 m/s^2 for 0.3 s
+    assert push.params["accel"][2] < -3.0 and push.params["duration"] == pytest.approx(0.3, abs=0.1)
 
 
 @pytest.mark.parametrize("name", ["ros1", "ros2-mcap", "ros2-sqlite3", "bare-mcap", "bare-db3", "px4-ned"])

@@ -140,8 +140,8 @@ def test_consumed_normalisation_equals_the_plain_one(bags, monkeypatch: pytest.M
         raw_a, raw_b = copy.deepcopy(contents.raw), contents.raw
         notes_a: list[str] = []
         notes_b: list[str] = []
-        t0a, sa, ea = normalize.normalise(raw_a, notes_a)
-        t0b, sb, eb = normalize.normalise(raw_b, notes_b, consume=True)
+        t0a, sa, ea, _ = normalize.normalise(raw_a, notes_a)
+        t0b, sb, eb, _ = normalize.normalise(raw_b, notes_b, consume=True)
         assert not raw_b and (t0a, notes_a, ea, list(sa)) == (t0b, notes_b, eb, list(sb))
         for role, a in sa.items():
             b = sb[role]

@@ -24,6 +24,17 @@ EVENT_COLOURS = {
 }
 
 
+def label_empty(ax, *twins) -> bool:  # noqa: ANN001 - matplotlib axes
+    """Write "no data" across a panel none of whose lines (nor its twins') has a finite value,
+    so an empty panel never reads as a flat signal. Returns whether it was empty."""
+    lines = [ln for a in (ax, *twins) for ln in a.get_lines()]
+    if any(np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any() for ln in lines):
+        return False
+    names = ", ".join(str(ln.get_label()) for ln in lines if not str(ln.get_label()).startswith("_"))
+    ax.text(0.5, 0.5, f"no data{f' ({names})' if names else ''}", transform=ax.transAxes, ha="center", va="center", color="0.45")
+    return True
+
+
 def _mark(ax, events: list[tuple[float, str]]) -> None:
     for t, kind in events:
         ax.axvline(t, color=EVENT_COLOURS.get(kind, "k"), lw=1.0, ls="--", alpha=0.8)
@@ -57,6 +68,7 @@ def plot_run(
     a3.set_ylabel("error (m)")
     a3.set_xlabel("time (s)")
     for ax in axes:
+        label_empty(ax, *([a2b] if ax is a2 else []))  # before the event lines, which are data too
         _mark(ax, events)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)

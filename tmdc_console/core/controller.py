@@ -187,6 +187,19 @@ class Controller:
             self._shift_pid_v(np.array([need[0] - self.q[0], need[1] - self.q[1], 0.0]))
         self.force = f_world
 
+    def take_over(self, thrust: float, roll: float, pitch: float, yaw: float) -> None:
+        """Continue from a thrust (%) and attitude (rad) commanded from outside -- another
+        controller, or a flight log an open-loop replay is re-anchored to -- bumplessly, as a
+        preset switch does: the thrust law takes the force over, the next command continues it."""
+        f_world = force_from_attitude(thrust, roll, pitch, yaw)
+        self._absorb_q(self.thrust_law.seed(f_world, self._world_q(), self.gains))
+        if isinstance(self.attitude_law, Dmc):
+            need = self.attitude_law.q_for(roll, pitch, self.gains)
+            self._shift_pid_v(np.array([need[0] - self.q[0], need[1] - self.q[1], 0.0]))
+        self.force = f_world
+        self.thrust, self.roll_sp, self.pitch_sp = thrust, roll, pitch
+        self._last_yaw = yaw
+
     def _world_q(self) -> np.ndarray:
         q = self.q.copy()
         if self.attitude_law.heading_frame:

@@ -4,38 +4,81 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from .errors import LogError
 
 
-def _load(args: argparse.Namespace, detect: bool = True):  # noqa: ANN202 - FlightLog
+def _load(args: argparse.Namespace, detect: bool = True, all_topics: bool = False):  # noqa: ANN202 - FlightLog
     from .loader import load_log
 
-    return load_log(args.file, args.mapping, detect=detect, allow_truncated=args.allow_truncated, progress=True)
+    return load_log(
+        args.file,
+        args.mapping,
+        detect=detect,
+        allow_truncated=args.allow_truncated,
+        progress=True,
+        all_topics=all_topics,
+        min_confidence=args.min_confidence,
+    )
+
+
+def _fmt_t(t: float | None, none: str) -> str:
+    return none if t is None else f"{t:.2f} s"
+
+
+def phase_lines(log) -> list[str]:  # noqa: ANN001 - FlightLog
+    """The phases, what decided them, and where the log's state and the fallback disagree."""
+    out = ["phases: " + (", ".join(f"{p.kind}[{p.index}] {p.start:.2f}-{p.end:.2f} s" for p in log.phases) or "none")]
+    if log.info.get("phase_source"):
+        out.append(f"  decided by: {log.info['phase_source']}")
+    flights = log.info.get("flights", {})
+    for name in ("state", "fallback"):
+        if name in flights:
+            what = "the log's own state" if name == "state" else "fallback detector"
+            fl = ", ".join(
+                f"take-off {_fmt_t(a, 'before the log')} / landing {_fmt_t(b, 'after the log')}" for a, b in flights[name]
+            )
+            out.append(f"  {what}: {fl or 'no flight'}")
+    for d in log.info.get("disagreements", []):
+        out.append(
+            f"  disagree: {d['what']} at {_fmt_t(d['state_s'], 'none')} (log's state) vs {_fmt_t(d['fallback_s'], 'none')} (fallback)"
+        )
+    return out
+
+
+def event_text(e) -> str:  # noqa: ANN001 - LogEvent
+    extra = ""
+    if e.kind == "touchdown" and e.params.get("peak_accel") is not None:
+        extra = f" peak {e.params['peak_accel']:.1f} m/s^2" + (" HARD" if e.params.get("hard") else "")
+    conf = f" ({e.confidence:.2f})" if e.source == "detected" and e.kind != "touchdown" else ""
+    return f"{e.kind} {e.t:.2f} s{extra}{conf}"
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .rosbag import topic_times
-
-    log = _load(args)
-    times = {} if log.format == "ulog" else topic_times(Path(args.file), progress=True)
-    rows = []
-    for t in log.topics:
-        n, first, last = times.get(t.topic, (t.count, t.first_s, t.last_s))
-        rate = (n - 1) / (last - first) if n > 1 and first is not None and last is not None and last > first else 0.0
-        rows.append({"topic": t.topic, "type": t.msgtype, "count": t.count, "rate_hz": round(rate, 2), "role": t.role})
+    log = _load(args, all_topics=True)
+    rows = [t.as_dict() for t in log.topics]
     if args.json:
         print(json.dumps({"topics": rows, **log.summary()}, indent=2, default=str))
         return 0
     print(f"{log.path}: {log.format}, {log.duration:.2f} s, {log.message_count} messages, {len(rows)} topics")
+    print(f"clock: {log.clock}")
     w = max((len(r["topic"]) for r in rows), default=5)
     wt = max((len(r["type"]) for r in rows), default=4)
     print(f"  {'topic':<{w}}  {'type':<{wt}}  {'count':>8}  {'rate Hz':>8}  role")
     for r in rows:
-        print(f"  {r['topic']:<{w}}  {r['type']:<{wt}}  {r['count']:>8}  {r['rate_hz']:>8.2f}  {r['role'] or '-'}")
-    print("phases: " + (", ".join(f"{p.kind}[{p.index}] {p.start:.2f}-{p.end:.2f} s" for p in log.phases) or "none"))
-    print("events: " + (", ".join(f"{e.kind} {e.t:.2f} s" for e in log.events) or "none"))
+        rate = f"{r['rate_hz']:.2f}" + ("*" if r["stamps"] == "unusable" else "")
+        print(f"  {r['topic']:<{w}}  {r['type']:<{wt}}  {r['count']:>8}  {rate:>8}  {r['role'] or '-'}")
+    if any(r["stamps"] == "unusable" for r in rows):
+        print("  * logged with constant timestamps: rate = count over the log's span")
+    for line in phase_lines(log):
+        print(line)
+    if log.info.get("thrust_source"):
+        print(f"thrust: {log.info['thrust_source']}")
+    print("events: " + (", ".join(event_text(e) for e in log.events) or "none"))
+    if log.candidates:
+        print(f"below confidence {args.min_confidence:g} (not reported): " + ", ".join(event_text(e) for e in log.candidates))
     for n in log.notes:
         print(f"note: {n}")
     return 0
@@ -78,12 +121,15 @@ def _compare(args: argparse.Namespace) -> int:
         )
         ev = ", ".join(f"{e['kind']} peak {e['peak_z'] * 100:.1f} cm" for e in m["events"] if e.get("peak_z") is not None)
         print(f"  {side}: {ph or '-'}; {ev or 'no events'}; max tilt {m['max_tilt_deg']:.1f} deg")
+    print(f"  compared: {100 * result.coverage:.0f} % of the log's airborne time; clock: {log.clock}")
     for n in result.notes:
         print(f"note: {n}")
     if args.out:
         for name, path in write_compare(result, log, args.out).items():
             print(f"{name:>12}: {path}")
-    return 0
+    for problem in result.problems:
+        print(f"tmdc-console logs compare: {problem}", file=sys.stderr)
+    return 0 if result.ok else 1
 
 
 def _fit(args: argparse.Namespace) -> int:
@@ -113,6 +159,7 @@ def _replay(args: argparse.Namespace) -> int:
         print(
             f"{name:>8}: replay - logged mean {s['mean']:+.4f}, rmse {s['rmse']:.4f}, corr {s['corr']:.3f} ({s['samples']} samples)"
         )
+    print(f"clock: {log.clock}")
     for n in result.notes:
         print(f"note: {n}")
     if args.out:
@@ -124,6 +171,7 @@ def _replay(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``logs`` with its sub-subcommands to the main CLI."""
     from ..core import PRESETS
+    from .phases import MIN_CONFIDENCE
 
     p = subparsers.add_parser("logs", help="review flight logs: ROS 1/2 bags, PX4 ULog")
     sub = p.add_subparsers(dest="logs_command", required=True)
@@ -132,6 +180,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         q.add_argument("file", help="a .bag, .mcap, .db3, .ulg or a ROS 2 bag folder")
         q.add_argument("--mapping", "-m", default=None, help="a mapping file (YAML): which topic fills which role")
         q.add_argument("--allow-truncated", action="store_true", help="read a ULog cut in the middle of a message")
+        q.add_argument(
+            "--min-confidence",
+            type=float,
+            default=MIN_CONFIDENCE,
+            help=f"report detected events at or above this confidence (0-1, default {MIN_CONFIDENCE})",
+        )
 
     q = sub.add_parser("info", help="topics, types, counts, rates, duration, phases, events")
     common(q)

@@ -16,10 +16,18 @@ its initial heading (the simulation starts at the origin, heading 0).
 Alignment (sim time + offset = log time): by matching events (median over pairs of the same
 kind) or by cross-correlating z(t) (within +-``MAX_LAG`` s of a first guess, refined to a fraction
 of a sample); ``auto`` uses events when both flights have them.
+
+The simulated workspace is sized from the log's extent (a 12 m mission does not "leave" a 4 m
+box). A comparison that does not hold -- the simulated flight crashed, or the residuals cover
+less than :data:`MIN_COVERAGE` of the log's airborne time -- says so in ``problems`` (the CLI
+exits 1), as does a log flown above the scenario model's 3 m hover ceiling or landed faster than
+the simulator's 0.5 m/s touchdown limit (the simulated landing is slowed to
+:data:`SIM_LAND_VZ`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +47,10 @@ from .trace import log_metrics
 MAX_LAG = 10.0  # s
 HANDOVER = 0.2  # m: the scenario engine's take-off hand-over below the hover height
 SIGNALS = ("x", "y", "z", "vz", "thrust", "roll", "pitch")
+MIN_COVERAGE = 0.8  # of the log's airborne time the residuals must cover
+Z_CEILING = 3.0  # m: the scenario model's highest hover
+SIM_LAND_VZ = -0.4  # m/s: the fastest simulated landing (the simulator's touchdown limit is 0.5 m/s)
+WORKSPACE_MARGIN = 2.0  # m around the log's extent
 
 
 @dataclass
@@ -76,9 +88,20 @@ class CompareResult:
     log_trace: Trace
     sim_events: list[tuple[float, str]]
     notes: list[str] = field(default_factory=list)
+    coverage: float = 0.0  # of the log's airborne time, compared
+    problems: list[str] = field(default_factory=list)  # why the comparison does not hold (empty: it does)
+    clock: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
 
     def as_dict(self) -> dict[str, Any]:
         return {
+            "ok": self.ok,
+            "problems": self.problems,
+            "coverage": self.coverage,
+            "clock": self.clock,
             "offset_s": self.offset_s,
             "method": self.method,
             "offsets": self.offsets,
@@ -121,7 +144,12 @@ def _event_entries(log: FlightLog, vehicle: VehicleSpec, at: Any) -> list[dict[s
     return out
 
 
-def _from_setpoints(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[dict[str, Any], float]:
+def _last_land_start(log: FlightLog) -> float | None:
+    lands = [ph for ph in log.phases if ph.kind == "land"]
+    return lands[-1].start if lands else None
+
+
+def _from_setpoints(log: FlightLog, vehicle: VehicleSpec, fr: Frame, notes: list[str]) -> tuple[dict[str, Any], float]:
     sp = log["position_setpoint"]
     p = fr.to_sim(np.where(np.isfinite(sp["p"]), sp["p"], 0.0))
     v = np.asarray(sp["v"], dtype=float)
@@ -136,13 +164,18 @@ def _from_setpoints(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[di
     t0 = float(t[0])
     phases: list[dict[str, Any]] = []
     end_of_log = log.duration
+    land_from = _last_land_start(log)
     for j, (a, b) in enumerate(segs):
         t_end = float(t[b]) if b < len(t) else end_of_log
         dur = max(t_end - float(t[a]), 0.05)
         m, pp, vv, yw = modes[a], p[a], v[a], float(yaw[a])
+        descent = not m[2] and vv[2] < 0  # z in velocity mode, going down (x, y may be velocity too)
+        if descent and (j == len(segs) - 1 or (land_from is not None and t_end > land_from)):
+            phases.append({"land": {"vz": _land_vz(float(vv[2]), notes)}})
+            break  # the flight ends at touchdown: what the log sets after it is not flown
         if m.all():
             phases.append(
-                {"hover": {"x": float(pp[0]), "y": float(pp[1]), "z": float(np.clip(pp[2], 0, 3)), "yaw": yw, "duration": dur}}
+                {"hover": {"x": float(pp[0]), "y": float(pp[1]), "z": _z(float(pp[2]), notes), "yaw": yw, "duration": dur}}
             )
         elif m[0] and m[1] and vv[2] > 0:
             phases.append(
@@ -158,12 +191,26 @@ def _from_setpoints(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[di
                     }
                 }
             )
-        elif m[0] and m[1] and vv[2] < 0 and j == len(segs) - 1:
-            phases.append({"land": {"vz": float(max(vv[2], -2.0))}})
         else:
             phases.append({"velocity": {"v": [float(x) for x in vv], "duration": dur}})
     events = _event_entries(log, vehicle, lambda te: round(te - t0, 3) if te >= t0 else None)
     return {"name": f"log_{log.path.stem}", "phases": phases, "events": events, "duration": round(end_of_log - t0, 3)}, t0
+
+
+def _z(z: float, notes: list[str]) -> float:
+    """A hover height the scenario model takes (0-3 m), noting a clip."""
+    if z > Z_CEILING and not any(n.startswith("hover height") for n in notes):
+        notes.append(f"hover height {z:.2f} m is above the scenario model's {Z_CEILING:g} m: flown at {Z_CEILING:g} m")
+    return float(np.clip(z, 0.0, Z_CEILING))
+
+
+def _land_vz(vz: float, notes: list[str]) -> float:
+    """A landing rate the simulator survives, noting a change."""
+    if vz < SIM_LAND_VZ:
+        notes.append(
+            f"the log lands at {-vz:.2f} m/s: simulated at {-SIM_LAND_VZ:.2f} m/s (the simulator's touchdown limit is 0.5 m/s)"
+        )
+    return float(np.clip(vz, SIM_LAND_VZ, -0.05))
 
 
 def _handover(log: FlightLog, takeoff: Phase, hover_z: float) -> float:
@@ -172,7 +219,7 @@ def _handover(log: FlightLog, takeoff: Phase, hover_z: float) -> float:
     return float(g.t[np.flatnonzero(sel)[0]]) if sel.any() else takeoff.end
 
 
-def _from_phases(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[dict[str, Any], float]:
+def _from_phases(log: FlightLog, vehicle: VehicleSpec, fr: Frame, notes: list[str]) -> tuple[dict[str, Any], float]:
     flown = [ph for ph in log.phases if ph.kind != "ground"]
     if not flown or flown[0].kind != "takeoff":
         raise LogError(log.path, "no take-off found in the log and no set-point topic: cannot build the simulated flight")
@@ -181,7 +228,7 @@ def _from_phases(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[dict[
         raise LogError(log.path, "no hover found in the log: cannot build the simulated flight")
     tgt = [fr.to_sim(np.array(h.target)) for h in hovers]
     phases: list[dict[str, Any]] = [
-        {"takeoff": {"z": float(np.clip(tgt[0][2], 0.05, 3.0)), "x": float(tgt[0][0]), "y": float(tgt[0][1])}}
+        {"takeoff": {"z": float(np.clip(_z(tgt[0][2], notes), 0.05, Z_CEILING)), "x": float(tgt[0][0]), "y": float(tgt[0][1])}}
     ]
     starts: list[tuple[float, float]] = []  # (log start, log end) of each sim hover phase
     t_hand = _handover(log, flown[0], hovers[0].target[2])
@@ -190,13 +237,13 @@ def _from_phases(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[dict[
         end = h.end
         starts.append((start, end))
         x, y, z = (float(c) for c in tgt[k])
-        phases.append({"hover": {"x": x, "y": y, "z": float(np.clip(z, 0.0, 3.0)), "duration": max(end - start, 0.1)}})
+        phases.append({"hover": {"x": x, "y": y, "z": _z(z, notes), "duration": max(end - start, 0.1)}})
     land = next((ph for ph in flown if ph.kind == "land"), None)
     if land is not None:
         g = grid(log)
         sel = (g.t >= land.start) & (g.t <= land.end)
-        vz = float(np.nanmedian(g.v[sel, 2])) if sel.any() else -0.1
-        phases.append({"land": {"vz": float(np.clip(vz, -2.0, -0.05))}})
+        vz = float(np.nanmedian(g.v[sel, 2])) if sel.any() and np.isfinite(g.v[sel, 2]).any() else -0.1
+        phases.append({"land": {"vz": _land_vz(vz, notes)}})
 
     def at(te: float) -> dict[str, Any] | None:
         for k, (a, b) in enumerate(starts):
@@ -208,17 +255,33 @@ def _from_phases(log: FlightLog, vehicle: VehicleSpec, fr: Frame) -> tuple[dict[
     return {"name": f"log_{log.path.stem}", "phases": phases, "events": events}, float(flown[0].start)
 
 
-def scenario_for_log(log: FlightLog, vehicle: VehicleSpec) -> tuple[Scenario, dict[str, Any], float, Frame]:
+def scenario_for_log(
+    log: FlightLog, vehicle: VehicleSpec, notes: list[str] | None = None
+) -> tuple[Scenario, dict[str, Any], float, Frame]:
     """The scenario that flies the log again (see the module docstring), its mapping, the log time
-    a first guess puts the simulation's t = 0 at, and the log-to-simulation frame."""
+    a first guess puts the simulation's t = 0 at, and the log-to-simulation frame. ``notes``
+    collects what had to be changed to fly it (clipped heights, slowed landings)."""
+    notes = [] if notes is None else notes
     fr = _frame(log)
     if log.has("position_setpoint") and np.isfinite(log["position_setpoint"]["p"]).any():
-        data, guess = _from_setpoints(log, vehicle, fr)
+        data, guess = _from_setpoints(log, vehicle, fr, notes)
     else:
-        data, guess = _from_phases(log, vehicle, fr)
+        data, guess = _from_phases(log, vehicle, fr, notes)
     data["vehicle"] = vehicle.name
     data["workspace"] = {"kind": "open", "ceiling": 50.0}
     return scenario_from_mapping(data, f"<scenario from {log.path}>"), data, guess, fr
+
+
+def workspace_bounds(log: FlightLog, fr: Frame) -> tuple[float, float, float]:
+    """The simulated workspace's half-extents (m, simulation frame): the log's extent plus a
+    margin, never smaller than the simulator's default box."""
+    g = grid(log)
+    p = fr.to_sim(g.p)
+    ok = np.isfinite(p).all(axis=1)
+    if not ok.any():
+        return (4.0, 4.0, 3.0)
+    ext = np.abs(p[ok]).max(axis=0)
+    return (max(4.0, ext[0] + WORKSPACE_MARGIN), max(4.0, ext[1] + WORKSPACE_MARGIN), max(3.0, ext[2] + WORKSPACE_MARGIN))
 
 
 def _xcorr(t_log: np.ndarray, z_log: np.ndarray, t_sim: np.ndarray, z_sim: np.ndarray, guess: float, rate: float) -> float | None:
@@ -257,17 +320,26 @@ def compare_log(
 
     if align not in ("auto", "event", "xcorr"):
         raise ValueError(f"align must be auto, event or xcorr, got {align!r}")
-    sc, data, guess, fr = scenario_for_log(log, vehicle)
+    if not any(ph.kind != "ground" for ph in log.phases):
+        raise LogError(log.path, "no flight in the log (only ground phases): nothing to compare")
+    notes: list[str] = []
+    problems: list[str] = []
+    sc, data, guess, fr = scenario_for_log(log, vehicle, notes)
     run = SimRun(sc, vehicle, preset=controller, gains=gains, seed=seed)
+    bounds = workspace_bounds(log, fr)
+    # the plant's box is built from the scenario's workspace kind; size it from the log instead
+    run.plant.workspace = dataclasses.replace(run.plant.workspace, bounds=bounds)
     try:
         result = run.run(_progress(run, progress) if progress else None, max_time=log.duration + 120.0)
     finally:
         run.close()
     tr = result.trace
     fired = [(float(t), ev.kind) for t, ev in result.plan.fired]
-    notes: list[str] = []
+    notes.append(
+        f"simulated workspace +-{bounds[0]:.1f} x +-{bounds[1]:.1f} m, up to {bounds[2]:.1f} m (the log's extent + {WORKSPACE_MARGIN:g} m)"
+    )
     if result.metrics.crash:
-        notes.append(f"the simulated flight crashed at {result.metrics.crash['t']:.2f} s: {result.metrics.crash['reason']}")
+        problems.append(f"the simulated flight crashed at {result.metrics.crash['t']:.2f} s: {result.metrics.crash['reason']}")
     g = grid(log)
     p_sim_log = fr.to_log(tr.p)
     offsets: dict[str, float] = {}
@@ -311,8 +383,17 @@ def compare_log(
 
     log_trace = to_trace(log, g=g)
     residuals = _residuals(g, log_trace, sim_log_trace)
+    flying = log_trace.flying
+    scored = max((r["samples"] for r in residuals.values()), default=0)
+    coverage = scored / max(int(flying.sum()), 1)
+    if coverage < MIN_COVERAGE:
+        problems.append(
+            f"only {scored / g.rate:.1f} s of the log's {flying.sum() / g.rate:.1f} s airborne are compared ({100 * coverage:.0f} %)"
+        )
     metrics = {"log": log_metrics(log).as_dict(), "sim": result.metrics.as_dict()}
-    return CompareResult(off, method, offsets, residuals, metrics, data, sim_log_trace, log_trace, fired, notes)
+    return CompareResult(
+        off, method, offsets, residuals, metrics, data, sim_log_trace, log_trace, fired, notes, coverage, problems, log.clock
+    )
 
 
 def _residuals(g: Any, lt: Trace, st: Trace) -> dict[str, dict[str, float]]:
@@ -352,11 +433,11 @@ def _residuals(g: Any, lt: Trace, st: Trace) -> dict[str, dict[str, float]]:
 
 
 def _progress(run: Any, on: bool) -> Any:
-    import sys
+    from .rosbag import progress_bar
 
-    from tqdm import tqdm
-
-    bar = tqdm(total=round(run.expected_duration(), 1), unit="sim s", desc="simulating", file=sys.stderr, leave=False)
+    bar = progress_bar(round(run.expected_duration(), 1), "simulating", "sim s")
+    if bar is None:  # not a terminal: no bar lines in a log file
+        return None
 
     def report(t: float, total: float) -> None:
         step = round(t, 1) - bar.n

@@ -41,6 +41,7 @@ from .normalize import Grid
 
 TAU_GRID = np.geomspace(0.005, 0.3, 60)
 MIN_SPEED = 0.3  # m/s of horizontal speed needed to fit drag
+MIN_LAG_R2 = 0.02  # a thrust-lag fit explaining less of the fast specific force is noise (IMU vibration dominates R^2)
 
 
 @dataclass
@@ -57,6 +58,8 @@ class FitResult:
     base: VehicleSpec
     samples: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    fitted: dict[str, str] = field(default_factory=dict)  # vehicle-file key -> what it was fitted from
+    kept: dict[str, str] = field(default_factory=dict)  # vehicle-file key -> why the base file's value stays
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -68,6 +71,8 @@ class FitResult:
             "vibration_m_s2": self.vibration,
             "base": self.base.name,
             "samples": self.samples,
+            "fitted": self.fitted,
+            "kept": self.kept,
             "notes": self.notes,
         }
 
@@ -85,6 +90,34 @@ def _unloaded_hover(log: FlightLog, g: Grid) -> np.ndarray:
                 sel &= ~((g.t >= t - 0.2) & (g.t < nxt + 1.0))
         mask |= sel
     return mask
+
+
+def thrust_missing(log: FlightLog) -> str:
+    """Why a log has no thrust, naming what was looked for."""
+    from .mapping import shipped_mappings
+    from .ulog import _shipped
+
+    maps = [_shipped()] if log.format == "ulog" else shipped_mappings()
+    looked = []
+    for m in maps:
+        for role in ("attitude_setpoint", "thrust", "motors"):
+            looked += [s.topic for s in m.roles.get(role, []) if s.topic not in looked and s.topic != "*"]
+    present = [f"{r} {log[r].topic} has no finite thrust" for r in ("attitude_setpoint", "thrust", "motors") if log.has(r)]
+    return "no thrust in the log (" + ("; ".join(present) + "; " if present else "") + "looked for " + ", ".join(looked) + ")"
+
+
+def hover_missing(log: FlightLog, g: Grid) -> str:
+    """Why no unloaded hover thrust sample was found: no thrust, no hover, or no thrust in the hovers."""
+    if "thrust" not in g.have:
+        return thrust_missing(log)
+    hovers = [p for p in log.phases if p.kind == "hover"]
+    if not hovers:
+        kinds = ", ".join(f"{p.kind}[{p.index}] {p.start:.1f}-{p.end:.1f} s" for p in log.phases) or "none"
+        return f"no hover phase in the log (phases: {kinds})"
+    sel = _unloaded_hover(log, g)
+    if sel.sum() < g.rate:
+        return "every hover is loaded (after a grasp) or shorter than 1.5 s"
+    return f"the thrust ({g.thrust_source}) is not logged during the hovers ({int(np.isfinite(g.thrust[sel]).sum())} samples)"
 
 
 def fit_hover(log: FlightLog, g: Grid) -> tuple[float | None, int]:
@@ -230,45 +263,92 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
     data["name"] = name or f"{base.name}_fit"
     data["description"] = f"fitted from {log.path.name} on {base.name}"
     per_rotor = None
+    fitted: dict[str, str] = {}
+    kept: dict[str, str] = {}
     if hover is not None and 1.0 < hover < 100.0:
         per_rotor = m * GRAVITY / (hover / 100.0) / 4.0
         data["rotors"]["max_thrust"] = per_rotor
+        fitted["rotors.max_thrust"] = f"hover thrust {hover:.1f} % ({g.thrust_source}) on {n_h} hover samples, mass {m:.3f} kg"
     else:
-        notes.append("hover thrust not identifiable (no thrust command or no unloaded hover): max thrust kept")
+        why = hover_missing(log, g) if hover is None else f"hover thrust {hover:.1f} % is not a hover"
+        kept["rotors.max_thrust"] = f"hover thrust not identifiable: {why}"
     if mass is not None:
         gripper = base.gripper.mass if base.gripper else 0.0
         if m <= gripper:
             raise LogError(log.path, f"mass {m} kg is not more than the gripper's {gripper} kg")
         data["airframe"]["mass"] = m - gripper
-    if tau is not None:
-        data["rotors"]["motor_tau"] = min(max(tau, 0.001), 1.0)
-        notes.append(f"thrust lag fit R^2 = {r2:.2f} on {n_l} samples")
+        fitted["airframe.mass"] = f"the given mass {m:.3f} kg less the gripper's {gripper:g} kg"
     else:
-        notes.append("thrust lag not identifiable (needs a thrust command and an IMU in flight): kept")
+        kept["airframe.mass"] = "no mass given (--mass)"
+    if tau is not None and (r2 < MIN_LAG_R2 or tau <= TAU_GRID[0] or tau >= TAU_GRID[-1]):
+        kept["rotors.motor_tau"] = (
+            f"thrust lag fit too poor (R^2 = {r2:.2f} on {n_l} samples, tau {tau * 1000:.0f} ms; needs R^2 >= {MIN_LAG_R2}"
+            f" inside {TAU_GRID[0] * 1000:.0f}-{TAU_GRID[-1] * 1000:.0f} ms)"
+        )
+        tau = None
+    elif tau is not None:
+        data["rotors"]["motor_tau"] = min(max(tau, 0.001), 1.0)
+        fitted["rotors.motor_tau"] = f"thrust lag fit R^2 = {r2:.2f} on {n_l} samples"
+    else:
+        missing = (
+            thrust_missing(log)
+            if "thrust" not in g.have
+            else "no IMU"
+            if "f_body" not in g.have
+            else "under 5 s of hover or move"
+        )
+        kept["rotors.motor_tau"] = f"thrust lag not identifiable ({missing})"
     if drag is not None:
         data["drag"]["linear"][0], data["drag"]["linear"][1] = drag
+        fitted["drag.linear"] = f"body-frame force against speed on {n_d} samples"
     else:
-        notes.append(f"drag not identifiable (horizontal speed below {MIN_SPEED} m/s): kept")
+        need = (
+            "an IMU and an attitude"
+            if "f_body" not in g.have or "quat" not in g.have
+            else f"horizontal speed above {MIN_SPEED} m/s in hover or move"
+        )
+        kept["drag.linear"] = f"drag not identifiable (needs {need})"
     if vib is not None:
         data["sensors"]["vibration"] = min(vib, 50.0)
-        notes.append(vib_note)
+        fitted["sensors.vibration"] = vib_note
     else:
-        notes.append(f"rotor vibration not identifiable ({vib_note}): kept")
+        kept["sensors.vibration"] = f"rotor vibration not identifiable ({vib_note})"
+    notes += [f"{k}: fitted from {v}" for k, v in fitted.items()] + [f"{k}: base file's value kept, {v}" for k, v in kept.items()]
     data = _plain(data)
     vehicle_from_mapping(dict(data), "<fitted vehicle>")  # must validate before anyone writes it
     samples = {"hover": n_h, "lag": n_l, "drag": n_d, "vibration": n_v}
-    return FitResult(hover, per_rotor, m, tau, drag, vib, data, base, samples, notes)
+    return FitResult(hover, per_rotor, m, tau, drag, vib, data, base, samples, notes, fitted, kept)
+
+
+def _annotate(text: str, marks: dict[str, str]) -> str:
+    """Append ``# comment`` to the lines of a block-style YAML ``text`` whose dotted key is in ``marks``."""
+    out, path = [], []
+    for line in text.splitlines():
+        stripped = line.lstrip(" ")
+        if stripped and not stripped.startswith(("- ", "#")) and ":" in stripped:
+            depth = (len(line) - len(stripped)) // 2
+            path = path[:depth] + [stripped.split(":", 1)[0]]
+            key = ".".join(path)
+            if key in marks:
+                line = f"{line}  # {marks[key]}"
+        out.append(line)
+    return "\n".join(out) + "\n"
 
 
 def write_vehicle(result: FitResult, path: Path | str, source: str = "") -> Path:
-    """Write the fitted vehicle file (YAML, with the estimates as a header comment)."""
+    """Write the fitted vehicle file (YAML): the estimates in a header comment, and on each
+    fittable value whether it was fitted from the log or is the base file's (and why)."""
     path = Path(path)
     est = result.as_dict()
     head = [f"# Fitted by `tmdc-console logs fit` from {source or 'a log'} on the base {result.base.name}."]
+    head.append("# Only the values marked 'fitted' come from the log; those marked 'base' are the base file's.")
     for k in ("hover_thrust_pct", "max_thrust_per_rotor_N", "mass_kg", "motor_tau_s", "drag_linear_xy", "vibration_m_s2"):
         head.append(f"#   {k}: {est[k]}")
-    head += [f"#   note: {n}" for n in result.notes]
-    text = "\n".join(head) + "\n" + yaml.safe_dump(result.vehicle, sort_keys=False)
+    head += [f"#   note: {n}" for n in result.notes if not n.startswith(tuple(result.fitted) + tuple(result.kept))]
+    marks = {k: f"fitted: {v}" for k, v in result.fitted.items()}
+    marks |= {k: f"base {result.base.name}: {v}" for k, v in result.kept.items()}
+    body = _annotate(yaml.safe_dump(result.vehicle, sort_keys=False), marks)
+    text = "\n".join(head) + "\n" + body
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)

@@ -8,7 +8,7 @@ from .errors import LogError
 from .mapping import Mapping, load_mapping
 from .model import FlightLog
 from .normalize import Grid, make_grid, normalise
-from .phases import detect_events, detect_phases
+from .phases import MIN_CONFIDENCE, detect_events, detect_phases
 from .rosbag import read_bag
 from .ulog import read_ulog
 
@@ -36,19 +36,26 @@ def load_log(
     allow_truncated: bool = False,
     progress: bool = False,
     require: tuple[str, ...] = ("pose",),
+    all_topics: bool = False,
+    min_confidence: float = MIN_CONFIDENCE,
 ) -> FlightLog:
     """Import a ROS 1/2 bag or a PX4 ULog, normalised to the project's frames and one clock.
 
     ``mapping``: a mapping file (or :class:`Mapping`) tried before the shipped ones. With
-    ``detect`` the phases and events are found (see :mod:`.phases`). ``require``: roles the log
-    must have. Raises :class:`LogError` (a ValueError) naming the file and the problem; a failed
-    import never returns a partial log.
+    ``detect`` the phases and events are found (see :mod:`.phases`); events below
+    ``min_confidence`` go to ``log.candidates``. ``require``: roles the log must have.
+    ``all_topics``: a bag's unread topics get first/last times too (one more raw pass over
+    them; a ULog always has them). Raises :class:`LogError` (a ValueError) naming the file and
+    the problem; a failed import never returns a partial log.
     """
     path = Path(path)
     if isinstance(mapping, str | Path):
         mapping = load_mapping(mapping)
     kind = log_kind(path)
-    contents = read_ulog(path, mapping, allow_truncated) if kind == "ulog" else read_bag(path, mapping, progress)
+    if kind == "ulog":
+        contents = read_ulog(path, mapping, allow_truncated)
+    else:
+        contents = read_bag(path, mapping, progress, all_topics=all_topics)
     notes = list(contents.notes)
     if not sum(t.count for t in contents.topics):
         raise LogError(path, f"the log holds no messages ({len(contents.topics)} topics, all empty)")
@@ -61,18 +68,51 @@ def load_log(
         undecodable = next((n for n in notes if n.startswith("no definition for")), "")
         extra = f"; {undecodable}" if undecodable else ""
         raise LogError(path, f"no {what} topic found (topics: {found}){extra}; name one with a mapping file (--mapping)")
-    t0, series, events = normalise(contents.raw, notes, consume=True)  # the raw arrays become the series
+    pose_header = _has_header_stamps(contents.raw.get("pose"))
+    t0, series, events, ref = normalise(contents.raw, notes, consume=True)  # the raw arrays become the series
     if "pose" in series and len(series["pose"]) < 2:
         raise LogError(path, f"the pose topic {series['pose'].topic} has {len(series['pose'])} message(s): nothing to review")
     ends = [float(s.t[-1]) for s in series.values() if len(s)]
-    log = FlightLog(path, contents.format, t0, max(ends) if ends else 0.0, contents.topics, series, notes=notes)
+    duration = max(ends) if ends else 0.0
+    shift = (contents.start_ns - ref - t0) / 1e9  # the topics' times (from the file's start) onto the log's clock
+    for st in contents.topics:
+        st.first_s = None if st.first_s is None else st.first_s + shift
+        st.last_s = None if st.last_s is None else st.last_s + shift
+        st.stamps = st.stamps if contents.format == "ulog" or st.stamps == "unusable" else "bag"
+        st.span_s = duration
+    log = FlightLog(path, contents.format, t0, duration, contents.topics, series, notes=notes)
+    log.clock = clock_text(log, pose_header, ref)
     log.events = events
     log.info["source_start_ns"] = contents.start_ns
+    log.info["params"] = contents.params
     if detect and "pose" in series:
         g = grid(log)
-        log.phases = detect_phases(g)
-        log.events = sorted(events + detect_events(g, log.phases), key=lambda e: e.t)
+        found = detect_phases(g)
+        log.phases = found.phases
+        log.info.update(phase_source=found.source, flights=found.flights, disagreements=found.disagreements)
+        log.info["thrust_source"] = g.thrust_source or None
+        detected = detect_events(g, log.phases, series.get("imu"))
+        log.events = sorted(events + [e for e in detected if e.confidence >= min_confidence], key=lambda e: e.t)
+        log.candidates = [e for e in detected if e.confidence < min_confidence]
     return log
+
+
+def _has_header_stamps(rs) -> bool:  # noqa: ANN001 - RawSeries or None
+    return rs is not None and len(rs.stamp_ns) > 0 and float((rs.stamp_ns > 0).mean()) >= 0.5
+
+
+def clock_text(log: FlightLog, pose_header: bool, ref_ns: float) -> str:
+    """Which clock the log's times are on, in words (info, report, compare and the overlay show it)."""
+    pose = log.series.get("pose")
+    where = f"t = 0 at the first {pose.topic} sample" if pose is not None else "t = 0 at the first sample"
+    if log.format == "ulog":
+        return f"ULog timestamps (the autopilot's boot clock, us); {where} ({log.t0_ns / 1e9:.3f} s after boot)"
+    if pose is None:
+        return f"bag (receive) time; {where}"
+    if pose_header:
+        lag = f"; topics without header stamps on bag time {ref_ns / 1e6:+.1f} ms" if abs(ref_ns) < 5e9 else ""
+        return f"header stamps of {pose.topic} (other clocks moved onto it{lag}); {where}"
+    return f"bag (receive) time ({pose.topic} has no header stamps); {where}"
 
 
 def grid(log: FlightLog, rate: float = GRID_RATE) -> Grid:

@@ -17,7 +17,12 @@ A mapping file (YAML) lists, per role, candidate topics in order of preference::
           stamp_unit: us                      # for a stamp field: s | ms | us | ns
 
 Other keys: ``velocity_frame: world | body`` (an Odometry's twist; REP-105 says body),
-``quat_order: wxyz | xyzw`` (for quaternions stored as arrays). A user mapping is tried before
+``quat_order: wxyz | xyzw`` (for quaternions stored as arrays); for ``motors``:
+``range: [min, max]`` (the output that means stopped and full: PWM us, or ``[0, 1]`` for
+normalised outputs; without it a ULog's PWM_MAIN_MIN/PWM_MAIN_MAX or PWM_MIN/PWM_MAX parameters,
+else 1000-2000 us, noted) and ``motors: N`` (how many of the outputs are motors, default 4); for
+``position_setpoint``: ``feedforward: false`` when the topic's velocity is a position loop's
+output (PX4's vehicle_local_position_setpoint), used only on axes without a position. A user mapping is tried before
 the shipped ones (``mappings/*.yaml``: tmdc, mavros, px4, dji, vrpn, generic); its topics must
 exist in the file. Known message types need no ``fields``.
 """
@@ -60,15 +65,40 @@ TYPE_FIELDS: dict[str, dict[str, str]] = {
     },
     "mavros_msgs/msg/PositionTarget": {"p": "position", "v": "velocity", "yaw": "yaw", "type_mask": "type_mask"},
     "mavros_msgs/msg/RCIn": {"channels": "channels"},
+    "mavros_msgs/msg/RCOut": {"outputs": "channels"},
     "mavros_msgs/msg/State": {"armed": "armed", "mode": "mode"},
+    "mavros_msgs/msg/ExtendedState": {"landed_state": "landed_state"},
     "std_msgs/msg/Float32": {"thrust": "data"},
     "std_msgs/msg/Float64": {"thrust": "data"},
     "tmdc_msgs/msg/Command": {"thrust": "thrust"},
     "tmdc_msgs/msg/Event": {"kind": "kind", "params": "params_json"},
 }
 #: Types without a header stamp (their bag time is used).
-NO_HEADER = {"std_msgs/msg/Float32", "std_msgs/msg/Float64", "mavros_msgs/msg/State", "mavros_msgs/msg/RCIn"}
-_SPEC_KEYS = {"topic", "type", "world", "body", "fields", "scale", "stamp", "stamp_unit", "velocity_frame", "quat_order"}
+#: mavros stamps its state and RC messages with its own receive time: the bag time is as good.
+NO_HEADER = {
+    "std_msgs/msg/Float32",
+    "std_msgs/msg/Float64",
+    "mavros_msgs/msg/State",
+    "mavros_msgs/msg/ExtendedState",
+    "mavros_msgs/msg/RCIn",
+    "mavros_msgs/msg/RCOut",
+}
+_SPEC_KEYS = {
+    "topic",
+    "type",
+    "world",
+    "body",
+    "fields",
+    "scale",
+    "stamp",
+    "stamp_unit",
+    "velocity_frame",
+    "quat_order",
+    "range",
+    "motors",
+    "feedforward",
+}
+DEFAULT_MOTORS = 4  # outputs read as motors when a mapping does not say
 _UNITS = {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}
 
 
@@ -87,6 +117,9 @@ class RoleSpec:
     stamp_unit: str = "ns"
     velocity_frame: str = "world"
     quat_order: str = "wxyz"
+    range: tuple[float, float] | None = None  # motors: output at stop and at full (None: PWM, from the log)
+    motors: int = DEFAULT_MOTORS
+    feedforward: bool = True  # position_setpoint: its velocity is a feed-forward (False: only where no position is set)
     source: str = ""  # the mapping file it came from
 
     def matches(self, topic: str, msgtype: str) -> bool:
@@ -146,6 +179,18 @@ def _spec(role: str, raw: Any, where: str) -> RoleSpec:
         scale = float(raw.get("scale", 1.0))
     except (TypeError, ValueError):
         raise LogError(where, f"roles.{role}.scale: expected a number, got {raw.get('scale')!r}") from None
+    rng = raw.get("range")
+    if rng is not None:
+        try:
+            lo, hi = (float(x) for x in rng)
+        except (TypeError, ValueError):
+            raise LogError(where, f"roles.{role}.range: expected [min, max], got {rng!r}") from None
+        if not hi > lo:
+            raise LogError(where, f"roles.{role}.range: max must be above min, got {rng!r}")
+        rng = (lo, hi)
+    motors = raw.get("motors", DEFAULT_MOTORS)
+    if not isinstance(motors, int) or isinstance(motors, bool) or not 1 <= motors <= 16:
+        raise LogError(where, f"roles.{role}.motors: expected a number of motors 1-16, got {motors!r}")
     return RoleSpec(
         role=role,
         topic=str(raw["topic"]),
@@ -158,6 +203,9 @@ def _spec(role: str, raw: Any, where: str) -> RoleSpec:
         stamp_unit=raw.get("stamp_unit", "ns"),
         velocity_frame=raw.get("velocity_frame", "world"),
         quat_order=raw.get("quat_order", "wxyz"),
+        range=rng,
+        motors=motors,
+        feedforward=bool(raw.get("feedforward", True)),
         source=where,
     )
 

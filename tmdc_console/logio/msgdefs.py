@@ -3,7 +3,10 @@
 rosbags decodes every type whose definition the file carries (MCAP schemas, ROS 1 connection
 records, rosbag2's ``message_definitions`` table). Older rosbag2 files carry none; for those the
 importer falls back to ROS 2 Humble's standard types plus these (and says so in the log's
-notes). Texts follow mavros_msgs 1.x/2.x and px4_msgs (PX4 1.14).
+notes). Field layouts follow mavros_msgs 1.x/2.x and px4_msgs (PX4 1.14; VehicleStatus as in
+PX4's main branch of 2025, whose layout changes between releases: a bag that embeds its own definition is read
+with that one). Only the types the importer reads are here; constants are kept where the
+reader interprets the values (type masks, arming and landed states).
 """
 
 from __future__ import annotations
@@ -57,6 +60,10 @@ std_msgs/Header header
 uint8 rssi
 uint16[] channels
 """,
+    "mavros_msgs/msg/RCOut": """\
+std_msgs/Header header
+uint16[] channels
+""",
     "mavros_msgs/msg/State": """\
 std_msgs/Header header
 bool connected
@@ -65,6 +72,21 @@ bool guided
 bool manual_input
 string mode
 uint8 system_status
+""",
+    "mavros_msgs/msg/ExtendedState": """\
+uint8 VTOL_STATE_UNDEFINED=0
+uint8 VTOL_STATE_TRANSITION_TO_FW=1
+uint8 VTOL_STATE_TRANSITION_TO_MC=2
+uint8 VTOL_STATE_MC=3
+uint8 VTOL_STATE_FW=4
+uint8 LANDED_STATE_UNDEFINED=0
+uint8 LANDED_STATE_ON_GROUND=1
+uint8 LANDED_STATE_IN_AIR=2
+uint8 LANDED_STATE_TAKEOFF=3
+uint8 LANDED_STATE_LANDING=4
+std_msgs/Header header
+uint8 vtol_state
+uint8 landed_state
 """,
 }
 
@@ -122,6 +144,85 @@ float32[3] acceleration
 float32[3] jerk
 float32 yaw
 float32 yawspeed
+""",
+    "px4_msgs/msg/VehicleThrustSetpoint": """\
+uint64 timestamp
+uint64 timestamp_sample
+float32[3] xyz
+""",
+    "px4_msgs/msg/ActuatorMotors": """\
+uint64 timestamp
+uint64 timestamp_sample
+uint16 reversible_flags
+uint8 ACTUATOR_FUNCTION_MOTOR1=101
+uint8 NUM_CONTROLS=12
+float32[12] control
+""",
+    "px4_msgs/msg/ActuatorOutputs": """\
+uint64 timestamp
+uint8 NUM_ACTUATOR_OUTPUTS=16
+uint32 noutputs
+float32[16] output
+""",
+    "px4_msgs/msg/VehicleLandDetected": """\
+uint64 timestamp
+bool freefall
+bool ground_contact
+bool maybe_landed
+bool landed
+bool in_ground_effect
+bool in_descend
+bool has_low_throttle
+bool vertical_movement
+bool horizontal_movement
+bool close_to_ground_or_skipped_check
+bool at_rest
+""",
+    "px4_msgs/msg/VehicleStatus": """\
+uint64 timestamp
+uint64 armed_time
+uint64 takeoff_time
+uint8 arming_state
+uint8 ARMING_STATE_DISARMED=1
+uint8 ARMING_STATE_ARMED=2
+uint8 latest_arming_reason
+uint8 latest_disarming_reason
+uint64 nav_state_timestamp
+uint8 nav_state_user_intention
+uint8 nav_state
+uint8 executor_in_charge
+uint32 valid_nav_states_mask
+uint32 can_set_nav_states_mask
+uint16 failure_detector_status
+uint8 hil_state
+uint8 vehicle_type
+bool failsafe
+bool failsafe_and_user_took_over
+uint8 failsafe_defer_state
+bool emergency_declared
+bool gcs_connection_lost
+uint8 gcs_connection_lost_counter
+bool high_latency_data_link_lost
+bool is_vtol
+bool is_vtol_tailsitter
+bool in_transition_mode
+bool in_transition_to_fw
+uint8 system_type
+uint8 system_id
+uint8 component_id
+bool safety_button_available
+bool safety_off
+bool power_input_valid
+bool usb_connected
+bool open_drone_id_system_present
+bool open_drone_id_system_healthy
+bool parachute_system_present
+bool parachute_system_healthy
+bool avoidance_system_required
+bool avoidance_system_valid
+bool rc_calibration_in_progress
+bool calibration_enabled
+bool pre_flight_checks_pass
 """,
 }
 

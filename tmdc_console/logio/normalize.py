@@ -4,14 +4,15 @@ Clock rule: each topic's header stamps are compared with its bag (receive) times
 median offset (bag - header) agrees with the pose topic's within ``CLOCK_TOLERANCE`` share the
 pose topic's header clock and keep their stamps; a topic stamped on another clock (e.g. an
 autopilot's boot time) is moved onto it by the difference of the median offsets; topics without
-stamps use bag time minus the pose topic's offset. Time 0 is the earliest sample after that.
+stamps use bag time minus the pose topic's offset. Time 0 is the first pose sample (the earliest
+sample if there is no pose): samples before it have negative times.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,8 +29,9 @@ _PT_IGNORE_P, _PT_IGNORE_V, _PT_IGNORE_YAW = (1, 2, 4), (8, 16, 32), 1024
 _AT_IGNORE_THRUST, _AT_IGNORE_ATTITUDE = 64, 128
 
 
-def common_clock(raw: dict[str, RawSeries], notes: list[str], consume: bool = False) -> dict[str, np.ndarray]:
-    """Per role: stamps (ns) on the common clock (see the module docstring).
+def common_clock(raw: dict[str, RawSeries], notes: list[str], consume: bool = False) -> tuple[dict[str, np.ndarray], float]:
+    """Per role: stamps (ns) on the common clock (see the module docstring), and the reference
+    offset (ns): bag time - common clock (0 when the reference has no header stamps).
 
     ``consume``: the stamps of series that own their arrays are converted in place (their
     ``stamp_ns``/``log_ns`` are used up).
@@ -76,7 +78,7 @@ def common_clock(raw: dict[str, RawSeries], notes: list[str], consume: bool = Fa
             out[role] = rs.log_ns - int(round(ref))
         if own:
             rs.stamp_ns = rs.log_ns = _USED
-    return out
+    return out, ref
 
 
 _USED = np.zeros(0, dtype=np.int64)  # stamps converted in place (consumed)
@@ -160,6 +162,8 @@ def to_series(rs: RawSeries, t: np.ndarray, notes: list[str], inplace: bool = Fa
         else:
             yaw = np.full(n, np.nan)
         pos_mode = np.isfinite(p)
+        if not spec.feedforward:  # the velocity a position loop produced, not an input to one
+            vel = np.where(pos_mode, 0.0, vel)
         if "type_mask" in v:  # mavros PositionTarget: ignored fields are not set points
             mask = np.asarray(v["type_mask"]).astype(int)
             for i in range(3):
@@ -170,13 +174,38 @@ def to_series(rs: RawSeries, t: np.ndarray, notes: list[str], inplace: bool = Fa
             yaw[(mask & _PT_IGNORE_YAW) > 0] = np.nan
         out.update(p=p, v=np.nan_to_num(vel, copy=not inplace), yaw=yaw, pos_mode=pos_mode)
         out.pop("quat", None)
-    for name in ("channels", "armed", "mode_x", "mode_y", "mode_z"):
+    if "arming_state" in v:  # PX4 vehicle_status: 2 = armed (1 standby, 0 init, others errors)
+        out["armed"] = (np.asarray(v["arming_state"]) == PX4_ARMED).astype(float)
+    if "landed_state" in v:  # MAV_LANDED_STATE: 1 on ground, 2 in air, 3 take-off, 4 landing, 0 unknown
+        ls = np.asarray(v["landed_state"], dtype=float)
+        out["landed"] = np.where((ls >= 1) & (ls <= 4), (ls == 1).astype(float), np.nan)
+    if rs.role == "motors" and "outputs" in v:
+        out["outputs"], out["level"] = _motor_level(rs, np.asarray(v["outputs"], dtype=float).reshape(len(t), -1), notes)
+    for name in ("channels", "armed", "landed", "mode_x", "mode_y", "mode_z"):
         if name in v:
             out[name] = np.asarray(v[name], dtype=float)
     for name, texts in rs.texts.items():
         out[name] = list(texts)
     fr = f"{w}/{b}" + (" -> enu/flu" if (w, b) != ("enu", "flu") else "")
     return Series(t, out, rs.topic, rs.msgtype, fr)
+
+
+PX4_ARMED = 2  # vehicle_status.arming_state
+DEFAULT_PWM = (1000.0, 2000.0)  # us: a motor output's range when neither the mapping nor the log gives one
+
+
+def _motor_level(rs: RawSeries, x: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``motors`` outputs and their mean level 0..1 over the output range (NaN, and
+    anything below the range, such as PWM_DISARMED, count as stopped)."""
+    spec = rs.assignment.spec
+    x = x[:, : spec.motors]
+    lo, hi = spec.range or DEFAULT_PWM
+    if spec.range is None:
+        notes.append(
+            f"motors: {rs.topic} read as PWM {lo:g}-{hi:g} us (no range in the mapping or the log; give 'range' in a mapping file)"
+        )
+    level = np.clip((np.nan_to_num(x, nan=lo) - lo) / (hi - lo), 0.0, 1.0).mean(axis=1) if x.shape[1] else np.zeros(len(x))
+    return x, level
 
 
 def _sorted(t: np.ndarray, s: Series) -> Series:
@@ -187,17 +216,28 @@ def _sorted(t: np.ndarray, s: Series) -> Series:
     return Series(t[order], data, s.topic, s.msgtype, s.frames)
 
 
-def normalise(
-    raw: dict[str, RawSeries], notes: list[str], consume: bool = False
-) -> tuple[int, dict[str, Series], list[LogEvent]]:
-    """All roles on the common clock in ENU/FLU. Returns (t0_ns, series, logged events).
+class Normalised(NamedTuple):
+    """What :func:`normalise` returns: t0 (ns on the common clock), series, logged events, and
+    ``ref_offset_ns`` (bag time - common clock, to put bag times on the log's clock)."""
+
+    t0_ns: int
+    series: dict[str, Series]
+    events: list[LogEvent]
+    ref_offset_ns: float
+
+
+def normalise(raw: dict[str, RawSeries], notes: list[str], consume: bool = False) -> Normalised:
+    """All roles on the common clock in ENU/FLU, t = 0 at the first pose sample.
 
     ``consume``: ``raw`` is used up (emptied; series that own their arrays are converted in
     place), so a large log's numbers are not held twice.
     """
-    stamps = common_clock(raw, notes, consume)
-    firsts = [int(s.min()) for s in stamps.values() if len(s)]
-    t0 = min(firsts) if firsts else 0
+    stamps, ref = common_clock(raw, notes, consume)
+    if "pose" in stamps and len(stamps["pose"]):
+        t0 = int(stamps["pose"].min())
+    else:
+        firsts = [int(s.min()) for s in stamps.values() if len(s)]
+        t0 = min(firsts) if firsts else 0
     series: dict[str, Series] = {}
     for role in list(raw):
         rs = raw.pop(role) if consume else raw[role]
@@ -212,7 +252,7 @@ def normalise(
         del rs
     _merge_setpoints(series, notes)
     events = _logged_events(series, notes)
-    return t0, series, events
+    return Normalised(t0, series, events, ref)
 
 
 def _merge_setpoints(series: dict[str, Series], notes: list[str]) -> None:
@@ -261,8 +301,10 @@ class Grid:
 
     p (m, world), v (m/s, world), quat (w,x,y,z body->world), rpy (rad, ZYX), f_body (specific
     force, m/s^2 body FLU, bin-averaged), gyro (rad/s body), a (world acceleration without
-    gravity, m/s^2, from the IMU less its mean offset from dv/dt: the accelerometer bias), thrust (%), p_sp/v_sp (m, m/s world), yaw_sp (rad), pos_mode (bool, per axis).
-    Missing signals are NaN; ``have`` names the ones the log provides.
+    gravity, m/s^2, from the IMU less its mean offset from dv/dt: the accelerometer bias),
+    thrust (%, from ``thrust_source``), p_sp/v_sp (m, m/s world), yaw_sp (rad), pos_mode (bool,
+    per axis), armed / landed (1, 0, NaN unknown: the log's own state, held), motor (mean motor
+    output 0..1). Missing signals are NaN; ``have`` names the ones the log provides.
     """
 
     t: np.ndarray
@@ -279,7 +321,12 @@ class Grid:
     v_sp: np.ndarray
     yaw_sp: np.ndarray
     pos_mode: np.ndarray
+    armed: np.ndarray
+    landed: np.ndarray
+    motor: np.ndarray
     have: set[str] = field(default_factory=set)
+    thrust_source: str = ""
+    topics: dict[str, str] = field(default_factory=dict)  # role -> the topic it came from
 
 
 def _gapmask(src_t: np.ndarray, t: np.ndarray, max_gap: float) -> np.ndarray:
@@ -304,12 +351,16 @@ def interp(src_t: np.ndarray, x: np.ndarray, t: np.ndarray, max_gap: float = MAX
     return out if x.ndim > 1 else out[:, 0]
 
 
-def hold(src_t: np.ndarray, x: Any, t: np.ndarray) -> np.ndarray:
-    """Zero-order hold (the last sample at or before each time); NaN before the first."""
+def hold(src_t: np.ndarray, x: Any, t: np.ndarray, stale: float | None = None) -> np.ndarray:
+    """Zero-order hold (the last sample at or before each time); NaN before the first and, with
+    ``stale`` (s), more than that after the last sample held (a command topic that stopped)."""
     x = np.asarray(x)
     idx = np.searchsorted(src_t, t + 1e-9, side="right") - 1
     out = x[np.clip(idx, 0, len(x) - 1)].astype(float)
-    out[idx < 0] = np.nan
+    bad = idx < 0
+    if stale is not None and len(src_t):
+        bad |= (t - src_t[np.clip(idx, 0, len(src_t) - 1)]) > stale
+    out[bad] = np.nan
     return out
 
 
@@ -390,14 +441,23 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
         have.add("a")
     else:
         a = np.gradient(v, t, axis=0) if n > 2 else np.zeros_like(v)
-    thrust = np.full(n, np.nan)
-    for role in ("attitude_setpoint", "thrust"):
+    thrust, source = _thrust(series, t)
+    if source:
+        have.add("thrust")
+    state = {}
+    for role, signal in (("state", "armed"), ("landed", "landed")):
         s = series.get(role)
-        if s is not None and "thrust" in s and np.isfinite(s["thrust"]).any():
-            ok = np.isfinite(s["thrust"])
-            thrust = hold(s.t[ok], s["thrust"][ok], t)
-            have.add("thrust")
-            break
+        if s is not None and signal in s and np.isfinite(s[signal]).any():
+            ok = np.isfinite(s[signal])
+            state[signal] = hold(s.t[ok], s[signal][ok], t)
+            have.add(signal)
+        else:
+            state[signal] = np.full(n, np.nan)
+    mot = series.get("motors")
+    motor = np.full(n, np.nan)
+    if mot is not None and len(mot) and "level" in mot:
+        motor = hold(mot.t, mot["level"], t, stale=COMMAND_STALE)
+        have.add("motor")
     sp = series.get("position_setpoint")
     if sp is not None and len(sp):
         p_sp, v_sp = hold(sp.t, sp["p"], t), hold(sp.t, sp["v"], t)
@@ -406,4 +466,38 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
     else:
         p_sp, v_sp = np.full((n, 3), np.nan), np.full((n, 3), np.nan)
         yaw_sp, pos_mode = np.full(n, np.nan), np.ones((n, 3), bool)
-    return Grid(t, rate, p, v, quat, rpy, f_body, gyro, a, thrust, p_sp, v_sp, yaw_sp, pos_mode, have)
+    return Grid(
+        t, rate, p, v, quat, rpy, f_body, gyro, a, thrust, p_sp, v_sp, yaw_sp, pos_mode,
+        state["armed"], state["landed"], motor, have, source, {r: s.topic for r, s in series.items()},
+    )  # fmt: skip
+
+
+COMMAND_STALE = 1.0  # s: a command held longer than this after its topic stopped is unknown
+THRUST_ROLES = (("attitude_setpoint", "thrust"), ("thrust", "thrust"), ("motors", "level"))  # in order of preference
+
+
+def thrust_sources(series: dict[str, Series]) -> list[tuple[str, Series, str]]:
+    """Every thrust the log carries, in order of preference: (role, series, signal)."""
+    out = []
+    for role, signal in THRUST_ROLES:
+        s = series.get(role)
+        if s is not None and signal in s and np.isfinite(s[signal]).any():
+            out.append((role, s, signal))
+    return out
+
+
+def _thrust(series: dict[str, Series], t: np.ndarray) -> tuple[np.ndarray, str]:
+    """The thrust (%) on the grid from the preferred source that covers the log about as well as
+    the best one (a set point logged only in offboard loses to the mixer input logged always),
+    and the source's name; motor outputs count as thrust (PX4's mixer is linear in thrust)."""
+    best: list[tuple[float, np.ndarray, str]] = []
+    for role, s, signal in thrust_sources(series):
+        ok = np.isfinite(s[signal])
+        x = hold(s.t[ok], s[signal][ok] * (100.0 if signal == "level" else 1.0), t, stale=COMMAND_STALE)
+        name = f"{s.topic} ({role}{'' if signal == 'thrust' else ', mean motor output'})"
+        best.append((float(np.isfinite(x).mean()) if len(x) else 0.0, x, name))
+    if not best:
+        return np.full(len(t), np.nan), ""
+    top = max(c for c, _, _ in best)
+    cover, x, name = next(b for b in best if b[0] >= 0.9 * top)
+    return x, name

@@ -1,215 +1,416 @@
 """Flight phases and events found in a log (on its uniform grid, see :class:`.normalize.Grid`).
 
-Phases (z is height in the world frame, v from the log or differentiated):
-- ground level = the 1st percentile of z; *airborne* once z is 0.10 m above it (left below 0.05 m),
-  airborne stretches shorter than 1 s are ignored;
-- lift-off / touchdown: walking out of an airborne stretch until z is within 2 cm of the ground
-  level and still (|v_z| < 0.05 m/s);
-- *hover*: still for at least 1 s (|v_z| < 0.08 m/s, horizontal speed < 0.15 m/s, both smoothed
-  over 0.5 s); consecutive hovers less than 5 cm apart merge (a disturbance inside a hover does
-  not split it); *takeoff* = lift-off to the first hover, *land* = the last hover to touchdown,
-  *move* = between hovers at different places, *ground* before and after.
+**Phases partition the log**: ordered, contiguous (each ends where the next starts), each index
+once per kind: ground, takeoff, hover, move, land.
 
-Events (airborne, outside take-off and landing):
-- *grasp* / *release*: a persistent step of the thrust command up / down: median over 1.5-4 s
-  after minus median over 0.5-2.5 s before, at least 3 % and 6 robust sigmas of its own
-  noise; placed at the onset of the vertical-acceleration dip (or of the thrust change) it caused;
-- *push*: a spike of the world acceleration (10 Hz low-pass, minus its 2 s median) above
-  1.0 m/s^2 and 6 robust sigmas, lasting 0.05-3 s, not within 1.5 s after a grasp or release;
-  spikes within 1.5 s after a push are its rebound (the position loop), not new pushes.
+Ground or airborne is decided, in order, by
+1. the log's own land detector (PX4 ``vehicle_land_detected.landed``, mavros
+   ``/mavros/extended_state`` landed_state), never airborne while disarmed;
+2. its arming state (PX4 ``vehicle_status``, mavros ``/mavros/state``) with the position: a
+   disarmed vehicle is on the ground, an armed one is airborne where the fallback says so;
+3. the fallback detector: *rest* = still (|v_z| < 0.05, |v_xy| < 0.10 m/s over 1 s) with no
+   flying cue (thrust or mean motor output below max(15 %, half its 90th percentile)) and, when
+   the log says so, disarmed; rest stretches of 1 s or more are ground, each at its own level
+   (an estimate drifting on the ground moves it); without any cue only rest within 0.15 m of the
+   lowest is ground (a hover is still too); a disarmed stretch is ground whatever its length.
+   Airborne = 0.10 m above the level of the ground around it (left below 0.05 m), for 1 s or
+   more; lift-off and touchdown walk out to within 2 cm of that level and still (or below it). A log that starts or ends airborne has no take-off or landing
+   in it; a log with no rest at all is airborne throughout.
+The source that decided is named on every phase (``Phase.source``); where the log's state and
+the fallback disagree (a take-off or landing more than 1 s apart, or found by one only),
+:func:`detect_phases` lists both.
+
+Velocities here are the smoothed position's derivative (an estimator's velocity can be biased).
+Inside a flight: *hover* = still for 1 s or more (|v_z| < 0.08, |v_xy| < 0.15 m/s, 0.5 s
+smoothing), consecutive hovers less than 5 cm apart merge; *takeoff* = lift-off until the climb
+stops (0.1 m up, |v_z| < 0.08 m/s) or the first hover; *land* = from where the final descent
+starts (or the last hover) to touchdown; *move* = the rest of the flight between.
+
+Events carry the evidence their kind leaves and a confidence (0..1); those below
+:data:`MIN_CONFIDENCE` are kept as candidates, not reported:
+- *grasp* / *release*: a thrust step (median over 1.5-4 s after minus median over 0.5-2.5 s
+  before) of at least 3 % and 6 robust sigmas, inside one hover (both windows), with no
+  set-point change across it, the new hover thrust still held afterwards, and the sag (grasp)
+  or jump (release) of the vertical acceleration at its onset;
+- *push*: a spike of the external acceleration -- the measured world acceleration minus what the
+  commanded thrust along the measured attitude explains (the acceleration alone without a thrust
+  command, at lower confidence) -- above 1 m/s^2 and 6 robust sigmas, 0.05-3 s long, in a hover
+  or move, not within 1.5 s of a set-point change or a grasp/release; spikes within 1.5 s after
+  a push are its rebound;
+- *touchdown*: every landing, with the IMU's peak |specific force - g| around it; above
+  :data:`HARD_LANDING` it is flagged hard. A touchdown is a landing, never a push.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.ndimage import median_filter, uniform_filter1d
+from dataclasses import dataclass, field
+from typing import Any
 
-from .model import LogEvent, Phase
+import numpy as np
+
+from .model import LogEvent, Phase, Series
 from .normalize import Grid
+from .smoothing import mad_sigma, moving_average, rolling_median, runs
 
 AIR_ENTER, AIR_LEAVE, AIR_MIN = 0.10, 0.05, 1.0  # m, m, s
 GROUND_BAND, GROUND_VZ = 0.02, 0.05  # m, m/s
+REST_VZ, REST_VXY, REST_MIN, REST_TOL, REST_ENDS = 0.05, 0.10, 1.0, 0.15, 2.0  # m/s, m/s, s, m, s
+CUE_MIN = 15.0  # %: a thrust or mean motor output above this (and half its 90th percentile) is flying
+STATE_MIN = 0.3  # s: shorter flickers of the log's own state are ignored
 HOVER_VZ, HOVER_VXY, HOVER_MIN, HOVER_MERGE = 0.08, 0.15, 1.0, 0.05  # m/s, m/s, s, m
+CLIMB = 0.10  # m: a take-off has climbed this much before it can end
+DISAGREE_S = 1.0  # s: state and fallback boundaries further apart than this are shown both
 STEP_MIN, STEP_SIGMAS = 3.0, 6.0  # %, robust sigmas
 PUSH_MIN, PUSH_SIGMAS, PUSH_MAX_S, PUSH_REBOUND = 1.0, 6.0, 3.0, 1.5  # m/s^2, sigmas, s, s
+SP_QUIET = 1.5  # s: no push or grasp this close after a set-point change
+HARD_LANDING = 30.0  # m/s^2 (about 3 g) of |specific force - g| at touchdown
+MIN_CONFIDENCE = 0.5  # events below this are candidates only
+GRAVITY = 9.81
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) index pairs, end exclusive, of the True runs of ``mask``."""
-    if not len(mask):
-        return []
-    d = np.diff(np.r_[0, mask.astype(np.int8), 0])
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
+@dataclass
+class Detection:
+    """Phases (a partition), the source that decided ground/airborne, each detector's take-offs
+    and landings (s; None = the log starts or ends airborne), and where they disagree."""
+
+    phases: list[Phase]
+    source: str
+    flights: dict[str, list[tuple[float | None, float | None]]] = field(default_factory=dict)
+    disagreements: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _smooth(x: np.ndarray, n: int) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    good = np.isfinite(x)
-    if not good.any():
-        return x
-    filled = np.interp(np.arange(len(x)), np.flatnonzero(good), x[good])
-    return uniform_filter1d(filled, max(n, 1), axis=0, mode="nearest")
+# ---- ground or airborne ---------------------------------------------------------------------
+def _hysteresis(h: np.ndarray, enter: float, leave: float) -> np.ndarray:
+    """True from where ``h`` rises above ``enter`` until it falls to ``leave`` or below."""
+    n = len(h)
+    decided = (h > enter) | (h <= leave)  # elsewhere the previous state holds
+    last = np.maximum.accumulate(np.where(decided, np.arange(n), -1))
+    return np.where(last >= 0, h[np.maximum(last, 0)] > enter, False)
 
 
-def _mad_sigma(x: np.ndarray) -> float:
-    x = x[np.isfinite(x)]
-    return float(1.4826 * np.median(np.abs(x - np.median(x)))) if x.size else 0.0
+def _drop_short(mask: np.ndarray, value: bool, n_min: int) -> np.ndarray:
+    """Runs of ``value`` shorter than ``n_min`` samples flipped to the other value."""
+    out = mask.copy()
+    for a, b in runs(mask == value):
+        if b - a < n_min:
+            out[a:b] = not value
+    return out
 
 
-def detect_phases(g: Grid) -> list[Phase]:
-    """The flown phases of a grid (see the module docstring)."""
+def _flying_cue(g: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """(on, known): where the thrust or motor output says the vehicle is flying."""
+    level = g.thrust if np.isfinite(g.thrust).any() else g.motor * 100.0
+    known = np.isfinite(level)
+    if not known.any():
+        return np.zeros(len(g.t), bool), known
+    thr = max(CUE_MIN, 0.5 * float(np.percentile(level[known], 90)))
+    return known & (level > thr), known
+
+
+def fallback_airborne(g: Grid, z: np.ndarray, vz: np.ndarray, vxy: np.ndarray) -> tuple[np.ndarray, str]:
+    """The fallback detector's airborne mask (see the module docstring) and what it used."""
     n, r = len(g.t), g.rate
-    if n < 3:
-        return []
-    z = _smooth(g.p[:, 2], int(0.2 * r))
-    v = np.where(np.isfinite(g.v), g.v, 0.0)
-    vz = _smooth(v[:, 2], int(0.5 * r))
-    vxy = np.hypot(_smooth(v[:, 0], int(0.5 * r)), _smooth(v[:, 1], int(0.5 * r)))
-    ground = float(np.percentile(z, 1))
-    h = z - ground
-    airborne = np.zeros(n, bool)
-    state = False
-    for i in range(n):  # hysteresis
-        state = h[i] > (AIR_LEAVE if state else AIR_ENTER)
-        airborne[i] = state
-    flights = [(a, b) for a, b in _runs(airborne) if (b - a) / r >= AIR_MIN]
+    cue_on, cue_known = _flying_cue(g)
+    disarmed = np.isfinite(g.armed) & (g.armed < 0.5)
+    still = (np.abs(moving_average(vz, r)) < REST_VZ) & (moving_average(vxy, r) < REST_VXY)
+    rest = (still & ~cue_on) | disarmed
+    rest_runs = [(a, b) for a, b in runs(rest) if (b - a) >= REST_MIN * r or disarmed[a:b].all()]
+    used = ["position"] + (["thrust/motors"] if cue_known.any() else []) + (["arming"] if np.isfinite(g.armed).any() else [])
+    if rest_runs and not cue_known.any() and not disarmed.any():
+        levels = [float(np.median(z[a:b])) for a, b in rest_runs]
+        low = min(levels)
+        ends = [a <= REST_ENDS * r or b >= n - REST_ENDS * r for a, b in rest_runs]  # a log starts and ends on the ground
+        rest_runs = [ab for ab, lv, end in zip(rest_runs, levels, ends, strict=True) if end or lv - low <= REST_TOL]
+    if not rest_runs:
+        return np.ones(n, bool), " + ".join(used) + " (no rest on the ground in the log)"
+    ground = np.zeros(n, bool)
+    centres, levels = [], []
+    for a, b in rest_runs:
+        ground[a:b] = True
+        centres += [a, b - 1]
+        levels += [float(np.median(z[a:b]))] * 2
+    level = np.interp(np.arange(n), centres, levels)  # each stretch's own level, linear between
+    h = z - level
+    air = _hysteresis(h, AIR_ENTER, AIR_LEAVE) & ~ground
+    air = _drop_short(air, True, int(AIR_MIN * r))
+    # walk out to lift-off and touchdown: within 2 cm of the level and still, not into a rest
+    for a, b in runs(air):
+        i = a
+        # (not through an estimate drifting below the level: it is on the ground there)
+        while i > 0 and not ground[i - 1] and (h[i - 1] > GROUND_BAND or (vz[i - 1] > GROUND_VZ and h[i - 1] > -GROUND_BAND)):
+            i -= 1
+        j = b
+        while j < n and not ground[j] and (h[j] > GROUND_BAND or (abs(vz[j]) > GROUND_VZ and h[j] > -GROUND_BAND)):
+            j += 1
+        air[i:j] = True
+    return air, " + ".join(used)
+
+
+def _state_airborne(g: Grid) -> tuple[np.ndarray | None, str]:
+    """The log's own ground/airborne state on the grid, or None, and its name."""
+    r = g.rate
+    armed_known = np.isfinite(g.armed)
+    if np.isfinite(g.landed).any():
+        landed = g.landed.copy()
+        first = int(np.flatnonzero(np.isfinite(landed))[0])
+        landed[:first] = landed[first]  # a log starts in the first state it reports
+        air = landed < 0.5
+        air &= ~(armed_known & (g.armed < 0.5))
+        name = f"land detector ({g.topics.get('landed', '?')})"
+        if armed_known.any():
+            name += f" and arming ({g.topics.get('state', '?')})"
+        n_min = int(STATE_MIN * r)
+        return _drop_short(_drop_short(air, True, n_min), False, n_min), name
+    return None, ""
+
+
+def _flights(air: np.ndarray, t: np.ndarray) -> list[tuple[float | None, float | None]]:
+    n = len(air)
+    return [(None if a == 0 else float(t[a]), None if b == n else float(t[b - 1])) for a, b in runs(air)]
+
+
+def _disagreements(state: list, fallback: list, what: tuple[str, str] = ("take-off", "landing")) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for k, name in enumerate(what):
+        s_times = [f[k] for f in state if f[k] is not None]
+        f_times = [f[k] for f in fallback if f[k] is not None]
+        used: set[int] = set()
+        for ts in s_times:
+            j = min(range(len(f_times)), key=lambda i: abs(f_times[i] - ts), default=None)
+            if j is not None and j not in used and abs(f_times[j] - ts) <= 10.0:
+                used.add(j)
+                if abs(f_times[j] - ts) > DISAGREE_S:
+                    out.append({"what": name, "state_s": ts, "fallback_s": f_times[j]})
+            else:
+                out.append({"what": name, "state_s": ts, "fallback_s": None})
+        out += [{"what": name, "state_s": None, "fallback_s": f_times[j]} for j in range(len(f_times)) if j not in used]
+    return sorted(out, key=lambda d: d["state_s"] if d["state_s"] is not None else d["fallback_s"])
+
+
+# ---- the partition ----------------------------------------------------------------------------
+def detect_phases(g: Grid) -> Detection:
+    """The phases of a grid (a partition of its time span; see the module docstring)."""
+    n, r = len(g.t), g.rate
+    if n == 0:
+        return Detection([], "")
+    z = moving_average(g.p[:, 2], int(0.2 * r))
+    # velocities from the position, not the log's own: an estimator's velocity can carry a bias
+    # (0.1 m/s of "descent" in a steady hover) that its position does not
+    p_s = moving_average(g.p, int(0.5 * r))
+    v = np.gradient(p_s, g.t, axis=0) if n > 2 else np.zeros_like(p_s)
+    vz = v[:, 2]
+    vxy = np.hypot(v[:, 0], v[:, 1])
+    fb_air, fb_used = fallback_airborne(g, z, vz, vxy) if n >= 3 else (np.zeros(n, bool), "position")
+    state_air, state_name = _state_airborne(g)
+    flights = {"fallback": _flights(fb_air, g.t)}
+    disagreements: list[dict[str, Any]] = []
+    if state_air is not None:
+        air, source = state_air, state_name
+        flights["state"] = _flights(state_air, g.t)
+        disagreements = _disagreements(flights["state"], flights["fallback"])
+    elif np.isfinite(g.armed).any():
+        air, source = fb_air, f"arming ({g.topics.get('state', '?')}) + fallback detector ({fb_used})"
+    else:
+        air, source = fb_air, f"fallback detector ({fb_used})"
     phases: list[Phase] = []
     counts: dict[str, int] = {}
 
     def add(kind: str, i0: int, i1: int, reached: float | None = None) -> None:
-        i1 = min(max(i1, i0 + 1), n)
+        if i1 <= i0:
+            return
         seg = g.p[i0:i1]
-        target = tuple(float(x) for x in np.nanmedian(seg, axis=0)) if np.isfinite(seg).any() else (0.0, 0.0, 0.0)
+        good = np.isfinite(seg).all(axis=1)
+        target = tuple(float(x) for x in np.median(seg[good], axis=0)) if good.any() else (0.0, 0.0, 0.0)
+        if phases and phases[-1].kind == kind and kind in ("ground", "move"):
+            last = phases[-1]  # two ground (or move) stretches side by side are one
+            last.end = float(g.t[min(i1, n - 1)])
+            return
         k = counts.get(kind, 0)
         counts[kind] = k + 1
-        phases.append(Phase(kind, k, float(g.t[i0]), float(g.t[i1 - 1]), target, reached))
+        end = float(g.t[i1]) if i1 < n else float(g.t[-1])
+        phases.append(Phase(kind, k, float(g.t[i0]), end, target, reached, source))
 
-    prev_end = 0
     still = (np.abs(vz) < HOVER_VZ) & (vxy < HOVER_VXY)
-    for a, b in flights:
-        lift = a
-        while lift > 0 and (h[lift - 1] > GROUND_BAND or vz[lift - 1] > GROUND_VZ):
-            lift -= 1
-        touch = b - 1
-        while touch < n - 1 and (h[touch + 1] > GROUND_BAND or abs(vz[touch + 1]) > GROUND_VZ):
-            touch += 1
-        if lift > prev_end:
-            add("ground", prev_end, lift)
-        hovers = [(s + a, e + a) for s, e in _runs(still[a:b]) if (e - s) / r >= HOVER_MIN]
-        merged: list[list[int]] = []
-        for s, e in hovers:
-            if merged:
-                ps, pe = merged[-1]
-                if np.all(np.abs(np.nanmedian(g.p[s:e], axis=0) - np.nanmedian(g.p[ps:pe], axis=0)) < HOVER_MERGE):
-                    merged[-1][1] = e
-                    continue
-            merged.append([s, e])
-        if not merged:
-            peak = a + int(np.argmax(z[a:b]))
-            add("takeoff", lift, peak)
-            add("land", peak, touch + 1)
-        else:
-            add("takeoff", lift, merged[0][0])
-            for j, (s, e) in enumerate(merged):
-                if j:
-                    add("move", merged[j - 1][1], s)
-                add("hover", s, e, reached=float(g.t[s]))
-            add("land", merged[-1][1], touch + 1)
-        prev_end = touch + 1
-    if prev_end < n - 1:
-        add("ground", prev_end, n)
-    return phases
+    prev = 0
+    for a, b in runs(air):
+        add("ground", prev, a)
+        _flight(g, z, vz, still, a, b, a == 0, b == n, add)
+        prev = b
+    add("ground", prev, n)
+    return Detection(phases, source, flights, disagreements)
 
 
-def _in_flight_mask(g: Grid, phases: list[Phase]) -> np.ndarray:
+def _flight(
+    g: Grid, z: np.ndarray, vz: np.ndarray, still: np.ndarray, a: int, b: int, start_air: bool, end_air: bool, add: Any
+) -> None:
+    """Take-off, hovers, moves and landing of one flight [a, b) (see the module docstring)."""
+    r = g.rate
+    hovers: list[list[int]] = []
+    for s, e in runs(still[a:b]):
+        if (e - s) < HOVER_MIN * r:
+            continue
+        s, e = s + a, e + a
+        if hovers:
+            ps, pe = hovers[-1]
+            here = np.nanmedian(g.p[s:e], axis=0)
+            if np.all(np.abs(here - np.nanmedian(g.p[ps:pe], axis=0)) < HOVER_MERGE):
+                hovers[-1][1] = e
+                continue
+        hovers.append([s, e])
+    climbed = np.flatnonzero((z[a:b] - z[a] > CLIMB) & (vz[a:b] < HOVER_VZ))
+    to_end = a if start_air else a + int(climbed[0]) if climbed.size else b
+    if hovers and not start_air:
+        # a climb straight (up only, less than 0.3 m sideways) into the first hover is all take-off
+        to_end = hovers[0][0] if _monotone(g, z, a, hovers[0][0], +1) else min(to_end, hovers[0][0])
+    high = np.flatnonzero((z[a:b] - z[b - 1] > CLIMB) & (vz[a:b] > -HOVER_VZ))
+    ld_start = b if end_air else a + int(high[-1]) + 1 if high.size else a
+    if hovers and not end_air:
+        last = hovers[-1][1]
+        ld_start = last if _monotone(g, z, last, b, -1) else max(ld_start, last)
+    if ld_start <= to_end:  # no middle: up then down
+        if start_air or end_air:
+            add("land" if start_air and not end_air else "takeoff" if end_air and not start_air else "move", a, b)
+            return
+        peak = a + int(np.argmax(z[a:b]))
+        peak = min(max(peak, a + 1), b - 1)
+        add("takeoff", a, peak)
+        add("land", peak, b)
+        return
+    add("takeoff", a, to_end)
+    i = to_end
+    for s, e in hovers:
+        s, e = max(s, to_end), min(e, ld_start)
+        if e <= s:
+            continue
+        add("move", i, s)
+        add("hover", s, e, reached=float(g.t[s]))
+        i = e
+    add("move", i, ld_start)
+    add("land", ld_start, b)
+
+
+def _monotone(g: Grid, z: np.ndarray, i0: int, i1: int, sign: int) -> bool:
+    """Between i0 and i1 z only goes one way (``sign``; back by less than 0.1 m) and x, y stay
+    within 0.3 m: a plain climb or descent, no manoeuvre."""
+    if i1 - i0 < 2:
+        return True
+    zz = sign * z[i0:i1]
+    back = float(np.max(np.maximum.accumulate(zz) - zz))
+    xy = g.p[i0:i1, :2]
+    ok = np.isfinite(xy).all(axis=1)
+    spread = float(np.max(np.abs(xy[ok] - xy[ok][0]))) if ok.any() else 0.0
+    return back < CLIMB and spread < 0.3
+
+
+# ---- events -----------------------------------------------------------------------------------
+def _phase_mask(g: Grid, phases: list[Phase], kinds: tuple[str, ...]) -> np.ndarray:
     mask = np.zeros(len(g.t), bool)
-    for ph in phases:
-        if ph.kind in ("hover", "move"):
-            mask |= (g.t >= ph.start) & (g.t <= ph.end)
+    for i0, i1, ph in phase_indices(g, phases):
+        if ph.kind in kinds:
+            mask[i0:i1] = True
     return mask
 
 
-def _onset(x: np.ndarray, i_peak: int, i_min: int, frac: float = 0.2) -> int:
-    """Walk back from the extreme of a deviation ``x`` (baseline 0) to where it was ``frac`` of it."""
-    level = frac * abs(x[i_peak])
-    i = i_peak
-    while i > i_min and abs(x[i - 1]) > level:
-        i -= 1
-    return i
+def phase_indices(g: Grid, phases: list[Phase]) -> list[tuple[int, int, Phase]]:
+    """Each phase's grid samples [i0, i1): start <= t < end, the last phase to the end."""
+    out = []
+    for k, ph in enumerate(phases):
+        i0 = int(np.searchsorted(g.t, ph.start - 1e-9))
+        i1 = len(g.t) if k == len(phases) - 1 else int(np.searchsorted(g.t, ph.end - 1e-9))
+        out.append((i0, i1, ph))
+    return out
 
 
-def detect_events(g: Grid, phases: list[Phase]) -> list[LogEvent]:
-    """Grasps/releases (thrust steps) and pushes (acceleration spikes); see the module docstring."""
+def _setpoint_changes(g: Grid) -> np.ndarray:
+    """Times (s) where the logged set point changes (position by 1 cm, velocity by 5 cm/s, or a mode)."""
+    if "setpoint" not in g.have:
+        return np.zeros(0)
+    p = np.nan_to_num(g.p_sp, nan=1e6)
+    dv = np.abs(np.diff(np.nan_to_num(g.v_sp), axis=0)).max(axis=1) > 0.05
+    dp = np.abs(np.diff(p, axis=0)).max(axis=1) > 0.01
+    dm = (np.diff(g.pos_mode.astype(np.int8), axis=0) != 0).any(axis=1)
+    return g.t[1:][dp | dv | dm]
+
+
+def _near(t: float, times: np.ndarray, before: float, after: float) -> bool:
+    return bool(times.size) and bool(np.any((times >= t - before) & (times <= t + after)))
+
+
+def _external_accel(g: Grid, phases: list[Phase]) -> tuple[np.ndarray | None, bool]:
+    """World acceleration (m/s^2, 10 Hz-ish low-pass, 2 s baseline removed) the commanded thrust
+    does not explain, and whether the thrust was used (False: the measured acceleration alone)."""
+    if "a" not in g.have or not np.isfinite(g.a).any():
+        return None, False
+    r = g.rate
+    a = moving_average(np.nan_to_num(g.a), int(0.06 * r))
+    used = False
+    hover = _phase_mask(g, phases, ("hover",)) & np.isfinite(g.thrust)
+    if "thrust" in g.have and "quat" in g.have and hover.sum() > r:
+        from .frames import rotate_body_to_world
+
+        th_hover = float(np.median(g.thrust[hover]))
+        if th_hover > 1.0:
+            f = np.zeros((len(g.t), 3))
+            f[:, 2] = GRAVITY * np.nan_to_num(g.thrust) / th_hover
+            a_cmd = rotate_body_to_world(g.quat, f) - (0.0, 0.0, GRAVITY)
+            a_cmd = moving_average(np.nan_to_num(a_cmd), int(0.06 * r))
+            a = a - a_cmd
+            used = True
+    return a - rolling_median(a, int(2 * r), step=max(int(r // 20), 1)), used
+
+
+def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None) -> list[LogEvent]:
+    """Grasps/releases, pushes and touchdowns, each with its confidence (see the module docstring).
+    ``imu``: the log's IMU series, for the touchdown peak at its own rate."""
+    events = _touchdowns(g, phases, imu)
     r = g.rate
     n = len(g.t)
     if n < int(8 * r):
-        return []
-    fly = _in_flight_mask(g, phases)
-    events: list[LogEvent] = []
-    az = None
+        return events
+    hover = _phase_mask(g, phases, ("hover",))
+    fly = _phase_mask(g, phases, ("hover", "move"))
+    hover_id = np.full(n, -1)
+    for k, (i0, i1, ph) in enumerate(phase_indices(g, phases)):
+        if ph.kind == "hover":
+            hover_id[i0:i1] = k
+    sp_changes = _setpoint_changes(g)
+    ext, ext_from_thrust = _external_accel(g, phases)
+    az = az_sigma = None
     if "a" in g.have and np.isfinite(g.a).any():
-        from scipy.signal import butter, sosfiltfilt  # here: ~40 MB to import, and reading a log needs none of it
-
-        sos = butter(2, min(10.0, 0.4 * r), fs=r, output="sos")
-        a_lp = sosfiltfilt(sos, np.nan_to_num(g.a), axis=0)
-        a_dev = a_lp - median_filter(a_lp, size=(int(2 * r) | 1, 1), mode="nearest")
-        az = a_dev[:, 2]
-        az_sigma = _mad_sigma(az[fly]) if fly.any() else 0.0
-    if "thrust" in g.have:
-        th = _smooth(g.thrust, int(0.1 * r))
-        w = lambda s: int(round(s * r))  # noqa: E731 - seconds -> samples
-        before = median_filter(th, size=w(2.0) | 1, mode="nearest")  # centred; shifted below
-        after = median_filter(th, size=w(2.5) | 1, mode="nearest")
+        a_lp = moving_average(np.nan_to_num(g.a), int(0.06 * r))
+        az = a_lp[:, 2] - rolling_median(a_lp[:, 2], int(2 * r), step=max(int(r // 20), 1))
+        az_sigma = mad_sigma(az[fly]) if fly.any() else 0.0
+    w = lambda s: int(round(s * r))  # noqa: E731 - seconds -> samples
+    if "thrust" in g.have and hover.any():
+        th = moving_average(g.thrust, w(0.1))
+        th[~np.isfinite(g.thrust)] = np.nan
+        step = max(w(0.05), 1)
+        before = rolling_median(th, w(2.0), step)  # centred; shifted below
+        after = rolling_median(th, w(2.5), step)
         idx = np.arange(n)
         b_at = before[np.clip(idx - w(1.5), 0, n - 1)]  # median over [t-2.5, t-0.5]
         a_at = after[np.clip(idx + w(2.75), 0, n - 1)]  # median over [t+1.5, t+4.0]
         d = a_at - b_at
-        ok = fly & (idx - w(2.5) >= 0) & (idx + w(4.0) < n)
-        ok[ok] &= fly[idx[ok] - w(2.5)] & fly[idx[ok] + w(4.0)]  # both windows in flight
-        resid = th - median_filter(th, size=w(1.0) | 1, mode="nearest")
-        sigma = _mad_sigma(resid[fly]) if fly.any() else 0.0
+        lo, hi = idx - w(2.5), idx + w(4.0)
+        ok = hover & (lo >= 0) & (hi < n)
+        ok[ok] &= (hover_id[lo[ok]] == hover_id[ok]) & (hover_id[hi[ok]] == hover_id[ok])  # both windows in this hover
+        resid = th - rolling_median(th, w(1.0), step)
+        sigma = mad_sigma(resid[hover])
         thr = max(STEP_MIN, STEP_SIGMAS * sigma)
-        cand = ok & (np.abs(d) > thr)
-        for s, e in _runs(cand):
+        cand = ok & np.isfinite(d) & (np.abs(d) > thr)
+        for s, e in runs(cand):
             k = s + int(np.argmax(np.abs(d[s:e])))
-            step = float(d[k])
-            # d is over half the step for a step in [k - 1.5 s, k + 2.75 s]: find where the thrust
-            # crosses its midpoint there, then walk back to where it left its local level
-            sign = 1.0 if step > 0 else -1.0
-            lo = max(0, k - w(1.5))
-            mid = 0.5 * (b_at[k] + a_at[k])
-            cross = np.flatnonzero(sign * (th[lo : k + w(2.75)] - mid) > 0)
-            onset = lo + int(cross[0]) if cross.size else k
-            base = float(np.median(th[max(0, onset - w(1.0)) : max(1, onset - w(0.2))]))
-            while onset > max(0, lo - w(1.0)) and sign * (th[onset - 1] - base) > 0.2 * abs(step):
-                onset -= 1
-            if az is not None:  # the mass change shows first as a vertical-acceleration transient
-                win = slice(max(lo, onset - w(0.3)), min(n, onset + w(0.3)))
-                seg = az[win]
-                if seg.size and np.abs(seg).max() > max(0.3, 4.0 * az_sigma):
-                    i_pk = win.start + int(np.argmax(np.abs(seg)))
-                    onset = min(onset, _onset(az, i_pk, win.start))
-            kind = "grasp" if step > 0 else "release"
-            events.append(
-                LogEvent(
-                    kind,
-                    float(g.t[onset]),
-                    {
-                        "thrust_before": float(b_at[k]),
-                        "thrust_after": float(a_at[k]),
-                        "mass_ratio": float(a_at[k] / b_at[k]) if b_at[k] > 0 else None,
-                    },
-                )
-            )
-    if az is not None:
-        mag = np.linalg.norm(a_dev, axis=1)
-        sigma = _mad_sigma(mag[fly]) if fly.any() else 0.0
+            events.append(_load_step(g, th, az, az_sigma, b_at, a_at, k, thr, hover_id, sp_changes, w))
+    if ext is not None:
+        mag = np.linalg.norm(ext, axis=1)
+        sigma = mad_sigma(mag[fly]) if fly.any() else 0.0
         thr = max(PUSH_MIN, PUSH_SIGMAS * sigma)
         quiet = np.ones(n, bool)
         for ev in events:
-            quiet &= ~((g.t >= ev.t - 0.5) & (g.t <= ev.t + 1.5))
+            if ev.kind in ("grasp", "release") and ev.confidence >= MIN_CONFIDENCE:
+                quiet &= ~((g.t >= ev.t - 0.5) & (g.t <= ev.t + 1.5))
         last_push = -np.inf
-        for s, e in _runs((mag > thr) & fly & quiet):
+        for s, e in runs((mag > thr) & fly & quiet):
             if g.t[s] < last_push + PUSH_REBOUND:
                 continue  # the position loop's rebound after the push, not a new one
             k = s + int(np.argmax(mag[s:e]))
@@ -222,13 +423,112 @@ def detect_events(g: Grid, phases: list[Phase]) -> list[LogEvent]:
             dur = (e2 - s2 + 1) / r
             if dur > PUSH_MAX_S or dur < 0.05:
                 continue
-            accel = a_dev[s2 : e2 + 1].mean(axis=0)
             last_push = float(g.t[s2])
+            accel = ext[s2 : e2 + 1].mean(axis=0)
+            base = 0.5 + 0.5 * min(max(float(mag[k]) / thr - 1.0, 0.0), 1.0)
+            explained = 1.0 if ext_from_thrust else 0.7  # without a thrust command a manoeuvre cannot be ruled out
+            place = 1.0 if hover[k] else 0.8
+            sp = 0.0 if _near(float(g.t[s2]), sp_changes, 0.2, SP_QUIET) else 1.0
+            conf = base * explained * place * sp
             events.append(
                 LogEvent(
                     "push",
                     float(g.t[s2]),
-                    {"accel": [float(x) for x in accel], "peak_accel": float(mag[k]), "duration": float(dur)},
+                    {
+                        "accel": [float(x) for x in accel],
+                        "peak_accel": float(mag[k]),
+                        "duration": float(dur),
+                        "threshold": float(thr),
+                        "thrust_explained": ext_from_thrust,
+                        "in": "hover" if hover[k] else "move",
+                        "setpoint_change_near": not sp,
+                    },
+                    confidence=round(conf, 3),
                 )
             )
     return sorted(events, key=lambda e: e.t)
+
+
+def _load_step(
+    g: Grid, th: np.ndarray, az: Any, az_sigma: Any, b_at: np.ndarray, a_at: np.ndarray, k: int, thr: float,
+    hover_id: np.ndarray, sp_changes: np.ndarray, w: Any,
+) -> LogEvent:  # fmt: skip
+    """One grasp or release candidate at grid index ``k`` (the largest step), with its evidence."""
+    n = len(g.t)
+    step = float(a_at[k] - b_at[k])
+    sign = 1.0 if step > 0 else -1.0
+    # d is over half the step for a step in [k - 1.5 s, k + 2.75 s]: find where the thrust
+    # crosses its midpoint there, then walk back to where it left its local level
+    lo = max(0, k - w(1.5))
+    mid = 0.5 * (b_at[k] + a_at[k])
+    cross = np.flatnonzero(sign * (th[lo : k + w(2.75)] - mid) > 0)
+    onset = lo + int(cross[0]) if cross.size else k
+    base = float(np.nanmedian(th[max(0, onset - w(1.0)) : max(1, onset - w(0.2))]))
+    while onset > max(0, lo - w(1.0)) and sign * (th[onset - 1] - base) > 0.2 * abs(step):
+        onset -= 1
+    sag = None
+    if az is not None:  # the mass change shows first as a vertical-acceleration transient
+        win = slice(max(lo, onset - w(0.3)), min(n, onset + w(0.3)))
+        seg = az[win]
+        if seg.size and np.abs(seg).max() > max(0.3, 4.0 * az_sigma):
+            i_pk = win.start + int(np.argmax(np.abs(seg)))
+            sag = float(az[i_pk])
+            onset = min(onset, _onset(az, i_pk, win.start))
+    # evidence: the step's size, the new thrust still held, no set-point change, the sag
+    base_c = 0.5 + 0.5 * min(max(abs(step) / thr - 1.0, 0.0), 1.0)
+    later = slice(min(n - 1, k + w(4.0)), min(n, k + w(6.0)))
+    same = hover_id[later] == hover_id[k]
+    held_val = float(np.nanmedian(th[later][same])) if same.sum() > w(0.5) else None
+    held = held_val is None or abs(held_val - a_at[k]) < 0.3 * abs(step)
+    sp_known = "setpoint" in g.have
+    sp_changed = _near(float(g.t[onset]), sp_changes, SP_QUIET, 4.0)
+    if sag is None:
+        sag_c = 0.7 if az is None else 0.5
+    else:
+        sag_c = 1.0 if (sag < 0) == (step > 0) else 0.2  # a grasp sags (a_z < 0), a release jumps
+    conf = base_c * (1.0 if held else 0.3) * (0.0 if sp_changed else 1.0 if sp_known else 0.7) * sag_c
+    return LogEvent(
+        "grasp" if step > 0 else "release",
+        float(g.t[onset]),
+        {
+            "thrust_before": float(b_at[k]),
+            "thrust_after": float(a_at[k]),
+            "mass_ratio": float(a_at[k] / b_at[k]) if b_at[k] > 0 else None,
+            "threshold": float(thr),
+            "held": bool(held),
+            "accel_z_transient": sag,
+            "setpoint_change_near": bool(sp_changed),
+        },
+        confidence=round(conf, 3),
+    )
+
+
+def _onset(x: np.ndarray, i_peak: int, i_min: int, frac: float = 0.2) -> int:
+    """Walk back from the extreme of a deviation ``x`` (baseline 0) to where it was ``frac`` of it."""
+    level = frac * abs(x[i_peak])
+    i = i_peak
+    while i > i_min and abs(x[i - 1]) > level:
+        i -= 1
+    return i
+
+
+def _touchdowns(g: Grid, phases: list[Phase], imu: Series | None) -> list[LogEvent]:
+    """A touchdown event at the end of every landing, with the IMU's peak impact."""
+    out = []
+    for ph in phases:
+        if ph.kind != "land":
+            continue
+        t_touch = ph.end
+        peak = None
+        t_peak = t_touch
+        if imu is not None and len(imu) and "accel" in imu:
+            sel = (imu.t >= ph.start) & (imu.t <= t_touch + 0.5)
+            if sel.any():
+                dev = np.abs(np.linalg.norm(np.asarray(imu["accel"], dtype=float)[sel], axis=1) - GRAVITY)
+                j = int(np.nanargmax(dev)) if np.isfinite(dev).any() else 0
+                peak = float(dev[j]) if np.isfinite(dev).any() else None
+                if peak is not None and peak > 2.0 * GRAVITY:
+                    t_peak = float(imu.t[sel][j])  # the impact itself
+        params = {"peak_accel": peak, "hard": bool(peak is not None and peak > HARD_LANDING), "land_index": ph.index}
+        out.append(LogEvent("touchdown", float(t_peak), params, confidence=1.0))
+    return out

@@ -4,10 +4,23 @@ commanded with what the log says was commanded.
 The estimate at each controller call (the fastest declared loop rate) is the log on a grid at
 that rate: p, v from the log, a = R f - g from the IMU (world, gravity removed), attitude and
 body rates, ``on_ground`` in the detected ground phases. Set points come from the log's
-set-point topic, else from the phases as the scenario engine would fly them (take-off: climb at
-0.2 m/s until 0.2 m below the next hover, then hold it; hover: hold it; move: hold the next
-hover's position; landing and ground: descend at 0.1 m/s). Open loop, the controller's integrators see the
-real vehicle's response, not their own: differences accumulate and are part of the answer.
+set-point topic wherever it holds a position or a velocity (PX4: NaN position = velocity
+control on that axis), else from the phases as the scenario engine would fly them (take-off:
+climb at 0.2 m/s until 0.2 m below the next hover, then hold it; hover: hold it; move: hold the
+next hover's position; landing: descend at 0.1 m/s). Only airborne samples are compared.
+
+Why a plain open-loop replay says little on a flight another autopilot flew (thrust correlation
+-0.49 on a PX4 SITL log): TMAF's thrust accumulator adds alpha x (a* - a) at every tick, a few
+hundred times a second, and open loop nothing brings a back to a*: started at the lift-off
+spool-up (14 %) and fed a steady offset between the log's set point and its position (PX4 held
+its hover 5 cm above its own set point), it ramped to 0 % within seconds. So the thrust loop is
+closed around the log: the controller sees the log's acceleration plus what its own command
+would have added, g x (F(replayed) - F(logged)) / hover thrust, F the world force of a thrust
+along a commanded attitude (%) and the hover thrust the log's own (the median logged thrust in
+its hovers); without a logged attitude command the measured attitude stands in. It starts from the logged thrust and attitude command
+(``Controller.take_over``) at every lift-off. The outer loops see the log's state unchanged; a
+steady difference left (a controller that would have corrected an offset the autopilot left)
+shows as a mean difference, not a ramp.
 """
 
 from __future__ import annotations
@@ -17,18 +30,21 @@ from typing import Any
 
 import numpy as np
 
-from ..core import AxisMode, Estimate, Setpoint, make_controller
+from ..core import GRAVITY, AxisMode, Estimate, Setpoint, make_controller
+from ..core.attitude import force_from_attitude
 from .errors import LogError
 from .model import FlightLog
 from .normalize import make_grid
 
 TAKEOFF_VZ, LAND_VZ, HANDOVER = 0.2, -0.1, 0.2  # m/s, m/s, m
+MIN_SAMPLES = 50  # airborne samples needed to compare anything
 
 
 @dataclass
 class ReplayResult:
     """t (s, log clock); logged and replayed command (thrust %, roll, pitch rad); per-signal
-    differences {rmse, mean (replayed - logged), corr} over the airborne samples."""
+    differences {rmse, mean (replayed - logged), corr} over the airborne samples; hover_thrust:
+    the log's (%) the thrust loop was closed with (None: open loop)."""
 
     t: np.ndarray
     logged: dict[str, np.ndarray]
@@ -36,9 +52,16 @@ class ReplayResult:
     stats: dict[str, dict[str, float]]
     controller: str
     notes: list[str] = field(default_factory=list)
+    hover_thrust: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        return {"controller": self.controller, "stats": self.stats, "notes": self.notes, "samples": int(len(self.t))}
+        return {
+            "controller": self.controller,
+            "hover_thrust_pct": self.hover_thrust,
+            "stats": self.stats,
+            "notes": self.notes,
+            "samples": int(len(self.t)),
+        }
 
 
 def _phase_setpoint(log: FlightLog, t: float, p: np.ndarray, yaw: float) -> Setpoint:
@@ -59,63 +82,116 @@ def _phase_setpoint(log: FlightLog, t: float, p: np.ndarray, yaw: float) -> Setp
     return Setpoint.vertical_velocity(LAND_VZ, float(p[0]), float(p[1]), yaw)
 
 
+def _hover_thrust(log: FlightLog, g: Any) -> float | None:
+    """The log's hover thrust (%): the median logged thrust in its hovers, else while airborne."""
+    from .phases import phase_indices
+
+    for kinds in (("hover",), ("hover", "move", "takeoff", "land")):
+        sel = np.zeros(len(g.t), bool)
+        for i0, i1, ph in phase_indices(g, log.phases):
+            if ph.kind in kinds:
+                sel[i0:i1] = True
+        sel &= np.isfinite(g.thrust)
+        if sel.sum() > g.rate:
+            h = float(np.median(g.thrust[sel]))
+            return h if h > 1.0 else None
+    return None
+
+
 def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> ReplayResult:
-    """Replay the log through ``controller`` (a preset) with ``gains`` (Gains or dotted mapping)."""
+    """Replay the log through ``controller`` (a preset) with ``gains`` (Gains or dotted mapping),
+    its thrust loop closed around the log (see the module docstring).
+
+    Raises :class:`LogError` when there is nothing to compare: no commanded thrust or attitude,
+    or no airborne stretch."""
+    from .frames import quat_to_rpy
+    from .normalize import hold
+    from .phases import phase_indices
+
     ctrl = make_controller(controller, gains)
     r = ctrl.gains.rates
     rate = max(r.pos_hz, r.vel_hz, r.thrust_hz, r.yaw_hz)
     g = make_grid(log.series, rate)
     notes: list[str] = []
-    lift = next((ph.start for ph in log.phases if ph.kind == "takeoff"), None)
-    if lift is not None and "thrust" in g.have and controller in ("tmdc", "tmaf-gt"):
-        # open loop the accumulator never learns the thrust level: start it where the log was
-        th0 = float(np.nanmedian(g.thrust[(g.t >= lift - 0.05) & (g.t <= lift + 0.05)]))
-        if np.isfinite(th0):
-            ctrl.set_gains(ctrl.gains.with_updates({"tmaf.gamma0": th0}))
-            notes.append(f"TMAF accumulator started at the logged lift-off thrust, {th0:.1f} %")
+    logged = {"thrust": g.thrust}
+    att = log.series.get("attitude_setpoint")
+    if att is not None and "quat" in att and np.isfinite(att["quat"]).any():
+        ok = np.isfinite(att["quat"]).all(axis=1)
+        rp = hold(att.t[ok], quat_to_rpy(att["quat"][ok]), g.t, stale=1.0)
+        logged["roll"], logged["pitch"] = rp[:, 0], rp[:, 1]
+    if not any(np.isfinite(x).any() for x in logged.values()):
+        raise LogError(
+            log.path,
+            "the log has no commanded thrust or attitude (mavros setpoint_raw/attitude, PX4 vehicle_attitude_setpoint,"
+            " actuator_controls_0, motor outputs) to compare a replay with",
+        )
+    ground = np.ones(len(g.t), bool)
+    for i0, i1, ph in phase_indices(g, log.phases):
+        if ph.kind != "ground":
+            ground[i0:i1] = False
+    if (~ground).sum() < MIN_SAMPLES:
+        kinds = ", ".join(f"{p.kind}[{p.index}]" for p in log.phases) or "none"
+        raise LogError(log.path, f"no airborne stretch to replay (phases: {kinds})")
+    if g.thrust_source:
+        notes.append(f"logged thrust: {g.thrust_source}")
     if "f_body" not in g.have:
         notes.append("no IMU: acceleration differentiated from velocity")
-    ground = np.zeros(len(g.t), bool)
-    for ph in log.phases:
-        if ph.kind == "ground":
-            ground |= (g.t >= ph.start) & (g.t <= ph.end)
     use_sp = "setpoint" in g.have
     a = np.nan_to_num(g.a)
     rpy = np.nan_to_num(g.rpy)
     omega = np.nan_to_num(g.gyro)
     v = np.nan_to_num(g.v)
+    l_th = logged["thrust"]
+    l_roll, l_pitch = logged.get("roll", rpy[:, 0]), logged.get("pitch", rpy[:, 1])
     out = np.full((len(g.t), 4), np.nan)
+    logged_sp = 0
+    hover_thrust = _hover_thrust(log, g)
+    if hover_thrust is not None:
+        notes.append(
+            f"command loop closed around the log: its acceleration + g x (replayed - logged force) / {hover_thrust:.1f} % (its hover thrust)"
+        )
+    else:
+        notes.append("thrust open loop: no logged thrust in flight to close it with (an accumulating law drifts)")
+    last = None
+    was_ground = True
     for i, t in enumerate(g.t):
         if not np.isfinite(g.p[i]).all():
             continue
         yaw = float(rpy[i, 2])
-        est = Estimate(float(t), g.p[i], v[i], a[i], float(rpy[i, 0]), float(rpy[i, 1]), yaw, omega[i], bool(ground[i]))
-        if lift is not None and t < lift:  # on the ground before lift-off: idle
+        acc = a[i]
+        if hover_thrust is not None and last is not None and np.isfinite(l_th[i]) and not ground[i]:
+            l_r = float(l_roll[i]) if np.isfinite(l_roll[i]) else float(rpy[i, 0])
+            l_p = float(l_pitch[i]) if np.isfinite(l_pitch[i]) else float(rpy[i, 1])
+            extra = force_from_attitude(*last, yaw) - force_from_attitude(float(l_th[i]), l_r, l_p, yaw)
+            acc = acc + GRAVITY * extra / hover_thrust
+        est = Estimate(float(t), g.p[i], v[i], acc, float(rpy[i, 0]), float(rpy[i, 1]), yaw, omega[i], bool(ground[i]))
+        if ground[i]:
             sp = Setpoint.vertical_velocity(LAND_VZ, float(g.p[i, 0]), float(g.p[i, 1]), yaw)
-        elif use_sp and np.isfinite(g.p_sp[i]).any():
+        elif use_sp and (np.isfinite(g.p_sp[i]).any() or np.isfinite(g.v_sp[i]).any()):
             modes = tuple(AxisMode.POSITION if m else AxisMode.VELOCITY for m in g.pos_mode[i])
             p_sp = np.where(np.isfinite(g.p_sp[i]), g.p_sp[i], g.p[i])
             yaw_sp = float(g.yaw_sp[i]) if np.isfinite(g.yaw_sp[i]) else yaw
             sp = Setpoint(p=p_sp, v=np.nan_to_num(g.v_sp[i]), yaw=yaw_sp, modes=modes)
+            logged_sp += 1
         else:
             sp = _phase_setpoint(log, float(t), g.p[i], yaw)
+        if was_ground and not ground[i] and np.isfinite(l_th[i]):  # lift-off: start from the logged command
+            roll0 = float(l_roll[i]) if np.isfinite(l_roll[i]) else float(rpy[i, 0])
+            pitch0 = float(l_pitch[i]) if np.isfinite(l_pitch[i]) else float(rpy[i, 1])
+            ctrl.take_over(float(l_th[i]), roll0, pitch0, yaw)
+            last = (float(l_th[i]), roll0, pitch0)
+        was_ground = bool(ground[i]) or (was_ground and not np.isfinite(l_th[i]))
         cmd = ctrl.update(est, sp)
         out[i] = (cmd.thrust, cmd.roll, cmd.pitch, cmd.yaw_rate)
-    logged = {"thrust": g.thrust}
-    att = log.series.get("attitude_setpoint")
-    if att is not None and "quat" in att and np.isfinite(att["quat"]).any():
-        from .frames import quat_to_rpy
-        from .normalize import hold
-
-        ok = np.isfinite(att["quat"]).all(axis=1)
-        rp = hold(att.t[ok], quat_to_rpy(att["quat"][ok]), g.t)
-        logged["roll"], logged["pitch"] = rp[:, 0], rp[:, 1]
-    replayed = {"thrust": out[:, 0], "roll": out[:, 1], "pitch": out[:, 2], "yaw_rate": out[:, 3]}
-    if not any(np.isfinite(x).any() for x in logged.values()):
-        raise LogError(
-            log.path, "the log has no commanded thrust or attitude (e.g. mavros setpoint_raw/attitude) to compare a replay with"
-        )
+        last = (cmd.thrust, cmd.roll, cmd.pitch)
     airborne = ~ground
+    n_air = int(airborne.sum())
+    notes.append(
+        f"set point: the log's on {100 * logged_sp / max(n_air, 1):.0f} % of the airborne samples, the phases' elsewhere"
+        if use_sp
+        else "set point: from the phases (the log has no set-point topic)"
+    )
+    replayed = {"thrust": out[:, 0], "roll": out[:, 1], "pitch": out[:, 2], "yaw_rate": out[:, 3]}
     stats = {}
     for name, lv in logged.items():
         rv = replayed[name]
@@ -125,4 +201,4 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
         d = rv[ok] - lv[ok]
         corr = float(np.corrcoef(rv[ok], lv[ok])[0, 1]) if np.std(rv[ok]) > 0 and np.std(lv[ok]) > 0 else float("nan")
         stats[name] = {"rmse": float(np.sqrt(np.mean(d**2))), "mean": float(d.mean()), "corr": corr, "samples": int(ok.sum())}
-    return ReplayResult(g.t, logged, replayed, stats, controller, notes)
+    return ReplayResult(g.t, logged, replayed, stats, controller, notes, hover_thrust)

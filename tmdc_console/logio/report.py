@@ -19,12 +19,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..analysis.plots import plot_run  # noqa: E402
+from ..analysis.plots import label_empty, plot_run  # noqa: E402
 from .loader import grid  # noqa: E402
 from .model import FlightLog  # noqa: E402
 from .trace import log_metrics, to_trace  # noqa: E402
 
 PHASE_COLOURS = {"ground": "0.85", "takeoff": "tab:green", "hover": "tab:blue", "move": "tab:orange", "land": "tab:red"}
+DISTURBANCES = ("grasp", "release", "push", "touchdown")
 
 
 def _json(obj: Any) -> Any:
@@ -45,16 +46,17 @@ def plot_log(log: FlightLog, path: Path) -> Path:
     for k, name in enumerate(("roll", "pitch")):
         axes[1].plot(g.t, np.degrees(g.rpy[:, k]), label=name, lw=0.9)
     axes[1].set_ylabel("attitude (deg)")
-    axes[2].plot(g.t, g.thrust, label="thrust command", lw=1.0)
+    axes[2].plot(g.t, g.thrust, label=f"thrust ({g.thrust_source or 'none logged'})", lw=1.0)
     axes[2].set_ylabel("thrust (%)")
     axes[3].plot(g.t, g.a[:, 2], label="a_z (IMU, world)", lw=0.6)
     axes[3].set_ylabel("a_z (m/s^2)")
-    axes[3].set_xlabel("time (s, from the log start)")
+    axes[3].set_xlabel(f"time (s; {log.clock})" if log.clock else "time (s)")
     for ax in axes:
+        label_empty(ax)  # before the phase and event marks
         for ph in log.phases:
             ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.12, lw=0)
         for ev in log.events:
-            if ev.kind in ("grasp", "release", "push"):
+            if ev.kind in DISTURBANCES:
                 ax.axvline(ev.t, color="k", ls="--", lw=0.8)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
@@ -62,6 +64,12 @@ def plot_log(log: FlightLog, path: Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _evidence(e: Any) -> str:
+    return ", ".join(
+        f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in e.params.items() if not isinstance(v, list)
+    )
 
 
 def _table(rows: list[dict[str, Any]], keys: list[str]) -> str:
@@ -109,25 +117,33 @@ def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
     """metrics.json, log.png (overview), run.png (the runner's plot) and report.html in ``out``."""
     out = Path(out)
     metrics = log_metrics(log).as_dict()
-    doc = {"log": log.summary(), "metrics": metrics, "topics": [t.__dict__ | {"rate_hz": t.rate_hz} for t in log.topics]}
+    doc = {"log": log.summary(), "metrics": metrics, "topics": [t.as_dict() for t in log.topics]}
     with _Staging(out) as tmp:
         (tmp / "metrics.json").write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
         plot_log(log, tmp / "log.png")
-        events = [(e.t, e.kind) for e in log.events if e.kind in ("grasp", "release", "push")]
+        events = [(e.t, e.kind) for e in log.events if e.kind in DISTURBANCES]
         plot_run(to_trace(log), events, tmp / "run.png", f"{log.path.name}: runner view (set point = logged or phase target)")
-        topics = [
-            {"topic": t.topic, "type": t.msgtype, "count": t.count, "rate_hz": t.rate_hz, "role": t.role} for t in log.topics
-        ]
+        topics = [t.as_dict() for t in log.topics]
         phases = [dict(p, **{"phase": p["phase"]}) for p in metrics["phases"]]
         evs = [{k: v for k, v in e.items() if k != "params"} for e in metrics["events"]]
+        found = [
+            {"kind": e.kind, "t": e.t, "confidence": e.confidence, "reported": e in log.events, "evidence": _evidence(e)}
+            for e in sorted(log.events + log.candidates, key=lambda e: e.t)
+            if e.source == "detected"
+        ]
+        disagree = log.info.get("disagreements", [])
         sections = [
+            ("Clock", html.escape(log.clock)),
             ("Overview", "<img src='log.png' width='100%'><img src='run.png' width='100%'>"),
             (
                 "Phases (RMSE vs set point, m)",
-                _table(phases, ["phase", "index", "start_s", "end_s", "rmse_x", "rmse_y", "rmse_z"]),
+                html.escape(f"decided by: {log.info.get('phase_source') or '-'}")
+                + _table(phases, ["phase", "index", "start_s", "end_s", "rmse_x", "rmse_y", "rmse_z"])
+                + (_table(disagree, ["what", "state_s", "fallback_s"]) if disagree else ""),
             ),
-            ("Events", _table(evs, ["kind", "t", "peak_z", "peak_xy", "recovery_z_s", "recovery_xy_s"])),
-            ("Topics", _table(topics, ["topic", "type", "count", "rate_hz", "role"])),
+            ("Detected events (with their evidence)", _table(found, ["kind", "t", "confidence", "reported", "evidence"])),
+            ("Disturbance metrics", _table(evs, ["kind", "t", "peak_z", "peak_xy", "recovery_z_s", "recovery_xy_s"])),
+            ("Topics", _table(topics, ["topic", "type", "count", "rate_hz", "stamps", "role"])),
             ("Notes", "<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in log.notes) + "</ul>"),
             (
                 "Summary",

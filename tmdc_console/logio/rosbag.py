@@ -64,11 +64,15 @@ class RawSeries:
 
 @dataclass
 class BagContents:
+    """What a reader found: topics (times in s from ``start_ns`` on the file's clock: bag time
+    for bags, ULog timestamps), the role series, notes, and the log's parameters (ULog)."""
+
     format: str
     topics: list[TopicStat]
     raw: dict[str, RawSeries]
     notes: list[str]
     start_ns: int
+    params: dict[str, float] = field(default_factory=dict)
 
 
 def bag_format(path: Path) -> str:
@@ -192,7 +196,7 @@ class _Extractor:
             elif hasattr(obj, "x") and hasattr(obj, "z"):  # Vector3 / Point
                 leaves += [f"{path}.{c}" for c in "xyz"]
             elif isinstance(obj, np.ndarray):
-                width = min(max(len(obj), 8 if signal == "channels" else 0), MAX_CHANNELS) if obj.ndim == 1 else 0
+                width = min(max(len(obj), 8 if signal in ("channels", "outputs") else 0), MAX_CHANNELS) if obj.ndim == 1 else 0
                 if width == 0:
                     raise ValueError(f"field {path} is an empty or nested array")
                 getter = operator.attrgetter(path)
@@ -412,15 +416,21 @@ def _hint(exc: BaseException) -> str:
     return f"{hint} ({type(exc).__name__}: {text[:200]})"
 
 
-def read_bag(path: Path, mapping: Mapping | None = None, progress: bool = False, roles: set[str] | None = None) -> BagContents:
+def read_bag(
+    path: Path, mapping: Mapping | None = None, progress: bool = False, roles: set[str] | None = None, all_topics: bool = False
+) -> BagContents:
     """Read a ROS bag's topics and the series of every role found (see :mod:`.mapping`).
 
-    Raises :class:`LogError` naming the file for anything unreadable; never returns a partial read.
+    ``all_topics``: also iterate the topics no role reads (raw, never decoded), for their first and
+    last bag times, in the same pass; otherwise only the roles' topics are read and the others
+    have counts (from the index) but no times. ``progress``: a progress bar on stderr when it is
+    a terminal. Raises :class:`LogError` naming the file for anything unreadable; never returns a
+    partial read.
     """
     check_bag_path(path)
     fmt = bag_format(path)
     try:
-        return _read(path, fmt, mapping, progress, roles)
+        return _read(path, fmt, mapping, progress, roles, all_topics)
     except LogError as exc:
         if exc.path is None:
             raise LogError(path, exc.problem) from None
@@ -431,7 +441,16 @@ def read_bag(path: Path, mapping: Mapping | None = None, progress: bool = False,
         raise LogError(path, _hint(exc)) from None
 
 
-def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: set[str] | None) -> BagContents:
+def progress_bar(total: int, desc: str, unit: str = "msg") -> Any:
+    """A tqdm bar on stderr if stderr is a terminal, else None (no bar lines in a log file)."""
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, unit_scale=True, desc=desc, file=sys.stderr, leave=False)
+
+
+def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: set[str] | None, all_topics: bool) -> BagContents:
     notes: list[str] = []
     ros1 = fmt == "ros1"
     with AnyReader([path], default_typestore=fallback_typestore(ros1)) as reader:
@@ -462,15 +481,17 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
                 notes.append(f"no definition for message type(s) {names}: those topics were skipped")
         by_topic = {a.topic: a for a in assigned.values()}
         conns = [c for c in reader.connections if c.topic in by_topic]
-        by_id = len({c.id for c in conns}) == len(conns)  # dispatch on the connection id
+        by_id = len({c.id for c in reader.connections}) == len(reader.connections)  # dispatch on the connection id
         extractors: dict[str, _Extractor] = {}
         feeders: dict[int, Callable[[bytes, int], None]] = {}
-        total = sum(counts[t] for t in by_topic)
-        bar = None
-        if progress and total > 200_000:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total, unit="msg", unit_scale=True, desc=path.name, file=sys.stderr, leave=False)
+        seen: dict[str, list[int]] = {}  # topic -> [first, last] bag time (ns) of the topics no role reads
+        if all_topics:
+            for c in reader.connections:
+                if c.topic not in by_topic:
+                    feeders[c.id] = _timer(seen.setdefault(c.topic, [0, 0, 0]))
+            conns = list(reader.connections)
+        total = sum(counts[t] for t in {c.topic for c in conns})
+        bar = progress_bar(total, path.name) if progress and total > 200_000 else None
         conn = None
         try:
             messages = reader.messages(connections=conns) if conns else iter(())
@@ -478,6 +499,9 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
                 feed = feeders.get(conn.id) if by_id else None
                 if feed is None:
                     topic = conn.topic
+                    if topic not in by_topic:  # all_topics without usable connection ids
+                        _timer(seen.setdefault(topic, [0, 0, 0]))(raw, log_ns)
+                        continue
                     ex = extractors.get(topic)
                     if ex is None:
                         a = by_topic[topic]
@@ -530,40 +554,20 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
             first = last = None
             if rs is not None and len(rs.log_ns):
                 first, last = float(rs.log_ns.min() - reader.start_time) / 1e9, float(rs.log_ns.max() - reader.start_time) / 1e9
+            elif seen.get(t, [0, 0, 0])[2]:
+                first, last = (seen[t][0] - reader.start_time) / 1e9, (seen[t][1] - reader.start_time) / 1e9
             stats.append(TopicStat(t, topics[t], counts[t], first, last, role_of.get(t)))
         start = int(reader.start_time) if reader.message_count else 0
     return BagContents(fmt, stats, raw_series, notes, start)
 
 
-def topic_times(path: Path, progress: bool = False) -> dict[str, tuple[int, float, float]]:
-    """Per topic: (count, first, last bag time in s from the bag start), reading raw messages only."""
-    check_bag_path(path)
-    try:
-        with AnyReader([path], default_typestore=fallback_typestore(bag_format(path) == "ros1")) as reader:
-            start = reader.start_time if reader.message_count else 0
-            first: dict[str, int] = {}
-            last: dict[str, int] = {}
-            n: dict[str, int] = {}
-            bar = None
-            if progress and reader.message_count > 200_000:
-                from tqdm import tqdm
+def _timer(slot: list[int]) -> Callable[[bytes, int], None]:
+    """A feeder that only keeps a topic's first and last bag time and its count (``slot``)."""
 
-                bar = tqdm(total=reader.message_count, unit="msg", unit_scale=True, desc=path.name, file=sys.stderr, leave=False)
-            for k, (conn, t, _) in enumerate(reader.messages()):
-                topic = conn.topic
-                if topic not in first:
-                    first[topic] = t
-                    n[topic] = 0
-                last[topic] = t
-                n[topic] += 1
-                if bar is not None and k % 50_000 == 0:
-                    bar.update(50_000)
-            if bar is not None:
-                bar.close()
-            return {tp: (n[tp], (first[tp] - start) / 1e9, (last[tp] - start) / 1e9) for tp in first}
-    except LogError:
-        raise
-    except (KeyboardInterrupt, MemoryError):
-        raise
-    except Exception as exc:
-        raise LogError(path, _hint(exc)) from None
+    def feed(_raw: bytes, log_ns: int) -> None:
+        if not slot[2]:
+            slot[0] = log_ns
+        slot[1] = log_ns
+        slot[2] += 1
+
+    return feed

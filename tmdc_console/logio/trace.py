@@ -3,6 +3,7 @@ metrics and plots (and the console's overlays) apply to real flights unchanged."
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,6 +13,7 @@ from ..analysis.metrics import Metrics, Trace, compute_metrics
 from .loader import grid
 from .model import FlightLog, LogEvent
 from .normalize import Grid
+from .phases import phase_indices
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,7 @@ class _Event:
 
 
 def trace_events(events: list[LogEvent], kinds: tuple[str, ...] = ("grasp", "release", "push")) -> list[tuple[float, _Event]]:
+    """The disturbances among ``events`` as the runner's (t, event) pairs (touchdowns are landings)."""
     return [(e.t, _Event(e.kind, _Params(e.params))) for e in events if e.kind in kinds]
 
 
@@ -44,13 +47,12 @@ def to_trace(log: FlightLog, rate: float = 100.0, g: Grid | None = None) -> Trac
     flying = np.zeros(n, bool)
     p_sp = np.full((n, 3), np.nan)
     pos_mode = np.ones((n, 3), bool)
-    for i, ph in enumerate(log.phases):
-        sel = (g.t >= ph.start - 1e-9) & (g.t <= ph.end + 1e-9) & (phase_idx < 0)
-        phase_idx[sel] = i
-        flying[sel] = ph.kind != "ground"
-        p_sp[sel] = ph.target
+    for i, (i0, i1, ph) in enumerate(phase_indices(g, log.phases)):  # the phases partition the grid
+        phase_idx[i0:i1] = i
+        flying[i0:i1] = ph.kind != "ground"
+        p_sp[i0:i1] = ph.target
         if ph.kind in ("takeoff", "land", "ground"):
-            pos_mode[sel, 2] = False
+            pos_mode[i0:i1, 2] = False
     if "setpoint" in g.have:
         have = np.isfinite(g.p_sp)
         p_sp = np.where(have, g.p_sp, p_sp)
@@ -79,6 +81,10 @@ def to_trace(log: FlightLog, rate: float = 100.0, g: Grid | None = None) -> Trac
 
 def log_metrics(log: FlightLog, rate: float = 100.0) -> Metrics:
     """The simulation runner's metrics on a log: RMSE per phase, peaks and recovery after each
-    grasp/release/push, max tilt, time at thrust saturation (0 or 100 %)."""
+    grasp/release/push, max tilt, time at thrust saturation (0 or 100 %) while flying.
+
+    A thrust command of exactly 0 is motors stopped -- on the ground, whatever a lagging land
+    detector still says -- so it never counts as flying (nor as saturated)."""
     tr = to_trace(log, rate)
+    tr = dataclasses.replace(tr, flying=tr.flying & ~(tr.thrust == 0.0))
     return compute_metrics(tr, log.phases, trace_events(log.events), None, (0.0, 100.0))

@@ -1,12 +1,17 @@
 """PX4 ULog import with pyulog: topics by uORB message name, fields per ``mappings/px4_ulog.yaml``.
 
-ULog stamps are microseconds since boot on one clock. A file cut in the middle of a message
-(power loss, a copy of a log still being written) is refused unless ``allow_truncated``.
+ULog stamps are microseconds since boot on one clock. Some topics are logged with a constant
+timestamp (0, or the boot time of the module that published them): their samples are not used
+for any role, and their rate is their count over the log's span (marked "unusable" stamps). A
+file cut in the middle of a message (power loss, a copy of a log still being written) is refused
+unless ``allow_truncated``. Motor outputs in PWM are normalised with the log's own
+PWM_MAIN_MIN/PWM_MAIN_MAX (or PWM_MIN/PWM_MAX) parameters unless the mapping gives a range.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fnmatch
 import io
 import mmap
@@ -22,6 +27,30 @@ from .rosbag import BagContents, RawSeries
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 ULOG_MAPPING = Path(__file__).resolve().parent / "mappings" / "px4_ulog.yaml"
+#: PWM range parameters, newest first: (min, max)
+PWM_PARAMS = (("PWM_MAIN_MIN1", "PWM_MAIN_MAX1"), ("PWM_MAIN_MIN", "PWM_MAIN_MAX"), ("PWM_MIN", "PWM_MAX"))
+_ulog_mapping: Mapping | None = None
+
+
+def _shipped() -> Mapping:
+    global _ulog_mapping
+    if _ulog_mapping is None:
+        _ulog_mapping = load_mapping(ULOG_MAPPING)
+    return _ulog_mapping
+
+
+def usable_stamps(ts: np.ndarray) -> bool:
+    """False for a topic logged with (nearly) constant timestamps: fewer distinct values than a
+    tenth of its samples (PX4 publishes a few topics with timestamp 0 or a stale one)."""
+    return len(ts) < 2 or len(np.unique(ts)) >= max(2, len(ts) // 10)
+
+
+def pwm_range(params: dict[str, float]) -> tuple[tuple[float, float], str] | None:
+    """The motors' PWM range from a ULog's parameters and the parameter names, or None."""
+    for lo, hi in PWM_PARAMS:
+        if lo in params and hi in params and float(params[hi]) > float(params[lo]) > 0:
+            return (float(params[lo]), float(params[hi])), f"{lo}/{hi}"
+    return None
 
 
 def check_ulog(path: Path) -> int | None:
@@ -89,8 +118,11 @@ def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool 
             datasets[d.name] = d
     if not datasets:
         raise LogError(path, "ULog holds no logged data (only a header and definitions)")
-    t_start = min(int(d.data["timestamp"][0]) for d in datasets.values() if len(d.data["timestamp"]))
-    mappings = ([mapping] if mapping else []) + [load_mapping(ULOG_MAPPING)]
+    usable = {name: usable_stamps(d.data["timestamp"]) for name, d in datasets.items()}
+    firsts = [_first_valid(d.data["timestamp"]) for n, d in datasets.items() if usable[n]]
+    t_start = min((f for f in firsts if f is not None), default=0)
+    params = dict(ulog.initial_parameters)
+    mappings = ([mapping] if mapping else []) + [_shipped()]
     raw: dict[str, RawSeries] = {}
     role_of: dict[str, str] = {}
     for role in ROLE_SIGNALS:
@@ -101,11 +133,25 @@ def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool 
                     cols = {sig: _columns(fields, f) for sig, f in (spec.fields or {}).items()}
                     if not cols or any(c is None for c in cols.values()):
                         continue
+                    if not usable[name]:
+                        notes.append(f"{role}: {name} skipped, its timestamps are constant (logged without a time)")
+                        continue
                     us = fields["timestamp"].astype(np.int64)
-                    values = {s: np.column_stack([fields[c].astype(float) for c in cs]) for s, cs in cols.items()}
+                    ok = us > 0  # timestamp 0: never stamped
+                    if not ok.all():
+                        notes.append(f"{name}: {int((~ok).sum())} sample(s) with timestamp 0 dropped")
+                    us = us[ok]
+                    if not len(us):
+                        continue
+                    values = {s: np.column_stack([fields[c][ok].astype(float) for c in cs]) for s, cs in cols.items()}
                     values = {s: (v[:, 0] if v.shape[1] == 1 else v) for s, v in values.items()}
                     if "quat" in values and spec.quat_order == "xyzw":
                         values["quat"] = values["quat"][:, [3, 0, 1, 2]]
+                    if role == "motors" and spec.range is None:
+                        found = pwm_range(params)
+                        if found is not None:
+                            spec = dataclasses.replace(spec, range=found[0])
+                            notes.append(f"motors: {name} PWM range {found[0][0]:g}-{found[0][1]:g} us from the log's {found[1]}")
                     a = Assignment(role, name, f"ulog/{name}", spec, dict(spec.fields or {}))
                     raw[role] = RawSeries(role, name, a.msgtype, a, us * 1000, us * 1000, values)
                     role_of[name] = role
@@ -121,8 +167,15 @@ def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool 
                 )
     stats = []
     for name in sorted(datasets):
-        ts = datasets[name].data["timestamp"]
-        first = (int(ts[0]) - t_start) / 1e6 if len(ts) else None
-        last = (int(ts[-1]) - t_start) / 1e6 if len(ts) else None
-        stats.append(TopicStat(name, f"ulog/{name}", len(ts), first, last, role_of.get(name)))
-    return BagContents("ulog", stats, raw, notes, t_start * 1000)
+        ts = datasets[name].data["timestamp"].astype(np.int64)
+        valid = ts[ts > 0] if usable[name] else ts[:0]
+        first = (int(valid.min()) - t_start) / 1e6 if len(valid) else None
+        last = (int(valid.max()) - t_start) / 1e6 if len(valid) else None
+        kind = "ulog" if usable[name] else "unusable"
+        stats.append(TopicStat(name, f"ulog/{name}", len(ts), first, last, role_of.get(name), kind))
+    return BagContents("ulog", stats, raw, notes, t_start * 1000, params)
+
+
+def _first_valid(ts: np.ndarray) -> int | None:
+    pos = ts[ts > 0]
+    return int(pos.min()) if len(pos) else None

@@ -16,3 +16,9 @@ roles:
     - {topic: "*", type: mavros_msgs/msg/PositionTarget}
   rc:
     - {topic: "*", type: mavros_msgs/msg/RCIn}
+  motors:
+    - {topic: "*", type: mavros_msgs/msg/RCOut}
+  state:
+    - {topic: "*", type: mavros_msgs/msg/State}
+  landed:
+    - {topic: "*", type: mavros_msgs/msg/ExtendedState}
