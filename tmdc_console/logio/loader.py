@@ -91,7 +91,8 @@ def load_log(
         log.phases = found.phases
         log.info.update(phase_source=found.source, flights=found.flights, disagreements=found.disagreements)
         log.info["thrust_source"] = g.thrust_source or None
-        detected = detect_events(g, log.phases, series.get("imu"))
+        landings = [b for _, b in found.flights.get("fallback", []) if b is not None]
+        detected = detect_events(g, log.phases, series.get("imu"), landings)
         log.events = sorted(events + [e for e in detected if e.confidence >= min_confidence], key=lambda e: e.t)
         log.candidates = [e for e in detected if e.confidence < min_confidence]
     return log

@@ -11,11 +11,13 @@ Ground or airborne is decided, in order, by
 3. the fallback detector: *rest* = still (|v_z| < 0.05, |v_xy| < 0.10 m/s over 1 s) with no
    flying cue (thrust or mean motor output below max(15 %, half its 90th percentile)) and, when
    the log says so, disarmed; rest stretches of 1 s or more are ground, each at its own level
-   (an estimate drifting on the ground moves it); without any cue only rest within 0.15 m of the
-   lowest is ground (a hover is still too); a disarmed stretch is ground whatever its length.
-   Airborne = 0.10 m above the level of the ground around it (left below 0.05 m), for 1 s or
-   more; lift-off and touchdown walk out to within 2 cm of that level and still (or below it). A log that starts or ends airborne has no take-off or landing
-   in it; a log with no rest at all is airborne throughout.
+   (an estimate drifting on the ground moves it), and so is any disarmed stretch. Without any
+   cue only rest within 0.15 m of the lowest, or within 2 s of the log's start or end, is ground
+   (a hover is still too: a log with neither state nor thrust that starts still is taken to start
+   on the ground). Airborne = 0.10 m above the level of the ground around it (left below
+   0.05 m), for 1 s or more; lift-off and touchdown walk out to within 2 cm of that level and
+   still (or below it). A log that starts or ends airborne has no take-off or landing in it; a
+   log with no rest at all is airborne throughout.
 The source that decided is named on every phase (``Phase.source``); where the log's state and
 the fallback disagree (a take-off or landing more than 1 s apart, or found by one only),
 :func:`detect_phases` lists both.
@@ -37,8 +39,10 @@ Events carry the evidence their kind leaves and a confidence (0..1); those below
   command, at lower confidence) -- above 1 m/s^2 and 6 robust sigmas, 0.05-3 s long, in a hover
   or move, not within 1.5 s of a set-point change or a grasp/release; spikes within 1.5 s after
   a push are its rebound;
-- *touchdown*: every landing, with the IMU's peak |specific force - g| around it; above
-  :data:`HARD_LANDING` it is flagged hard. A touchdown is a landing, never a push.
+- *touchdown*: every landing, and every landing the fallback detector finds that no landing
+  phase explains (a log cut before its land detector said "landed"; confidence 0.7), with the
+  IMU's peak |specific force - g| around it; above :data:`HARD_LANDING` it is flagged hard. A
+  touchdown is a landing, never a push: no push within 1.5 s before or 1 s after one.
 """
 
 from __future__ import annotations
@@ -359,10 +363,12 @@ def _external_accel(g: Grid, phases: list[Phase]) -> tuple[np.ndarray | None, bo
     return a - rolling_median(a, int(2 * r), step=max(int(r // 20), 1)), used
 
 
-def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None) -> list[LogEvent]:
+def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None, landings: list[float] | None = None) -> list[LogEvent]:
     """Grasps/releases, pushes and touchdowns, each with its confidence (see the module docstring).
-    ``imu``: the log's IMU series, for the touchdown peak at its own rate."""
-    events = _touchdowns(g, phases, imu)
+    ``imu``: the log's IMU series, for the touchdown peak at its own rate. ``landings``: touchdown
+    times the fallback detector found (s); one with no landing phase within 1.5 s is a touchdown
+    too (a log whose land detector had not yet said "landed" when it ended), never a push."""
+    events = _touchdowns(g, phases, imu, landings or [])
     r = g.rate
     n = len(g.t)
     if n < int(8 * r):
@@ -409,6 +415,8 @@ def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None) -> li
         for ev in events:
             if ev.kind in ("grasp", "release") and ev.confidence >= MIN_CONFIDENCE:
                 quiet &= ~((g.t >= ev.t - 0.5) & (g.t <= ev.t + 1.5))
+        for td in (ev for ev in events if ev.kind == "touchdown"):
+            quiet &= ~((g.t >= td.t - 1.5) & (g.t <= td.t + 1.0))  # a touchdown's impact is a landing
         last_push = -np.inf
         for s, e in runs((mag > thr) & fly & quiet):
             if g.t[s] < last_push + PUSH_REBOUND:
@@ -512,23 +520,25 @@ def _onset(x: np.ndarray, i_peak: int, i_min: int, frac: float = 0.2) -> int:
     return i
 
 
-def _touchdowns(g: Grid, phases: list[Phase], imu: Series | None) -> list[LogEvent]:
-    """A touchdown event at the end of every landing, with the IMU's peak impact."""
+def _touchdowns(g: Grid, phases: list[Phase], imu: Series | None, landings: list[float]) -> list[LogEvent]:
+    """A touchdown event at the end of every landing (and at every fallback landing no landing
+    phase explains), with the IMU's peak impact."""
+    spans = [(ph.start, ph.end, ph.index, "phases") for ph in phases if ph.kind == "land"]
+    for t in landings:
+        if not any(abs(t - b) < 1.5 for _, b, _, _ in spans):
+            spans.append((t - 1.5, t, None, "fallback detector"))
     out = []
-    for ph in phases:
-        if ph.kind != "land":
-            continue
-        t_touch = ph.end
+    for start, t_touch, index, by in sorted(spans, key=lambda s: s[1]):
         peak = None
         t_peak = t_touch
         if imu is not None and len(imu) and "accel" in imu:
-            sel = (imu.t >= ph.start) & (imu.t <= t_touch + 0.5)
+            sel = (imu.t >= start) & (imu.t <= t_touch + 0.5)
             if sel.any():
                 dev = np.abs(np.linalg.norm(np.asarray(imu["accel"], dtype=float)[sel], axis=1) - GRAVITY)
                 j = int(np.nanargmax(dev)) if np.isfinite(dev).any() else 0
                 peak = float(dev[j]) if np.isfinite(dev).any() else None
                 if peak is not None and peak > 2.0 * GRAVITY:
                     t_peak = float(imu.t[sel][j])  # the impact itself
-        params = {"peak_accel": peak, "hard": bool(peak is not None and peak > HARD_LANDING), "land_index": ph.index}
-        out.append(LogEvent("touchdown", float(t_peak), params, confidence=1.0))
+        params = {"peak_accel": peak, "hard": bool(peak is not None and peak > HARD_LANDING), "land_index": index, "by": by}
+        out.append(LogEvent("touchdown", float(t_peak), params, confidence=1.0 if by == "phases" else 0.7))
     return out
