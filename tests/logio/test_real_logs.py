@@ -208,7 +208,7 @@ def test_truncated_real_logs_review_cleanly(case: tuple[str, dict], tmp_path: Pa
     truth = [(a, b) for a, b in TRUTH[name]["flights"] if b > window[0] and a < window[1]]
     found = log.info["flights"][key]
     if "single" in cut and "vehicle_land_detected" in cut["single"]:
-        truth = []  # the one message says landed: the log's own state never flies
+        tol = 1.0  # its one message is held 5 s, the fallback decides after that
     assert len(found) <= max(len(truth), 1), (found, truth)
     for (a, b), (fa, fb) in zip(truth, found, strict=False):
         if fa is not None:

@@ -51,9 +51,13 @@ Msgs = list[tuple[str, str, list[tuple[int, Any]]]]  # (topic, msgtype, [(bag ti
 
 
 def typestore(ros1: bool = False) -> Any:
+    """ROS 2 Humble (ROS 1 Noetic) types plus mavros_msgs and px4_msgs: the texts above, and the
+    project's own for the types they leave out (ExtendedState, RCOut, VehicleStatus, ...)."""
+    from tmdc_console.logio.msgdefs import MAVROS, PX4
+
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     types: dict = {}
-    for name, text in {**MAVROS_DEFS, **PX4_DEFS}.items():
+    for name, text in {**MAVROS, **PX4, **MAVROS_DEFS, **PX4_DEFS}.items():
         types.update(get_types_from_msg(text, name))
     ts.register(types)
     return ts

@@ -2,7 +2,7 @@
 thrust response lag, horizontal drag -- and write the vehicle file.
 
 - Hover thrust (%): median over hover phases before any grasp (and after a release) of the
-  commanded thrust x cos(tilt) x g / (g + a_z). Max thrust per rotor = m g / (4 hover), with m
+  commanded thrust x cos(tilt) x g / (g + a_z); a log that never hovers uses its level flight. Max thrust per rotor = m g / (4 hover), with m
   the given mass or the base file's (only m / max thrust is observable without a known mass).
 - Thrust lag tau (s): the body-z specific force f_z(t) is fitted as k * lag_tau(u)(t) + c, u the
   thrust command, over a grid of tau in [5, 300] ms, both signals high-passed (2 s median) so only
@@ -77,19 +77,23 @@ class FitResult:
         }
 
 
-def _unloaded_hover(log: FlightLog, g: Grid) -> np.ndarray:
+def _loaded(log: FlightLog, g: Grid) -> np.ndarray:
+    """Where a payload is on: from each grasp until the next release."""
     mask = np.zeros(len(g.t), bool)
     loads = sorted((e.t, e.kind) for e in log.events if e.kind in ("grasp", "release"))
-    for ph in log.phases:
-        if ph.kind != "hover":
-            continue
-        sel = (g.t >= ph.start + 0.5) & (g.t <= ph.end)
-        for t, kind in loads:  # loaded from a grasp until the next release
-            if kind == "grasp":
-                nxt = next((t2 for t2, k2 in loads if t2 > t and k2 == "release"), np.inf)
-                sel &= ~((g.t >= t - 0.2) & (g.t < nxt + 1.0))
-        mask |= sel
+    for t, kind in loads:
+        if kind == "grasp":
+            nxt = next((t2 for t2, k2 in loads if t2 > t and k2 == "release"), np.inf)
+            mask |= (g.t >= t - 0.2) & (g.t < nxt + 1.0)
     return mask
+
+
+def _unloaded_hover(log: FlightLog, g: Grid) -> np.ndarray:
+    mask = np.zeros(len(g.t), bool)
+    for ph in log.phases:
+        if ph.kind == "hover":
+            mask |= (g.t >= ph.start + 0.5) & (g.t <= ph.end)
+    return mask & ~_loaded(log, g)
 
 
 def thrust_missing(log: FlightLog) -> str:
@@ -113,25 +117,35 @@ def hover_missing(log: FlightLog, g: Grid) -> str:
     hovers = [p for p in log.phases if p.kind == "hover"]
     if not hovers:
         kinds = ", ".join(f"{p.kind}[{p.index}] {p.start:.1f}-{p.end:.1f} s" for p in log.phases) or "none"
-        return f"no hover phase in the log (phases: {kinds})"
+        return f"no hover phase in the log and under 1 s of level flight (phases: {kinds})"
     sel = _unloaded_hover(log, g)
     if sel.sum() < g.rate:
-        return "every hover is loaded (after a grasp) or shorter than 1.5 s"
+        return "every hover is loaded (after a grasp) or shorter than 1.5 s, and no level flight either"
     return f"the thrust ({g.thrust_source}) is not logged during the hovers ({int(np.isfinite(g.thrust[sel]).sum())} samples)"
 
 
-def fit_hover(log: FlightLog, g: Grid) -> tuple[float | None, int]:
-    """Hover thrust (%) with the vehicle's own mass, and the samples it rests on."""
+LEVEL_AZ, LEVEL_TILT = 1.0, np.radians(20.0)  # m/s^2, rad: "level flight" for a log with no hover
+
+
+def fit_hover(log: FlightLog, g: Grid) -> tuple[float | None, int, str]:
+    """Hover thrust (%) with the vehicle's own mass, the samples it rests on, and where from:
+    "hover", or "level flight" (|a_z| < 1 m/s^2, tilt < 20 deg in hover or move) for a log that
+    never hovers -- thrust x cos(tilt) x g / (g + a_z) is the hover thrust in any flight."""
     if "thrust" not in g.have:
-        return None, 0
-    sel = _unloaded_hover(log, g) & np.isfinite(g.thrust)
-    if sel.sum() < g.rate:
-        return None, int(sel.sum())
+        return None, 0, ""
     tilt = np.cos(g.rpy[:, 0]) * np.cos(g.rpy[:, 1]) if "quat" in g.have else np.ones(len(g.t))
     az = np.where(np.isfinite(g.a[:, 2]), g.a[:, 2], 0.0) if "a" in g.have else np.zeros(len(g.t))
     az = median_filter(az, size=int(g.rate) | 1, mode="nearest")  # the slow part: a climb, not noise
     eff = g.thrust * tilt * GRAVITY / (GRAVITY + az)
-    return float(np.median(eff[sel])), int(sel.sum())
+    sel = _unloaded_hover(log, g) & np.isfinite(g.thrust)
+    where = "hover"
+    if sel.sum() < g.rate:
+        level = (np.abs(az) < LEVEL_AZ) & (tilt > np.cos(LEVEL_TILT)) & ("a" in g.have)
+        sel = _flight_mask(log, g) & level & np.isfinite(g.thrust) & ~_loaded(log, g)
+        where = "level flight"
+    if sel.sum() < g.rate:
+        return None, int(sel.sum()), ""
+    return float(np.median(eff[sel])), int(sel.sum()), where
 
 
 def _flight_mask(log: FlightLog, g: Grid) -> np.ndarray:
@@ -255,7 +269,7 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
         notes.append(
             f"mass kept at the base file's {base.mass:.3f} kg: the fitted max thrust is relative to it (pass a mass to fit it)"
         )
-    hover, n_h = fit_hover(log, g)
+    hover, n_h, hover_from = fit_hover(log, g)
     tau, n_l, r2 = fit_lag(log, g)
     drag, n_d = fit_drag(log, g, m, base.drag.rotor)
     vib, n_v, vib_note = fit_vibration(log, base)
@@ -268,7 +282,9 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
     if hover is not None and 1.0 < hover < 100.0:
         per_rotor = m * GRAVITY / (hover / 100.0) / 4.0
         data["rotors"]["max_thrust"] = per_rotor
-        fitted["rotors.max_thrust"] = f"hover thrust {hover:.1f} % ({g.thrust_source}) on {n_h} hover samples, mass {m:.3f} kg"
+        fitted["rotors.max_thrust"] = (
+            f"hover thrust {hover:.1f} % ({g.thrust_source}) on {n_h} {hover_from} samples, mass {m:.3f} kg"
+        )
     else:
         why = hover_missing(log, g) if hover is None else f"hover thrust {hover:.1f} % is not a hover"
         kept["rotors.max_thrust"] = f"hover thrust not identifiable: {why}"

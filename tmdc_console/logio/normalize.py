@@ -449,7 +449,7 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
         s = series.get(role)
         if s is not None and signal in s and np.isfinite(s[signal]).any():
             ok = np.isfinite(s[signal])
-            state[signal] = hold(s.t[ok], s[signal][ok], t)
+            state[signal] = hold(s.t[ok], s[signal][ok], t, stale=state_stale(s.t[ok]))
             have.add(signal)
         else:
             state[signal] = np.full(n, np.nan)
@@ -473,6 +473,15 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
 
 
 COMMAND_STALE = 1.0  # s: a command held longer than this after its topic stopped is unknown
+STATE_STALE = 5.0  # s: the least a state (armed, landed) is held after its last message
+
+
+def state_stale(t: np.ndarray) -> float:
+    """How long a state sample stays true (s): 5 s, or 5 of the topic's periods if it is slower
+    (state topics come at about 1 Hz; a log cut after one message must not hold it forever)."""
+    return max(STATE_STALE, 5.0 * float(np.median(np.diff(t)))) if len(t) > 1 else STATE_STALE
+
+
 THRUST_ROLES = (("attitude_setpoint", "thrust"), ("thrust", "thrust"), ("motors", "level"))  # in order of preference
 
 

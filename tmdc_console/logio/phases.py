@@ -5,7 +5,8 @@ once per kind: ground, takeoff, hover, move, land.
 
 Ground or airborne is decided, in order, by
 1. the log's own land detector (PX4 ``vehicle_land_detected.landed``, mavros
-   ``/mavros/extended_state`` landed_state), never airborne while disarmed;
+   ``/mavros/extended_state`` landed_state), never airborne while disarmed; a state is held for
+   5 s (or 5 of its periods) after its last message, the fallback decides beyond;
 2. its arming state (PX4 ``vehicle_status``, mavros ``/mavros/state``) with the position: a
    disarmed vehicle is on the ground, an armed one is airborne where the fallback says so;
 3. the fallback detector: *rest* = still (|v_z| < 0.05, |v_xy| < 0.10 m/s over 1 s) with no
@@ -39,8 +40,8 @@ Events carry the evidence their kind leaves and a confidence (0..1); those below
   command, at lower confidence) -- above 1 m/s^2 and 6 robust sigmas, 0.05-3 s long, in a hover
   or move, not within 1.5 s of a set-point change or a grasp/release; spikes within 1.5 s after
   a push are its rebound;
-- *touchdown*: every landing, and every landing the fallback detector finds that no landing
-  phase explains (a log cut before its land detector said "landed"; confidence 0.7), with the
+- *touchdown*: every landing, and every landing the fallback detector finds inside a flight
+  phase (a log cut before its land detector said "landed"; confidence 0.7), with the
   IMU's peak |specific force - g| around it; above :data:`HARD_LANDING` it is flagged hard. A
   touchdown is a landing, never a push: no push within 1.5 s before or 1 s after one.
 """
@@ -150,15 +151,16 @@ def fallback_airborne(g: Grid, z: np.ndarray, vz: np.ndarray, vxy: np.ndarray) -
     return air, " + ".join(used)
 
 
-def _state_airborne(g: Grid) -> tuple[np.ndarray | None, str]:
-    """The log's own ground/airborne state on the grid, or None, and its name."""
+def _state_airborne(g: Grid, fallback: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """The log's own ground/airborne state on the grid, or None, and its name. Where the state
+    is unknown (after its topic went quiet for longer than it is held) the fallback decides."""
     r = g.rate
     armed_known = np.isfinite(g.armed)
     if np.isfinite(g.landed).any():
         landed = g.landed.copy()
         first = int(np.flatnonzero(np.isfinite(landed))[0])
         landed[:first] = landed[first]  # a log starts in the first state it reports
-        air = landed < 0.5
+        air = np.where(np.isfinite(landed), landed < 0.5, fallback)
         air &= ~(armed_known & (g.armed < 0.5))
         name = f"land detector ({g.topics.get('landed', '?')})"
         if armed_known.any():
@@ -205,7 +207,7 @@ def detect_phases(g: Grid) -> Detection:
     vz = v[:, 2]
     vxy = np.hypot(v[:, 0], v[:, 1])
     fb_air, fb_used = fallback_airborne(g, z, vz, vxy) if n >= 3 else (np.zeros(n, bool), "position")
-    state_air, state_name = _state_airborne(g)
+    state_air, state_name = _state_airborne(g, fb_air)
     flights = {"fallback": _flights(fb_air, g.t)}
     disagreements: list[dict[str, Any]] = []
     if state_air is not None:
@@ -524,8 +526,9 @@ def _touchdowns(g: Grid, phases: list[Phase], imu: Series | None, landings: list
     """A touchdown event at the end of every landing (and at every fallback landing no landing
     phase explains), with the IMU's peak impact."""
     spans = [(ph.start, ph.end, ph.index, "phases") for ph in phases if ph.kind == "land"]
-    for t in landings:
-        if not any(abs(t - b) < 1.5 for _, b, _, _ in spans):
+    flying = [(ph.start, ph.end) for ph in phases if ph.kind != "ground"]
+    for t in landings:  # only where the phases still fly: on their ground, a landing is no news
+        if not any(abs(t - b) < 1.5 for _, b, _, _ in spans) and any(a <= t <= b for a, b in flying):
             spans.append((t - 1.5, t, None, "fallback detector"))
     out = []
     for start, t_touch, index, by in sorted(spans, key=lambda s: s[1]):

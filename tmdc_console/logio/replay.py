@@ -7,7 +7,9 @@ body rates, ``on_ground`` in the detected ground phases. Set points come from th
 set-point topic wherever it holds a position or a velocity (PX4: NaN position = velocity
 control on that axis), else from the phases as the scenario engine would fly them (take-off:
 climb at 0.2 m/s until 0.2 m below the next hover, then hold it; hover: hold it; move: hold the
-next hover's position; landing: descend at 0.1 m/s). Only airborne samples are compared.
+next hover's position; landing: descend at 0.1 m/s). Only airborne samples are compared, and of
+those only where the set point is the log's or the phase is a hover: elsewhere the phases'
+set point is a guess (a step at the start of a move, a climb rate), not what was flown.
 
 Why a plain open-loop replay says little on a flight another autopilot flew (thrust correlation
 -0.49 on a PX4 SITL log): TMAF's thrust accumulator adds alpha x (a* - a) at every tick, a few
@@ -43,7 +45,8 @@ MIN_SAMPLES = 50  # airborne samples needed to compare anything
 @dataclass
 class ReplayResult:
     """t (s, log clock); logged and replayed command (thrust %, roll, pitch rad); per-signal
-    differences {rmse, mean (replayed - logged), corr} over the airborne samples; hover_thrust:
+    differences {rmse, mean (replayed - logged), corr (NaN where the logged command hardly varies:
+    sd < 0.5 % or 0.2 deg)} over the compared samples; hover_thrust:
     the log's (%) the thrust loop was closed with (None: open loop)."""
 
     t: np.ndarray
@@ -145,6 +148,10 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
     l_roll, l_pitch = logged.get("roll", rpy[:, 0]), logged.get("pitch", rpy[:, 1])
     out = np.full((len(g.t), 4), np.nan)
     logged_sp = 0
+    known_sp = np.zeros(len(g.t), bool)  # the set point is the log's, or a hover's held position
+    for i0, i1, ph in phase_indices(g, log.phases):
+        if ph.kind == "hover":
+            known_sp[i0:i1] = True
     hover_thrust = _hover_thrust(log, g)
     if hover_thrust is not None:
         notes.append(
@@ -173,6 +180,7 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
             yaw_sp = float(g.yaw_sp[i]) if np.isfinite(g.yaw_sp[i]) else yaw
             sp = Setpoint(p=p_sp, v=np.nan_to_num(g.v_sp[i]), yaw=yaw_sp, modes=modes)
             logged_sp += 1
+            known_sp[i] = True
         else:
             sp = _phase_setpoint(log, float(t), g.p[i], yaw)
         if was_ground and not ground[i] and np.isfinite(l_th[i]):  # lift-off: start from the logged command
@@ -191,14 +199,29 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
         if use_sp
         else "set point: from the phases (the log has no set-point topic)"
     )
+    compared = airborne & known_sp
+    if compared.sum() < MIN_SAMPLES:
+        raise LogError(
+            log.path,
+            f"nothing to compare: of {n_air / g.rate:.1f} s airborne, {compared.sum() / g.rate:.1f} s have a known set point"
+            " (the log's own, or a hover's held position)",
+        )
+    if compared.sum() < n_air:
+        notes.append(
+            f"compared on {compared.sum() / g.rate:.1f} of {n_air / g.rate:.1f} s airborne: where the set point is the log's or a hover's"
+        )
     replayed = {"thrust": out[:, 0], "roll": out[:, 1], "pitch": out[:, 2], "yaw_rate": out[:, 3]}
     stats = {}
     for name, lv in logged.items():
         rv = replayed[name]
-        ok = np.isfinite(lv) & np.isfinite(rv) & airborne
+        ok = np.isfinite(lv) & np.isfinite(rv) & compared
         if ok.sum() < 3:
             continue
         d = rv[ok] - lv[ok]
-        corr = float(np.corrcoef(rv[ok], lv[ok])[0, 1]) if np.std(rv[ok]) > 0 and np.std(lv[ok]) > 0 else float("nan")
+        # a logged command that hardly moves has no shape to correlate with (NaN, said in the notes)
+        floor = 0.5 if name == "thrust" else np.radians(0.2)
+        corr = float(np.corrcoef(rv[ok], lv[ok])[0, 1]) if np.std(rv[ok]) > 0 and np.std(lv[ok]) > floor else float("nan")
+        if not np.isfinite(corr):
+            notes.append(f"{name}: the logged command hardly varies where compared (sd {np.std(lv[ok]):.3g}): no correlation")
         stats[name] = {"rmse": float(np.sqrt(np.mean(d**2))), "mean": float(d.mean()), "corr": corr, "samples": int(ok.sum())}
     return ReplayResult(g.t, logged, replayed, stats, controller, notes, hover_thrust)
