@@ -6,8 +6,6 @@ import argparse
 import importlib
 import sys
 
-from .core import PRESETS
-
 #: modules that add subcommands: each defines register(subparsers)
 SUBCOMMAND_MODULES = (".server.cli", ".hil.cli", ".logio.cli", ".bench.cli", ".sweep.cli")
 
@@ -35,6 +33,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .core import PRESETS
+
     parser = argparse.ArgumentParser(prog="tmdc-console", description="Tune, dry-run and review the TMDC quadrotor controller.")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -64,6 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:2] == ["logs", "info"]:  # the quick look at a log: no simulator, controller or server imported
+        from .logio.cli import info_main
+
+        return info_main(argv[2:])
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -186,3 +186,25 @@ def test_own_recording_round_trip(tmp_path: Path) -> None:
     assert np.allclose(log["imu"]["accel"], ref.imu["accel"]) and np.allclose(log["thrust"]["thrust"], ref.command["thrust"])
     assert np.array_equal(log["position_setpoint"]["pos_mode"], ref.setpoint["modes"] == "position")
     assert [e.kind for e in log.events] == [k for _, k, _ in ref.events]
+
+
+def test_a_quick_look_at_a_log_imports_no_controller_and_no_scipy(tmp_path: Path) -> None:
+    """`logs info` stays within 2x of the reader library's own parse (bench_log_review.py) by not
+    importing the controller's gain models, the simulator or scipy; and it uses the same g."""
+    import subprocess
+    import sys
+
+    from tmdc_console.core.gains import GRAVITY
+
+    assert frames.GRAVITY == GRAVITY
+    path, _ = W.write_ulog(tmp_path / "f.ulg", FLIGHT)
+    code = (
+        "import sys, io, contextlib\n"
+        "from tmdc_console.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['logs', 'info', {str(path)!r}]) == 0\n"
+        "heavy = sorted(m for m in sys.modules if m.startswith(('tmdc_console.core', 'scipy', 'rosbags.highlevel', 'pybullet', 'matplotlib')))\n"
+        "print(heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

@@ -168,29 +168,55 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _common(q: argparse.ArgumentParser) -> None:
+    from .phases import MIN_CONFIDENCE
+
+    q.add_argument("file", help="a .bag, .mcap, .db3, .ulg or a ROS 2 bag folder")
+    q.add_argument("--mapping", "-m", default=None, help="a mapping file (YAML): which topic fills which role")
+    q.add_argument("--allow-truncated", action="store_true", help="read a ULog cut in the middle of a message")
+    q.add_argument(
+        "--min-confidence",
+        type=float,
+        default=MIN_CONFIDENCE,
+        help=f"report detected events at or above this confidence (0-1, default {MIN_CONFIDENCE})",
+    )
+
+
+def _info_parser(q: argparse.ArgumentParser) -> None:
+    _common(q)
+    q.add_argument("--json", action="store_true", help="print JSON")
+    q.set_defaults(func=_info, command="logs")
+
+
+INFO_HELP = "topics, types, counts, rates, duration, clock, phases, events"
+
+
+def info_main(argv: list[str]) -> int:
+    """``tmdc-console logs info`` on its own: the same command, parsed without the other
+    subcommands (and their imports). Exit 2 with one line for a refused file."""
+    q = argparse.ArgumentParser(prog="tmdc-console logs info", description=INFO_HELP)
+    _info_parser(q)
+    args = q.parse_args(argv)
+    try:
+        return _info(args)
+    except ValueError as exc:
+        print(f"tmdc-console logs: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``logs`` with its sub-subcommands to the main CLI."""
     from ..core import PRESETS
-    from .phases import MIN_CONFIDENCE
 
     p = subparsers.add_parser("logs", help="review flight logs: ROS 1/2 bags, PX4 ULog")
     sub = p.add_subparsers(dest="logs_command", required=True)
+    common = _common
 
-    def common(q: argparse.ArgumentParser) -> None:
-        q.add_argument("file", help="a .bag, .mcap, .db3, .ulg or a ROS 2 bag folder")
-        q.add_argument("--mapping", "-m", default=None, help="a mapping file (YAML): which topic fills which role")
-        q.add_argument("--allow-truncated", action="store_true", help="read a ULog cut in the middle of a message")
-        q.add_argument(
-            "--min-confidence",
-            type=float,
-            default=MIN_CONFIDENCE,
-            help=f"report detected events at or above this confidence (0-1, default {MIN_CONFIDENCE})",
-        )
-
-    q = sub.add_parser("info", help="topics, types, counts, rates, duration, phases, events")
-    common(q)
-    q.add_argument("--json", action="store_true", help="print JSON")
-    q.set_defaults(func=_info)
+    q = sub.add_parser("info", help=INFO_HELP)
+    _info_parser(q)
     q = sub.add_parser("report", help="metrics as in the simulation runner, PNG and HTML plots")
     common(q)
     q.add_argument("--out", "-o", required=True, help="folder for metrics.json, log.png, run.png, report.html")
@@ -210,7 +236,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--name", default=None, help="name of the fitted vehicle")
     q.add_argument("--out", "-o", default=None, help="vehicle file to write (default FILE_fit.yaml)")
     q.set_defaults(func=_fit)
-    q = sub.add_parser("replay", help="open loop: the logged state into a controller, commands compared")
+    q = sub.add_parser(
+        "replay", help="the logged state into a controller (its command loop closed around the log), commands compared"
+    )
     common(q)
     q.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))
     q.add_argument("--gains", default=None, help="a gain profile (YAML)")

@@ -2,12 +2,16 @@
 thrust response lag, horizontal drag -- and write the vehicle file.
 
 - Hover thrust (%): median over hover phases before any grasp (and after a release) of the
-  commanded thrust x cos(tilt) x g / (g + a_z); a log that never hovers uses its level flight. Max thrust per rotor = m g / (4 hover), with m
-  the given mass or the base file's (only m / max thrust is observable without a known mass).
+  commanded thrust x cos(tilt) x g / (g + a_z); a log that never hovers uses its level flight.
+  Max thrust per rotor = m g / (4 hover), with m the given mass or the base file's (only
+  m / max thrust is observable without a known mass).
 - Thrust lag tau (s): the body-z specific force f_z(t) is fitted as k * lag_tau(u)(t) + c, u the
   thrust command, over a grid of tau in [5, 300] ms, both signals high-passed (2 s median) so only
   the fast dynamics count; the tau with the least residual wins (it includes the IMU's and the
-  link's delays).
+  link's delays); a best tau at the grid's edge, or one explaining under 2 % of the fast specific
+  force, is not an estimate and the base file's stays.
+- The vehicle file says, on each of these values, whether it was fitted (from what) or is the
+  base file's (and which input was missing).
 - Drag: body-frame horizontal specific force against body-frame velocity (a rotor's thrust has
   no horizontal body component): slope = -(linear / m + rotor x f_z); needs flight above 0.3 m/s,
   otherwise the base file's values are kept.
@@ -188,14 +192,14 @@ def fit_drag(log: FlightLog, g: Grid, mass: float, rotor: float) -> tuple[tuple[
     """Linear drag (N per m/s, body x and y) from body-frame specific force against velocity."""
     if "f_body" not in g.have or "quat" not in g.have:
         return None, 0
-    from .frames import _rot_wxyz
+    from .frames import rotate_world_to_body
 
     sel = (
         _flight_mask(log, g) & np.isfinite(g.quat).all(axis=1) & np.isfinite(g.v).all(axis=1) & np.isfinite(g.f_body).all(axis=1)
     )
     if not sel.any():
         return None, 0
-    v_b = _rot_wxyz(g.quat[sel]).inv().apply(g.v[sel])
+    v_b = rotate_world_to_body(g.quat[sel], g.v[sel])
     f = g.f_body[sel]
     out = []
     for k in (0, 1):

@@ -8,12 +8,16 @@ rotation from the source axes to the project's axes, so conversions are rotation
 - attitudes (body-to-world): ``R_enu/flu = W R_src B^T``.
 
 Quaternions are (w, x, y, z), Hamilton, body to world, as in :mod:`tmdc_console.core.frames`.
+Vectorised numpy (no scipy: reading a log does not pay for its import).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+#: m/s^2, the controller's (``tmdc_console.core.gains.GRAVITY``; a test checks they agree), here so
+#: that reading a log does not import the controller and its gain models
+GRAVITY = 9.81
 
 #: source world axes -> ENU. ``ned``: x north, y east, z down (PX4, ArduPilot, MAVLink).
 #: ``yup``: a motion-capture frame with y up and x, z horizontal (Motive's default).
@@ -61,15 +65,47 @@ def flu_to_body(v: np.ndarray, body: str) -> np.ndarray:
     return np.asarray(v, dtype=float) @ _check(body, BODY_FRAMES, "body")
 
 
-def _rot_wxyz(q: np.ndarray) -> Rotation:
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    return Rotation.from_quat(q[:, [1, 2, 3, 0]])  # scipy is scalar-last
+def _matrix_quat(m: np.ndarray) -> np.ndarray:
+    """The quaternion (w, x, y, z) of one proper rotation matrix (Shepperd's method)."""
+    tr = float(np.trace(m))
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.zeros(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    return q / np.linalg.norm(q)
 
 
-def _wxyz(r: Rotation) -> np.ndarray:
-    q = r.as_quat().reshape(-1, 4)[:, [3, 0, 1, 2]]
-    q[q[:, 0] < 0] *= -1.0  # one hemisphere: w >= 0 (same rotation, easier to compare and plot)
-    return q
+def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products of quaternions (..., 4 w,x,y,z), broadcast."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def _conj(q: np.ndarray) -> np.ndarray:
+    return np.asarray(q, dtype=float) * (1.0, -1.0, -1.0, -1.0)
+
+
+def _unit(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions, one hemisphere (w >= 0: the same rotation, easier to compare and plot)."""
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., :1] < 0, -q, q)
 
 
 def attitudes(q: np.ndarray, world: str, body: str) -> np.ndarray:
@@ -81,17 +117,18 @@ def attitudes(q: np.ndarray, world: str, body: str) -> np.ndarray:
     bad = ~np.isfinite(q).all(axis=1) | (np.linalg.norm(q, axis=1) < 1e-6)
     out = np.full(q.shape, np.nan)
     if (~bad).any():
-        w = Rotation.from_matrix(_check(world, WORLD_FRAMES, "world"))
-        b = Rotation.from_matrix(_check(body, BODY_FRAMES, "body"))
-        out[~bad] = _wxyz(w * _rot_wxyz(q[~bad]) * b.inv())
+        w = _matrix_quat(_check(world, WORLD_FRAMES, "world"))
+        b = _matrix_quat(_check(body, BODY_FRAMES, "body"))
+        out[~bad] = _unit(qmul(qmul(w, _unit(q[~bad])), _conj(b)))
     return out
 
 
 def attitudes_to(q_enu: np.ndarray, world: str, body: str) -> np.ndarray:
     """The inverse of :func:`attitudes`: FLU-to-ENU quaternions -> ``body``-to-``world``."""
-    w = Rotation.from_matrix(_check(world, WORLD_FRAMES, "world"))
-    b = Rotation.from_matrix(_check(body, BODY_FRAMES, "body"))
-    return _wxyz(w.inv() * _rot_wxyz(q_enu) * b)
+    w = _matrix_quat(_check(world, WORLD_FRAMES, "world"))
+    b = _matrix_quat(_check(body, BODY_FRAMES, "body"))
+    q = np.asarray(q_enu, dtype=float).reshape(-1, 4)
+    return _unit(qmul(qmul(_conj(w), _unit(q)), b))
 
 
 def quat_to_rpy(q: np.ndarray) -> np.ndarray:
@@ -107,13 +144,23 @@ def quat_to_rpy(q: np.ndarray) -> np.ndarray:
 
 
 def rotate_body_to_world(q: np.ndarray, v_body: np.ndarray) -> np.ndarray:
-    """Rotate body vectors (N,3) into the world with body-to-world quaternions (N,4 w,x,y,z)."""
+    """Rotate body vectors (N,3) into the world with body-to-world quaternions (N,4 w,x,y,z);
+    rows with a NaN come back NaN."""
     q = np.asarray(q, dtype=float).reshape(-1, 4)
+    v = np.broadcast_to(np.asarray(v_body, dtype=float), (len(q), 3))
     out = np.full((len(q), 3), np.nan)
-    ok = np.isfinite(q).all(axis=1) & np.isfinite(v_body).all(axis=1)
+    ok = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1)
     if ok.any():
-        out[ok] = _rot_wxyz(q[ok]).apply(np.asarray(v_body, dtype=float)[ok])
+        u = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+        w, r, x = u[:, :1], u[:, 1:], v[ok]
+        t = 2.0 * np.cross(r, x)
+        out[ok] = x + w * t + np.cross(r, t)
     return out
+
+
+def rotate_world_to_body(q: np.ndarray, v_world: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`rotate_body_to_world`: world vectors (N,3) into the body."""
+    return rotate_body_to_world(_conj(np.asarray(q, dtype=float).reshape(-1, 4)), v_world)
 
 
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:

@@ -4,9 +4,9 @@ rosbags decodes every type whose definition the file carries (MCAP schemas, ROS 
 records, rosbag2's ``message_definitions`` table). Older rosbag2 files carry none; for those the
 importer falls back to ROS 2 Humble's standard types plus these (and says so in the log's
 notes). Field layouts follow mavros_msgs 1.x/2.x and px4_msgs (PX4 1.14; VehicleStatus as in
-PX4's main branch of 2025, whose layout changes between releases: a bag that embeds its own definition is read
-with that one). Only the types the importer reads are here; constants are kept where the
-reader interprets the values (type masks, arming and landed states).
+PX4's main branch of 2025, whose layout changes between releases: a bag that embeds its own
+definition is read with that one). Only the types the importer reads are here; constants are
+kept where the reader interprets the values (type masks, arming and landed states).
 """
 
 from __future__ import annotations

@@ -16,8 +16,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..core.gains import GRAVITY
 from . import frames
+from .frames import GRAVITY
 from .model import LogEvent, Series
 from .rosbag import RawSeries
 

@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from .frames import GRAVITY
 from .model import LogEvent, Phase, Series
 from .normalize import Grid
 from .smoothing import mad_sigma, moving_average, rolling_median, runs
@@ -70,7 +71,6 @@ PUSH_MIN, PUSH_SIGMAS, PUSH_MAX_S, PUSH_REBOUND = 1.0, 6.0, 3.0, 1.5  # m/s^2, s
 SP_QUIET = 1.5  # s: no push or grasp this close after a set-point change
 HARD_LANDING = 30.0  # m/s^2 (about 3 g) of |specific force - g| at touchdown
 MIN_CONFIDENCE = 0.5  # events below this are candidates only
-GRAVITY = 9.81
 
 
 @dataclass

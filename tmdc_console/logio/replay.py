@@ -1,4 +1,4 @@
-"""Open-loop replay: feed the logged state into a chosen controller and compare what it would have
+"""Replay: feed the logged state into a chosen controller and compare what it would have
 commanded with what the log says was commanded.
 
 The estimate at each controller call (the fastest declared loop rate) is the log on a grid at
@@ -19,8 +19,9 @@ its hover 5 cm above its own set point), it ramped to 0 % within seconds. So the
 closed around the log: the controller sees the log's acceleration plus what its own command
 would have added, g x (F(replayed) - F(logged)) / hover thrust, F the world force of a thrust
 along a commanded attitude (%) and the hover thrust the log's own (the median logged thrust in
-its hovers); without a logged attitude command the measured attitude stands in. It starts from the logged thrust and attitude command
-(``Controller.take_over``) at every lift-off. The outer loops see the log's state unchanged; a
+its hovers); without a logged attitude command the measured attitude stands in. It starts from
+the logged thrust and attitude command (``Controller.take_over``) at every lift-off. The outer
+loops see the log's state unchanged (open loop: their integrators still add up what they see); a
 steady difference left (a controller that would have corrected an offset the autopilot left)
 shows as a mean difference, not a ramp.
 """

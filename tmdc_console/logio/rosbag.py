@@ -19,12 +19,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.highlevel import AnyReader
 
 from .errors import LogError
 from .mapping import NO_HEADER, Assignment, Mapping, assign_roles
 from .model import TopicStat
-from .msgdefs import fallback_typestore
 from .rawdecode import CHECKS, Group, Layout, Node, Unsupported, Want, read_u32
 
 CHUNK = 8192  # messages gathered (as bytes, or as tuples of numbers) before one numpy copy
@@ -451,6 +449,10 @@ def progress_bar(total: int, desc: str, unit: str = "msg") -> Any:
 
 
 def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: set[str] | None, all_topics: bool) -> BagContents:
+    from rosbags.highlevel import AnyReader  # here: reading a ULog does not pay for rosbags' import
+
+    from .msgdefs import fallback_typestore
+
     notes: list[str] = []
     ros1 = fmt == "ros1"
     with AnyReader([path], default_typestore=fallback_typestore(ros1)) as reader:

@@ -15,7 +15,6 @@ import dataclasses
 import fnmatch
 import io
 import mmap
-import struct
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +39,9 @@ def _shipped() -> Mapping:
 
 
 def usable_stamps(ts: np.ndarray) -> bool:
-    """False for a topic logged with (nearly) constant timestamps: fewer distinct values than a
-    tenth of its samples (PX4 publishes a few topics with timestamp 0 or a stale one)."""
-    return len(ts) < 2 or len(np.unique(ts)) >= max(2, len(ts) // 10)
+    """False for a topic logged with (nearly) constant timestamps: its time changes between
+    fewer than a tenth of its samples (PX4 logs a few topics with timestamp 0 or a stale one)."""
+    return len(ts) < 2 or int(np.count_nonzero(np.diff(ts))) >= max(1, len(ts) // 10)
 
 
 def pwm_range(params: dict[str, float]) -> tuple[tuple[float, float], str] | None:
@@ -64,15 +63,23 @@ def check_ulog(path: Path) -> int | None:
     with path.open("rb") as fh:
         if size < 16 or fh.read(7) != ULOG_MAGIC:
             raise LogError(path, "not a PX4 ULog file (bad magic bytes)")
-        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-            pos = 16
-            unpack = struct.Struct("<HB").unpack_from
-            while pos + 3 <= size:
-                msg_size, _ = unpack(mm, pos)
-                if pos + 3 + msg_size > size:
-                    return pos
-                pos += 3 + msg_size
-            return pos if pos != size else None
+        data = fh.read() if size < 1 << 30 else None
+    if data is None:  # past 1 GB, walk a map of the file instead of a copy
+        with path.open("rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            return _walk(mm, 0)
+    return _walk(data, 7)  # ``data`` starts after the 7 magic bytes
+
+
+def _walk(data: bytes | mmap.mmap, base: int) -> int | None:
+    """Walk the message headers (uint16 size, uint8 type) after the 16-byte file header; ``data``
+    holds the file from byte ``base``. The file offset of a message cut short, or None."""
+    pos, size = 16 - base, len(data)
+    while pos + 3 <= size:
+        end = pos + 3 + (data[pos] | (data[pos + 1] << 8))
+        if end > size:
+            return pos + base
+        pos = end
+    return pos + base if pos != size else None
 
 
 def _columns(fields: dict[str, np.ndarray], spec: str) -> list[str] | None:
