@@ -8,6 +8,7 @@ empty and single-message topics), not the detectors; the real logs do that
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -117,3 +118,42 @@ def test_a_log_airborne_throughout_has_no_takeoff_or_landing(written: dict) -> N
     assert not [e for e in log.events if e.source == "detected"]
     z = log["pose"]["p"][:, 2]
     assert 0.4 < np.min(z) and np.max(z) < 2.6
+
+
+def test_compare_fails_loudly_when_the_simulation_does_not_hold(
+    written: dict, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A vehicle file with a 250 ms motor lag tips over 2.7 s into the log's 20 s flight: compare
+    says the simulated flight crashed and how little was compared, and exits 1 (it said nothing
+    and exited 0)."""
+    from tmdc_console.cli import main
+    from tmdc_console.vehicle import VEHICLE_DIR
+
+    path, _ = written["mavros ROS 2 sqlite3: one flight, set points"]
+    data = yaml.safe_load((VEHICLE_DIR / "paper_quad.yaml").read_text())
+    data["rotors"]["motor_tau"], data["name"] = 0.25, "laggy"
+    laggy = tmp_path / "laggy.yaml"
+    laggy.write_text(yaml.safe_dump(data))
+    assert main(["logs", "compare", str(path), "--vehicle", str(laggy)]) == 1
+    err = capsys.readouterr().err
+    assert "the simulated flight crashed" in err and "airborne are compared" in err
+    assert main(["logs", "compare", str(path), "--vehicle", "paper_quad"]) == 0
+
+
+def test_compare_sizes_the_workspace_from_the_log(tmp_path: Path) -> None:
+    """A flight 6 m out (the simulator's default box is 4 m): flown, not "left the workspace"."""
+    from tmdc_console.logio import compare_log
+
+    far = M.Mission(
+        [(0.0, 0, 0, 0.0), (3.0, 0, 0, 0.0), (6.0, 0, 0, 1.0), (14.0, 6.0, 0, 1.0), (18.0, 6.0, 0, 1.0), (21.0, 6.0, 0, 0.0)],
+        24.0,
+        armed=(1.0, 23.0),
+    )
+    ts = W.typestore()
+    bag = W.write_ros2(tmp_path / "far", M.mavros_messages(far, ts, setpoints=True), ts, "mcap")
+    res = compare_log(load_log(bag), load_vehicle("paper_quad"))
+    assert res.ok, res.problems
+    assert np.nanmax(res.sim_trace.p[:, 0]) > 5.5, "the simulated vehicle got there too"
+    (note,) = [n for n in res.notes if n.startswith("simulated workspace")]
+    assert float(re.search(r"\+-([\d.]+) x", note).group(1)) > 6.0, note
+    assert res.residuals["x"]["rmse"] < 0.5
