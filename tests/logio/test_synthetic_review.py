@@ -137,6 +137,7 @@ def test_compare_fails_loudly_when_the_simulation_does_not_hold(
     assert main(["logs", "compare", str(path), "--vehicle", str(laggy)]) == 1
     err = capsys.readouterr().err
     assert "the simulated flight crashed" in err and "airborne are compared" in err
+    assert "simulating" not in err and "sim s/s" not in err, "no progress bar when stderr is not a terminal"
     assert main(["logs", "compare", str(path), "--vehicle", "paper_quad"]) == 0
 
 
