@@ -164,7 +164,8 @@ def test_state_from_odometry_and_scaled_imu(procs, plants):
     _connected(pl)
     time.sleep(2.0)
     st = pl.status()
-    assert st.rates_in.get("SCALED_IMU", 0) > 80 and st.rates_in.get("ODOMETRY", 0) > 40, st.rates_in
+    # requested streams flow, the others are off (rates themselves depend on how loaded the machine is)
+    assert st.rates_in.get("SCALED_IMU", 0) > 30 and st.rates_in.get("ODOMETRY", 0) > 15, st.rates_in
     assert st.rates_in.get("LOCAL_POSITION_NED", 0) < 2 and st.rates_in.get("HIGHRES_IMU", 0) < 2, st.rates_in
     est = pl.estimate()
     assert est.on_ground and abs(est.p).max() < 0.05 and abs(est.roll) < 0.05

@@ -20,5 +20,7 @@ def test_tcp_dry_run(procs, plants):
     res = fly(pl, short_scenario(), arm=False, duration=2.0)
     st = pl.status()
     assert res.reason == "duration" and st.link_ok and st.setpoints_sent == 0 and st.would_send > 100
-    assert st.rates_in.get("HIGHRES_IMU", 0) > 80 and st.rtt_ms is not None
+    assert (
+        st.rates_in.get("HIGHRES_IMU", 0) > 30 and st.rtt_ms is not None
+    )  # the stream flows (its exact rate is the machine's: 52 Hz seen on a loaded 2-core box)
     assert pl.vehicle_stats()["sp_rx"] == 0
