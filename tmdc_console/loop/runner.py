@@ -73,20 +73,7 @@ def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> N
 def expected_duration(scenario: Scenario) -> float:
     """A guess of a scenario's simulated length (s) from its phases' nominal durations
     (progress bars; the benchmark schedules the longest runs first by it)."""
-    if scenario.duration:
-        return scenario.duration
-    total = 0.0
-    for ph in scenario.phases:
-        prm = ph.params
-        if ph.kind == "takeoff":
-            total += prm.z / prm.vz + 4.0
-        elif ph.kind == "land":
-            total += 0.5 / abs(prm.vz) + 2.0
-        elif ph.kind == "circle":
-            total += prm.laps * prm.period
-        else:
-            total += getattr(prm, "duration", 0.0)
-    return max(total, 1.0)
+    return scenario.nominal_duration
 
 
 class SimRun:

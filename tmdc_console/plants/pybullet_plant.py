@@ -371,6 +371,9 @@ class PyBulletPlant(Plant):
         c = self.client
         pos, q = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
         v, w = pb.getBaseVelocity(self.body, physicsClientId=c)
+        # one multiply-compare per step: x * 0 is 0 for every finite x, NaN for NaN and +-inf
+        if (pos[0] + pos[1] + pos[2] + v[0] + v[1] + v[2] + w[0] + w[1] + w[2]) * 0.0 != 0.0:
+            pos, q, v, w = self._diverged(pos, v, w)
         self._prev_v = getattr(self, "_v", v)
         self._pos, self.q, self._v, self._w = pos, q, v, w
         x, y, z, qw = q
@@ -380,6 +383,23 @@ class PyBulletPlant(Plant):
             (2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)),
         )
         self._lazy: dict[str, object] = {}
+
+    def _diverged(self, pos: tuple, v: tuple, w: tuple) -> tuple[tuple, tuple, tuple, tuple]:
+        """The physics produced a non-finite state: that ends the flight as a crash, and the
+        body is put back at rest where it last was, so no NaN reaches the sensors, the EKF or
+        the telemetry. Returns the state to carry on from (position, quaternion, v, omega)."""
+        bad = [
+            name for name, x in (("position", pos), ("velocity", v), ("angular velocity", w)) if not all(map(math.isfinite, x))
+        ]
+        ext = tuple(float(x) for x in self.external)
+        if self.crash is None:
+            self.crash = Crash(self._t, f"the physics diverged: non-finite {', '.join(bad)} (external force {ext} N)")
+        last_pos, last_q = getattr(self, "_pos", tuple(self._cog)), getattr(self, "q", (0.0, 0.0, 0.0, 1.0))
+        c = self.client
+        pb.resetBasePositionAndOrientation(self.body, list(last_pos), list(last_q), physicsClientId=c)
+        pb.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=c)
+        self.pushes, self.fan, self.gusts = [], None, None
+        return tuple(last_pos), tuple(last_q), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
     def _cached(self, key: str, make):  # noqa: ANN001, ANN202 - tiny private helper
         val = self._lazy.get(key)

@@ -16,13 +16,17 @@ compared on exactly the same disturbance. Layout::
       - at: {phase: hover, after: 8}     # or at: 12.5 (s from the start)
         push: {force: [0, 0, -15], duration: 0.3}
 
-Units SI, world frame ENU/FLU; payload offsets in body FLU coordinates.
+Units SI, world frame ENU/FLU; payload offsets in body FLU coordinates. Every number is
+checked finite and in range when the file is read (and when the console applies an event),
+with the key named in the error: nothing a file says can put a NaN into the physics or a
+flight that never ends.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -30,7 +34,35 @@ from ..datafiles import describe_validation, read_yaml, resolve_data_file
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "sim" / "scenarios"
 
+#: The longest a phase, a timeout, an event's time or a whole scenario may be (s of simulated
+#: flight): an hour, three battery packs. A scenario always ends.
+MAX_DURATION = 3600.0
+POS_LIMIT = 10.0  #: m, any horizontal position or centre (the simulator's box is +-4 m)
+VEL_LIMIT = 10.0  #: m/s, per axis
+YAW_LIMIT = 2 * math.pi  #: rad, a heading or a yaw step
+FORCE_LIMIT = 200.0  #: N per axis of a push (the paper's is 15 N)
+OFFSET_LIMIT = 2.0  #: m per body axis of a payload's centre
+
 Vec3 = tuple[float, float, float]
+Position = Annotated[float, Field(ge=-POS_LIMIT, le=POS_LIMIT)]
+Heading = Annotated[float, Field(ge=-YAW_LIMIT, le=YAW_LIMIT)]
+Seconds = Annotated[float, Field(gt=0, le=MAX_DURATION)]
+Velocity3 = tuple[
+    Annotated[float, Field(ge=-VEL_LIMIT, le=VEL_LIMIT)],
+    Annotated[float, Field(ge=-VEL_LIMIT, le=VEL_LIMIT)],
+    Annotated[float, Field(ge=-VEL_LIMIT, le=VEL_LIMIT)],
+]
+Force3 = tuple[
+    Annotated[float, Field(ge=-FORCE_LIMIT, le=FORCE_LIMIT)],
+    Annotated[float, Field(ge=-FORCE_LIMIT, le=FORCE_LIMIT)],
+    Annotated[float, Field(ge=-FORCE_LIMIT, le=FORCE_LIMIT)],
+]
+Offset3 = tuple[
+    Annotated[float, Field(ge=-OFFSET_LIMIT, le=OFFSET_LIMIT)],
+    Annotated[float, Field(ge=-OFFSET_LIMIT, le=OFFSET_LIMIT)],
+    Annotated[float, Field(ge=-OFFSET_LIMIT, le=OFFSET_LIMIT)],
+]
+Centre2 = tuple[Position, Position]
 
 
 class ScenarioError(ValueError):
@@ -38,7 +70,8 @@ class ScenarioError(ValueError):
 
 
 class _M(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # allow_inf_nan=False: NaN and +-inf are refused in every float field, tuples included
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 # ---- phases -------------------------------------------------------------------------------
@@ -54,34 +87,38 @@ class Takeoff(_M):
     z: float = Field(0.5, gt=0, le=3.0)
     vz: float = Field(0.20, gt=0, le=2.0)
     handover: float = Field(0.2, ge=0, le=2.0)
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-    timeout: float = Field(30.0, gt=0)
+    x: Position = 0.0
+    y: Position = 0.0
+    yaw: Heading = 0.0
+    timeout: Seconds = 30.0
 
 
 class Hover(_M):
     """Position mode on all axes for ``duration`` s."""
 
     z: float = Field(0.5, ge=0, le=3.0)
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-    duration: float = Field(10.0, gt=0)
+    x: Position = 0.0
+    y: Position = 0.0
+    yaw: Heading = 0.0
+    duration: Seconds = 10.0
 
 
 class Step(_M):
     """A set-point step on one axis (position, or yaw in rad), held for ``duration`` s."""
 
     axis: Literal["x", "y", "z", "yaw"]
-    by: float | None = None
-    to: float | None = None
-    duration: float = Field(5.0, gt=0)
+    by: float | None = Field(None, ge=-2 * POS_LIMIT, le=2 * POS_LIMIT)
+    to: float | None = Field(None, ge=-POS_LIMIT, le=POS_LIMIT)
+    duration: Seconds = 5.0
 
     @model_validator(mode="after")
     def _one(self) -> Step:
         if (self.by is None) == (self.to is None):
             raise ValueError("give exactly one of 'by' (relative) or 'to' (absolute)")
+        if self.axis == "yaw" and abs(self.by if self.by is not None else self.to) > YAW_LIMIT:
+            raise ValueError(f"a yaw step must be within +-{YAW_LIMIT:.4g} rad")
+        if self.axis == "z" and self.to is not None and not 0.0 <= self.to <= 3.0:
+            raise ValueError(f"'to' on z must be 0 .. 3 m, got {self.to}")
         return self
 
 
@@ -92,24 +129,30 @@ class Circle(_M):
     """
 
     radius: float = Field(0.7, gt=0, le=5.0)
-    period: float = Field(20.0, gt=1.0)
-    laps: float = Field(1.0, gt=0)
+    period: float = Field(20.0, gt=1.0, le=MAX_DURATION)
+    laps: float = Field(1.0, gt=0, le=1000.0)
     z: float = Field(0.5, gt=0, le=3.0)
-    center: tuple[float, float] | None = None
+    center: Centre2 | None = None
+
+    @model_validator(mode="after")
+    def _bounded(self) -> Circle:
+        if self.laps * self.period > MAX_DURATION:
+            raise ValueError(f"laps x period is {self.laps * self.period:g} s, longer than {MAX_DURATION:g} s")
+        return self
 
 
 class Velocity(_M):
     """Velocity mode on all axes (visual servoing, a planner): v* (m/s, world) for ``duration`` s."""
 
-    v: Vec3
-    duration: float = Field(2.0, gt=0)
+    v: Velocity3
+    duration: Seconds = 2.0
 
 
 class Land(_M):
     """x, y position mode; z velocity mode at ``vz`` (< 0) until landed."""
 
     vz: float = Field(-0.10, lt=0, ge=-2.0)
-    timeout: float = Field(30.0, gt=0)
+    timeout: Seconds = 30.0
 
 
 PHASES: dict[str, type[_M]] = {
@@ -127,9 +170,9 @@ class Grasp(_M):
     """Attach a payload: ``mass`` kg with its centre at ``offset`` (m, body) or at a named place."""
 
     mass: float = Field(gt=0, le=20.0)
-    offset: Vec3 | None = None
+    offset: Offset3 | None = None
     where: Literal["centre", "jaw"] | None = None
-    name: str = "payload"
+    name: str = Field("payload", min_length=1, max_length=64)
     size: float = Field(0.08, gt=0, le=1.0)
 
     @model_validator(mode="after")
@@ -140,11 +183,13 @@ class Grasp(_M):
 
 
 class Release(_M):
-    name: str | None = None
+    name: str | None = Field(None, min_length=1, max_length=64)
 
 
 class PushEvent(_M):
-    force: Vec3 = (0.0, 0.0, -15.0)
+    """``force`` N (world ENU) on the vehicle's centre of mass for ``duration`` s."""
+
+    force: Force3 = (0.0, 0.0, -15.0)
     duration: float = Field(0.3, gt=0, le=60.0)
 
 
@@ -152,7 +197,7 @@ class FanEvent(_M):
     enabled: bool = True  # not "on": YAML 1.1 reads a bare on as the boolean true
     strength: float = Field(10.0, ge=0, le=200.0)
     turbulence: float = Field(2.0, ge=0, le=100.0)
-    center: tuple[float, float] = (0.0, 0.0)
+    center: Centre2 = (0.0, 0.0)
     radius: float = Field(0.6, gt=0, le=10.0)
 
 
@@ -162,7 +207,9 @@ class Gusts(_M):
 
 
 class BatteryEvent(_M):
-    level: Literal["full", "half", "aged"] | float
+    """A named battery state, or a thrust factor in (0, 1] for the same command."""
+
+    level: Literal["full", "half", "aged"] | Annotated[float, Field(gt=0, le=1.0)]
 
 
 class RatesEvent(_M):
@@ -196,7 +243,7 @@ class PhaseRef(_M):
     """Trigger: ``after`` s after the start of the ``index``-th phase named ``phase``."""
 
     phase: str
-    after: float = Field(0.0, ge=0)
+    after: float = Field(0.0, ge=0, le=MAX_DURATION)
     index: int = Field(0, ge=0, description="which occurrence of that phase (0 = first)")
 
     @field_validator("phase")
@@ -233,11 +280,30 @@ class Scenario(_M):
     description: str = ""
     vehicle: str | None = None
     workspace: Workspace = Workspace()
-    seed: int = 0
-    duration: float | None = Field(None, gt=0)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    duration: float | None = Field(None, gt=0, le=MAX_DURATION)
     phases: list[Phase]
     events: list[Event] = []
     source: str = Field("", exclude=True)
+
+    @property
+    def nominal_duration(self) -> float:
+        """The flight's length (s) from its phases' nominal durations (take-off and landing at
+        their climb rates, capped by their timeouts), or ``duration`` when it is given."""
+        if self.duration:
+            return self.duration
+        total = 0.0
+        for ph in self.phases:
+            prm = ph.params
+            if ph.kind == "takeoff":
+                total += min(prm.z / prm.vz + 4.0, prm.timeout)
+            elif ph.kind == "land":
+                total += min(0.5 / abs(prm.vz) + 2.0, prm.timeout)
+            elif ph.kind == "circle":
+                total += prm.laps * prm.period
+            else:
+                total += getattr(prm, "duration", 0.0)
+        return max(total, 1.0)
 
 
 def _one_key(item: Any, table: dict[str, type[_M]], where: str, extra: tuple[str, ...] = ()) -> tuple[str, Any]:
@@ -297,8 +363,8 @@ def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
                 else f"expected seconds or {{phase, after}}, got {at!r}"
             )
             raise ScenarioError(f"{where}.at: {detail}") from None
-        if isinstance(at, float) and at < 0:
-            raise ScenarioError(f"{where}.at: must be >= 0 s, got {at}")
+        if isinstance(at, float) and not 0 <= at <= MAX_DURATION:
+            raise ScenarioError(f"{where}.at: must be a time of 0 .. {MAX_DURATION:g} s, got {at}")
         if isinstance(at, PhaseRef):
             count = sum(1 for p in phases if p.kind == at.phase)
             if at.index >= count:
@@ -313,9 +379,15 @@ def scenario_from_mapping(data: Any, source: str = "<scenario>") -> Scenario:
         detail = describe_validation(exc) if isinstance(exc, ValidationError) else str(exc)
         raise ScenarioError(f"{source}: workspace: {detail}") from None
     try:
-        return Scenario(**data, workspace=workspace, phases=phases, events=events, source=source)
+        sc = Scenario(**data, workspace=workspace, phases=phases, events=events, source=source)
     except ValidationError as exc:
         raise ScenarioError(f"{source}: {describe_validation(exc)}") from None
+    if sc.nominal_duration > MAX_DURATION:
+        raise ScenarioError(
+            f"{source}: phases: the flight would last {sc.nominal_duration:.0f} s, longer than {MAX_DURATION:g} s "
+            "(shorten its phases, or give 'duration')"
+        )
+    return sc
 
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:

@@ -34,7 +34,7 @@ from ..loop.runner import SimRun
 from ..profiles import load_profile, save_profile
 from ..recording import Recorder
 from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
-from ..scenarios.model import Event
+from ..scenarios.model import MAX_DURATION, Event
 from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
 from .pilot import ManualPilot
 from .telemetry import INDEX, TelemetryRing
@@ -284,7 +284,7 @@ class Session:
         """Build a fresh run: a manual flight (scenario None) or a scenario's plan."""
         self._scenario = scenario
         sc = scenario or scenario_from_mapping(
-            {"name": "console", "workspace": self.workspace, "phases": [{"hover": {"duration": 1e6}}]},
+            {"name": "console", "workspace": self.workspace, "phases": [{"hover": {"duration": MAX_DURATION}}]},
             "<console>",
         )
         if self.link is not None and scenario is not None:
