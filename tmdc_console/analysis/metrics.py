@@ -47,6 +47,18 @@ class Trace:
     flying: np.ndarray
 
     @classmethod
+    def concat(cls, parts: list[Trace]) -> Trace:
+        """One trace of several consecutive ones (in order)."""
+        if len(parts) == 1:
+            return parts[0]
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in cls.__dataclass_fields__))
+
+    def since(self, t0: float) -> Trace:
+        """The samples at or after ``t0`` (s)."""
+        keep = self.t >= t0
+        return type(self)(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
+
+    @classmethod
     def from_rows(cls, rows: list[tuple]) -> Trace:
         """A trace from per-call tuples in field order (what the run loops collect)."""
         if not rows:

@@ -22,6 +22,7 @@ from ..plants.pybullet_plant import PyBulletPlant, Workspace
 from ..scenarios.engine import FlightPlan
 from ..scenarios.model import Event, Scenario
 from ..vehicle import VehicleSpec
+from .trace_window import TraceWindow
 
 
 @dataclass
@@ -88,7 +89,10 @@ class SimRun:
         seed: int | None = None,
         recorder: Any | None = None,
         plan: Any | None = None,
+        trace_window: float | None = None,
     ) -> None:
+        """``trace_window``: keep only the last that many seconds of the trace (a console
+        flight that may never end); None keeps the whole flight (metrics need it)."""
         self.scenario = scenario
         self.vehicle = vehicle
         self.seed = scenario.seed if seed is None else seed
@@ -108,7 +112,7 @@ class SimRun:
         self._jitter_rng = np.random.default_rng(ss)
         self._call_k = 0
         self._t_grid = 0.0
-        self._rows: list[tuple] = []
+        self._rows: list[tuple] | TraceWindow = [] if trace_window is None else TraceWindow(trace_window)
         self.last_step_dt = 0.0
         self.last_command: Command | None = None
         self.last_estimate: Estimate | None = None
@@ -226,7 +230,8 @@ class SimRun:
             pl.drain_imu()
 
     def trace(self) -> Trace:
-        return Trace.from_rows(self._rows)
+        rows = self._rows
+        return rows.trace() if isinstance(rows, TraceWindow) else Trace.from_rows(rows)
 
     def metrics(self) -> Metrics:
         lim = self.controller.gains.limits

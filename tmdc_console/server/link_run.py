@@ -19,6 +19,7 @@ from ..core.frames import euler_to_quat
 from ..core.types import AxisMode, Command, Estimate, Setpoint
 from ..hil.plant import MavlinkPlant
 from ..hil.session import AsyncRecorder
+from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
@@ -40,6 +41,7 @@ class LinkRun:
         folder: Path | None,
         run_info: dict[str, Any],
         pilot: ManualPilot,
+        trace_window: float = 600.0,
     ) -> None:
         self.folder = folder
         tlog = folder / "session.tlog" if folder else None
@@ -60,7 +62,7 @@ class LinkRun:
         self.last_setpoint: Setpoint | None = None
         self.on_event = None
         self.finished = False
-        self._rows: list[tuple] = []
+        self._rows = TraceWindow(trace_window)
 
     # ---- the SimRun surface -------------------------------------------------------------------
     def step(self) -> Command:
@@ -90,7 +92,6 @@ class LinkRun:
                 not est.on_ground,
             )
         )
-        del self._rows[: max(0, len(self._rows) - 80 * 600)]  # the last 10 minutes
         rec = self.recorder
         if rec is not None:
             rec.estimate(est)
@@ -138,7 +139,7 @@ class LinkRun:
             self.on_event(self.plant.time, ev)
 
     def trace(self) -> Trace:
-        return Trace.from_rows(self._rows)
+        return self._rows.trace()
 
     def close(self) -> None:
         try:

@@ -43,6 +43,8 @@ log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 STEP_SETTLE = 6.0  # s of response the tuning assistant waits for after a set-point step
+TRACE_WINDOW = 600.0  # s of a flight kept for the A/B reference (the rest is in the recording)
+EVENTS_KEPT = 1000  # events of a flight listed (the recording has them all)
 
 
 @dataclass
@@ -108,7 +110,7 @@ class Session:
         self.reference_label = ""
         self.overlay: dict[str, Any] | None = None  # the flight log loaded as the reference
         self.steps: list[StepResult] = []
-        self.events_log: list[tuple[float, str, dict]] = []
+        self.events_log: list[tuple[float, str, dict]] = []  # (a list: readers iterate it from other threads)
         self.last_gain_change: dict[str, Any] | None = None
         self.pacing_errors: deque[float] = deque(maxlen=2000)
         self.recording_dir: Path | None = None
@@ -307,10 +309,12 @@ class Session:
             from .link_run import LinkRun
 
             info = provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console", "link": str(self.link)}
-            self.run = LinkRun(self.link, self.preset, self.gains, folder, info, self.pilot)
+            self.run = LinkRun(self.link, self.preset, self.gains, folder, info, self.pilot, trace_window=TRACE_WINDOW)
         else:
             plan = None if scenario is not None else self.pilot
-            self.run = SimRun(sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan)
+            self.run = SimRun(
+                sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan, trace_window=TRACE_WINDOW
+            )
         self.run.on_event = self._on_event
         self.telemetry.clear()
         self.events_log = []
@@ -324,6 +328,8 @@ class Session:
 
     def _on_event(self, t: float, ev: Event) -> None:
         self.events_log.append((t, ev.kind, ev.params.model_dump()))
+        if len(self.events_log) > EVENTS_KEPT:
+            del self.events_log[:-EVENTS_KEPT]
 
     @property
     def is_link(self) -> bool:
