@@ -472,6 +472,12 @@ class MavlinkPlant(Plant):
             self._event("kill", previous=prev.value)
         self._send_kill()
 
+    def failsafe(self, kind: str, reason: str) -> None:
+        """Stop streaming now as a failsafe of ``kind`` (the console's supervisor: its control loop
+        stopped or failed): armed, the vehicle is asked to land. Any thread; reconnect() resumes."""
+        with self._lock:
+            self._failsafe(kind, reason)
+
     def _send_kill(self) -> None:
         self._command_long(MAV_CMD_ARM_DISARM, 0.0, float(px4.FORCE_DISARM_MAGIC))
         self._kill_sent += 1

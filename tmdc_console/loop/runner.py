@@ -4,6 +4,12 @@ A run calls the controller at the fastest declared loop rate (the TMAF rate by d
 like a companion computer woken by each IMU sample -- optionally with execution jitter; the
 controller's own clocks decide which loops tick. Between calls the plant advances (physics,
 flight controller, sensors, EKF). Everything random comes from the seed.
+
+A step goes through the stages named in :data:`STAGES`; :attr:`SimRun.stage` says which one
+is running, so a supervisor can say where a fault (or a stuck step) happened. A scheduled event
+the run cannot apply, and a recorder that fails, are faults the run survives when it has an
+``on_fault`` handler (the console): the event is skipped, the recording stops, the flight goes
+on. Without a handler (headless runs) they raise, as before.
 """
 
 from __future__ import annotations
@@ -16,13 +22,17 @@ from typing import Any
 import numpy as np
 
 from ..analysis.metrics import Metrics, Trace, compute_metrics
-from ..core import Controller, Gains, make_controller
+from ..core import Controller, GainError, Gains, make_controller
 from ..core.types import AxisMode, Command, Estimate, Setpoint
 from ..plants.pybullet_plant import PyBulletPlant, Workspace
 from ..scenarios.engine import FlightPlan
-from ..scenarios.model import Event, Scenario
+from ..scenarios.model import Event, Scenario, ScenarioError
 from ..vehicle import VehicleSpec
 from .trace_window import TraceWindow
+
+#: the stages of one step, in order ("plant" again at the end: the command goes out)
+STAGES = ("plant", "scenario", "controller", "recorder")
+RATE_KEYS = ("pos_hz", "vel_hz", "thrust_hz", "yaw_hz")
 
 
 @dataclass
@@ -71,6 +81,36 @@ def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> N
         raise ValueError(f"unknown event {kind!r}")
 
 
+def scaled_rates(gains: Gains, scale: float) -> Gains:
+    """``gains`` with every declared loop rate times ``scale`` (a rates event). Raises
+    :class:`GainError` naming the rate that would leave its range, and by how much."""
+    if scale == 1.0:
+        return gains
+    r = gains.rates
+    try:
+        return gains.with_updates({f"rates.{k}": getattr(r, k) * scale for k in RATE_KEYS})
+    except GainError as exc:
+        name = (exc.key or "").removeprefix("rates.")
+        was = getattr(r, name, None)
+        detail = f" takes {exc.key} from {was:g} to {was * scale:.3g} Hz" if was is not None else ""
+        raise GainError(f"a rate scale of {scale:g}{detail}: {exc}", exc.key) from None
+
+
+def check_scenario(scenario: Scenario, vehicle: VehicleSpec, gains: Gains) -> None:
+    """Refuse, before take-off, a scenario whose events cannot be applied to this vehicle with
+    these gains (a rate scale that takes a loop rate out of its range, a jaw grasp without a
+    gripper). Raises :class:`ScenarioError` naming the event."""
+    for i, ev in enumerate(scenario.events):
+        where = f"{scenario.source or scenario.name}: events[{i}].{ev.kind}"
+        if ev.kind == "rates":
+            try:
+                scaled_rates(gains, ev.params.scale)
+            except GainError as exc:
+                raise ScenarioError(f"{where}: scale: {exc}") from None
+        elif ev.kind == "grasp" and ev.params.where == "jaw" and vehicle.gripper is None:
+            raise ScenarioError(f"{where}: where: a 'jaw' grasp needs a vehicle with a gripper ({vehicle.name} has none)")
+
+
 def expected_duration(scenario: Scenario) -> float:
     """A guess of a scenario's simulated length (s) from its phases' nominal durations
     (progress bars; the benchmark schedules the longest runs first by it)."""
@@ -93,6 +133,7 @@ class SimRun:
     ) -> None:
         """``trace_window``: keep only the last that many seconds of the trace (a console
         flight that may never end); None keeps the whole flight (metrics need it)."""
+        check_scenario(scenario, vehicle, gains or Gains())
         self.scenario = scenario
         self.vehicle = vehicle
         self.seed = scenario.seed if seed is None else seed
@@ -118,6 +159,13 @@ class SimRun:
         self.last_estimate: Estimate | None = None
         self.last_setpoint: Setpoint | None = None
         self.on_event: Callable[[float, Event], None] | None = None
+        #: ``on_fault(t, stage, message)`` for a fault the run survives (a scheduled event refused, the
+        #: recorder failing); None: such faults raise
+        self.on_fault: Callable[[float, str, str], None] | None = None
+        #: the stage of :data:`STAGES` running now ("" between steps)
+        self.stage = ""
+        #: why the recording stopped early (the recorder failed), or None
+        self.recorder_error: str | None = None
         if recorder is not None:
             recorder.gains(0.0, self.controller.gains, preset)
 
@@ -128,33 +176,25 @@ class SimRun:
         return 1.0 / max(r.pos_hz, r.vel_hz, r.thrust_hz, r.yaw_hz)
 
     def set_rates(self, scale: float, jitter_ms: float) -> None:
-        """Scale every declared loop rate of the controller and jitter its execution."""
+        """Scale every declared loop rate of the controller and jitter its execution. Refused
+        (GainError, nothing changed) when a scaled rate would leave its range."""
+        g = scaled_rates(self.base_gains, scale)
         self.rate_scale, self.jitter_s = scale, jitter_ms / 1000.0
-        r = self.base_gains.rates
-        g = self.controller.gains.with_updates(
-            {
-                "rates.pos_hz": r.pos_hz * scale,
-                "rates.vel_hz": r.vel_hz * scale,
-                "rates.thrust_hz": r.thrust_hz * scale,
-                "rates.yaw_hz": r.yaw_hz * scale,
-            }
-        )
         self.controller.set_gains(g)
-        if self.recorder is not None:
-            self.recorder.gains(self.plant.time, g, self.preset)
+        self._record("gains", self.plant.time, g, self.preset)
 
     def set_gains(self, gains: Gains) -> None:
-        """Apply new gains between ticks (bumpless) and record them."""
+        """Apply new gains between ticks (bumpless, under the rate scale in force) and record
+        them. Refused (GainError, nothing changed) when a scaled rate would leave its range."""
+        g = scaled_rates(gains, self.rate_scale)
         self.base_gains = gains
-        self.controller.set_gains(gains)
-        if self.recorder is not None:
-            self.recorder.gains(self.plant.time, gains, self.preset)
+        self.controller.set_gains(g)
+        self._record("gains", self.plant.time, g, self.preset)
 
     def set_preset(self, preset: str) -> None:
         self.controller.set_preset(preset)
         self.preset = preset
-        if self.recorder is not None:
-            self.recorder.gains(self.plant.time, self.controller.gains, preset)
+        self._record("gains", self.plant.time, self.controller.gains, preset)
 
     def inject(self, ev: Event) -> None:
         """Apply an event now (from the console), recorded like a scheduled one."""
@@ -163,10 +203,45 @@ class SimRun:
         self._log_event(self.plant.time, ev)
 
     def _log_event(self, t: float, ev: Event) -> None:
-        if self.recorder is not None:
-            self.recorder.event(t, ev.kind, ev.params.model_dump())
+        self._record("event", t, ev.kind, ev.params.model_dump())
         if self.on_event is not None:
             self.on_event(t, ev)
+
+    def _record(self, what: str, *args: Any) -> None:
+        """One write to the recorder (if any); a failure stops the recording (see on_fault)."""
+        rec = self.recorder
+        if rec is None:
+            return
+        try:
+            getattr(rec, what)(*args)
+        except Exception as exc:
+            if self.on_fault is None:
+                raise
+            self._recorder_failed(exc)
+
+    def _recorder_failed(self, exc: Exception) -> None:
+        """Stop recording after the recorder raised: what it wrote is closed and kept; writing on
+        into a recorder in an unknown state could damage it."""
+        rec, self.recorder = self.recorder, None
+        self.recorder_error = f"{type(exc).__name__}: {exc}"
+        try:
+            rec.close()
+        except Exception:  # noqa: BLE001 - already failing; the first error is the one reported
+            pass
+        if self.on_fault is not None:
+            self.on_fault(self.plant.time, "recorder", f"the recording stopped: {self.recorder_error}")
+
+    def _apply_scheduled(self, t: float, ev: Event) -> None:
+        """A scheduled event; refused (its parameters do not fit the state) is a fault the run
+        survives when it has a handler: the event is skipped and reported."""
+        try:
+            apply_event(ev, self.plant, self)
+        except ValueError as exc:  # GainError included
+            if self.on_fault is None:
+                raise
+            self.on_fault(t, "scenario", f"{ev.kind} event at {t:.2f} s refused: {exc}")
+            return
+        self._log_event(t, ev)
 
     # ---- stepping -----------------------------------------------------------------------
     @property
@@ -183,18 +258,22 @@ class SimRun:
             t_call += float(self._jitter_rng.uniform(-self.jitter_s, self.jitter_s))
         t_call = max(t_call, self.plant.time + self.plant.dt)
         t_before = self.plant.time
+        self.stage = "plant"
         self.plant.advance(t_call)
         self.last_step_dt = self.plant.time - t_before
         t = self.plant.time
         est = self.plant.estimate()
+        self.stage = "scenario"
         sp = self.plan.setpoint(t, est)
         for ev in self.plan.due_events(t):
-            apply_event(ev, self.plant, self)
-            self._log_event(t, ev)
+            self._apply_scheduled(t, ev)
+        self.stage = "controller"
         cmd = self.controller.update(est, sp)
+        self.stage = "plant"
         self.plant.command(cmd)
         self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
         self._sample(t, est, sp, cmd)
+        self.stage = ""
         return cmd
 
     def _sample(self, t: float, est: Estimate, sp: Setpoint, cmd: Command) -> None:
@@ -220,12 +299,19 @@ class SimRun:
         )
         rec = self.recorder
         if rec is not None:
-            rec.truth(tr)
-            rec.estimate(est)
-            rec.setpoint(t, sp)
-            rec.command(cmd, self.preset)
-            for t_imu, acc, gyro in pl.drain_imu():
-                rec.imu(t_imu, acc, gyro)
+            self.stage = "recorder"
+            imu = pl.drain_imu()
+            try:
+                rec.truth(tr)
+                rec.estimate(est)
+                rec.setpoint(t, sp)
+                rec.command(cmd, self.preset)
+                for t_imu, acc, gyro in imu:
+                    rec.imu(t_imu, acc, gyro)
+            except Exception as exc:
+                if self.on_fault is None:
+                    raise
+                self._recorder_failed(exc)
         else:
             pl.drain_imu()
 

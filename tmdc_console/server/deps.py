@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
 
+from ..core import GainError
 from ..sweep.jobs import JobRunner
 from .session import Session
 
@@ -32,6 +33,8 @@ def run_on_loop(session: Session, fn: Callable[[Session], Any]) -> Any:
     """Run ``fn`` between two ticks; a refusal (ValueError) becomes HTTP 409 with its message."""
     try:
         return session.submit(fn, wait=True, timeout=5.0)
+    except GainError as exc:  # a gain refused on the loop (a rate scale that came in meanwhile)
+        raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
     except ValueError as exc:
         raise HTTPException(status_code=409, detail=str(exc)) from None
     except FutureTimeout:

@@ -61,17 +61,26 @@ class LinkRun:
         self.last_estimate: Estimate | None = None
         self.last_setpoint: Setpoint | None = None
         self.on_event = None
+        self.on_fault = None  # the recorder writes from its own thread (AsyncRecorder)
+        self.recorder_error: str | None = None
         self.finished = False
+        self.rate_scale = 1.0  # rates events fly the simulator only
+        self.stage = ""  # as SimRun.stage: what the step is doing now
         self._rows = TraceWindow(trace_window)
 
     # ---- the SimRun surface -------------------------------------------------------------------
     def step(self) -> Command:
         pl = self.plant
         t = pl.time
+        self.stage = "plant"
         est = pl.estimate()
+        self.stage = "scenario"
         sp = self.plan.setpoint(t, est)
+        self.stage = "controller"
         cmd = self.controller.update(est, sp)
+        self.stage = "plant"
         pl.command(cmd)  # sent (armed), or counted as "would send" (dry run), after the safety chain
+        self.stage = "recorder"
         self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
         tr = self.view()
         self._rows.append(
@@ -104,6 +113,7 @@ class LinkRun:
         for t_ev, kind, params in pl.drain_events():
             if rec is not None:
                 rec.event(t_ev, f"link_{kind}", params)
+        self.stage = ""
         return cmd
 
     def view(self) -> TruthState:

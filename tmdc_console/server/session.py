@@ -5,6 +5,20 @@ handlers, viser callbacks, the tuning assistant -- hands it work through :meth:`
 which the loop executes between two controller ticks, so nothing ever races the controller.
 Telemetry leaves through a ring buffer that readers copy from; a slow or closed browser tab
 can never stall the loop.
+
+Nothing may take the loop down or leave the motors without an off switch:
+
+- a tick that raises is a *fault*: it is reported (``status["loop"]``, ``status["alert"]``) and
+  the loop goes on; :data:`FAULT_TICKS` failed ticks in a row in a control stage (plant,
+  scenario, controller) put the flight in the safe state -- motors off in the simulator, the
+  failsafe (set points stop, the vehicle is asked to land) on a link. A scheduled event that
+  cannot be applied is skipped as an error event; a failing recorder stops the recording;
+  a failing telemetry publication is counted; none of them stops the flight;
+- :meth:`Session.kill` is the KILL path of its own: any thread, under its own lock, never
+  through the loop's queue -- it answers with the loop stuck or dead;
+- a :class:`~tmdc_console.loop.supervisor.Supervisor` restarts a dead loop in the safe state
+  and reports a stuck one (on a link, a loop stuck for :data:`STUCK_AFTER` s triggers the
+  failsafe, since its set points have stopped).
 """
 
 from __future__ import annotations
@@ -13,6 +27,7 @@ import dataclasses
 import logging
 import math
 import queue
+import shutil
 import statistics
 import threading
 import time
@@ -30,7 +45,8 @@ from ..analysis.metrics import Trace, recovery_time, step_response
 from ..core import PRESETS, Gains
 from ..core.types import AxisMode
 from ..loop.headless import provenance
-from ..loop.runner import SimRun
+from ..loop.runner import SimRun, check_scenario
+from ..loop.supervisor import Supervisor
 from ..profiles import load_profile, save_profile
 from ..recording import Recorder
 from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
@@ -44,6 +60,9 @@ log = logging.getLogger(__name__)
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 STEP_SETTLE = 6.0  # s of response the tuning assistant waits for after a set-point step
 TRACE_WINDOW = 600.0  # s of a flight kept for the A/B reference (the rest is in the recording)
+FAULT_TICKS = 8  # failed control ticks in a row (0.1 s at 80 Hz) before the safe state
+CONTROL_STAGES = ("plant", "scenario", "controller")
+STUCK_AFTER = 0.5  # s without a loop beat: stuck (a link's set-point stream has ended by then)
 EVENTS_KEPT = 1000  # events of a flight listed (the recording has them all)
 
 
@@ -119,20 +138,45 @@ class Session:
         self._step_budget = 0.0
         self._stop = threading.Event()
         self._wake = threading.Event()  # set by submit: the loop stops waiting and drains
-        self._thread: threading.Thread | None = None
         self._listeners: list[Callable[[str], None]] = []
         self._scenario: Scenario | None = None
+        # the KILL path: kill() bumps the generation under the lock; the loop, under the same
+        # lock, disarms the pilot once per generation and sets the flight controller's arming
+        self._kill_lock = threading.Lock()
+        self._kill_gen = self._kill_seen = 0
+        #: the last KILL (t s plant time, wall time, reason) while it holds, else None
+        self.killed: dict[str, Any] | None = None
+        #: faults the loop survived, newest last: t (s), wall, stage, error
+        self.faults: deque[dict[str, Any]] = deque(maxlen=50)
+        self.fault_count = 0
+        self._fault_streak = 0
+        self._last_fault_key: tuple[str, str] | None = None
+        self._fault_status_at = 0.0
+        #: why the supervisor cut the motors / triggered the failsafe (t, wall, reason), or None
+        self.safe_state: dict[str, Any] | None = None
+        self._stage = ""  # what the loop thread is doing outside a run's step
+        self._cycles = 0
+        self._loop_note = ""  # what the supervisor last had to say (stuck, restarted)
+        self.supervisor = Supervisor(
+            self._loop,
+            self._stop,
+            name="tmdc-loop",
+            on_death=self._loop_died,
+            on_stuck=self._loop_stuck,
+            on_recovered=self._loop_recovered,
+            stage=self._where,
+            stuck_after=STUCK_AFTER,
+        )
         self._new_run()
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._loop, name="tmdc-loop", daemon=True)
-        self._thread.start()
+        self.supervisor.start()
 
     def stop(self) -> None:
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
+        self._wake.set()
+        self.supervisor.join(timeout=5)
         self._close_run()
 
     def on_change(self, fn: Callable[[str], None]) -> None:
@@ -163,65 +207,108 @@ class Session:
                 fn, fut = self._queue.get_nowait()
             except queue.Empty:
                 return
+            self._stage = "command"
             try:
                 result = fn(self)
-            except Exception as exc:  # reported to the caller, the flight goes on
+            except BaseException as exc:  # reported to the caller, the flight goes on
                 if fut is not None:
                     fut.set_exception(exc)
+                if not isinstance(exc, Exception):
+                    raise  # the loop dies; the supervisor restarts it
             else:
                 if fut is not None:
                     fut.set_result(result)
+            finally:
+                self._stage = ""
+                self.supervisor.beat()
 
     def _loop(self) -> None:
+        """Ticks paced to the wall clock; a tick that raises is a fault, never the end."""
         next_wall = time.perf_counter()
         while not self._stop.is_set():
-            self._drain()
-            run = self.run
-            blocked = getattr(run.plant, "crash", None) is not None or (self._scenario is not None and run.finished)
-            if self.is_link:
-                # a companion computer: woken by each new state sample from the vehicle (its IMU
-                # stream), so a set point leaves within a fraction of a millisecond of the state
-                # it was computed from; commands are applied between those ticks as in simulation
-                if run.plant.wait_state(0.05):
-                    self._tick()
-                else:
-                    self._refresh_status()
-                continue
-            if (self.paused and self._step_budget <= 0) or blocked:
-                self._refresh_status()
-                self._wake.wait(0.05)
+            self.supervisor.beat()
+            self._cycles += 1
+            try:
+                next_wall = self._cycle(next_wall)
+            except Exception as exc:
+                run = self.run
+                stage = getattr(run, "stage", "") or self._stage or "loop"
+                run.stage = self._stage = ""
+                self._fault(exc, stage)
+                self._wake.wait(0.01)  # a fault on every tick must not spin the CPU
                 self._wake.clear()
                 next_wall = time.perf_counter()
-                continue
-            self._tick()
-            dt = run.last_step_dt
-            if self.paused:
-                self._step_budget -= dt
-                continue
-            next_wall += dt / self.speed
-            now = time.perf_counter()
-            if now - next_wall > 0.25:  # fell behind (slow machine, debugger): do not spiral
-                next_wall = now
-                continue
-            # sleep most of the way (waking early for commands, so a slider applies on the very
-            # next tick), then spin the last 0.8 ms for an exact tick
-            while True:
-                left = next_wall - time.perf_counter()
-                if left <= 0:
-                    break
-                if left > 0.001:
-                    if self._wake.wait(left - 0.0008):
-                        self._wake.clear()
-                        self._drain()
-            self.pacing_errors.append(time.perf_counter() - next_wall)
+
+    def _cycle(self, next_wall: float) -> float:
+        """One pass of the loop: commands, then a tick (or a wait); returns the next tick's
+        wall time (perf_counter s)."""
+        self._drain()
+        self._apply_kill()
+        run = self.run
+        blocked = getattr(run.plant, "crash", None) is not None or (self._scenario is not None and run.finished)
+        if self.is_link:
+            # a companion computer: woken by each new state sample from the vehicle (its IMU
+            # stream), so a set point leaves within a fraction of a millisecond of the state
+            # it was computed from; commands are applied between those ticks as in simulation
+            if run.plant.wait_state(0.05):
+                self._tick()
+            else:
+                self._refresh_status()
+            return next_wall
+        if (self.paused and self._step_budget <= 0) or blocked:
+            self._refresh_status()
+            self._wake.wait(0.05)
+            self._wake.clear()
+            return time.perf_counter()
+        self._tick()
+        dt = run.last_step_dt
+        if self.paused:
+            self._step_budget -= dt
+            return next_wall
+        next_wall += dt / self.speed
+        now = time.perf_counter()
+        if now - next_wall > 0.25:  # fell behind (slow machine, debugger): do not spiral
+            return now
+        # sleep most of the way (waking early for commands, so a slider applies on the very
+        # next tick), then spin the last 0.8 ms for an exact tick
+        while True:
+            left = next_wall - time.perf_counter()
+            if left <= 0:
+                break
+            if left > 0.001:
+                if self._wake.wait(left - 0.0008):
+                    self._wake.clear()
+                    self._drain()
+        self.pacing_errors.append(time.perf_counter() - next_wall)
+        return next_wall
 
     def _tick(self) -> None:
+        """One controller call (a fault here propagates: the loop counts it), then its
+        telemetry (a fault there is counted, the flight goes on)."""
         run = self.run
         plant = run.plant
         link = self.is_link
+        self._stage = "tick"
         if not link:
-            plant.fc.armed = self.pilot.armed if isinstance(run.plan, ManualPilot) else True
+            with self._kill_lock:
+                self._apply_kill_locked()
+                # a scenario flies armed unless killed; a manual flight is armed by the pilot
+                plant.fc.armed = self.pilot.armed if isinstance(run.plan, ManualPilot) else self.killed is None
         cmd = run.step()
+        self._fault_streak = 0
+        self._stage = "telemetry"
+        try:
+            self._publish(run, cmd)
+        except Exception as exc:
+            self._fault(exc, "telemetry")
+        if int(plant.time * 80) % 8 == 0:
+            self._refresh_status()
+        self._stage = ""
+
+    def _publish(self, run: Any, cmd: Any) -> None:
+        """The tick's telemetry row, 3D scene and (every 0.1 s) status."""
+        plant = run.plant
+        link = self.is_link
         est = run.last_estimate
         sp = run.last_setpoint
         tr = run.view() if link else plant.truth()
@@ -278,58 +365,83 @@ class Session:
             self.last_gain_change["applied_tick_wall"] = time.time()
             self.last_gain_change["applied_sim_t"] = tr.t
         self._finish_steps(tr.t)
-        if int(tr.t * 80) % 8 == 0:
-            self._refresh_status()
 
     # ---- runs ---------------------------------------------------------------------------------
-    def _new_run(self, scenario: Scenario | None = None, seed: int = 0) -> None:
-        """Build a fresh run: a manual flight (scenario None) or a scenario's plan."""
-        self._scenario = scenario
+    def _new_run(self, scenario: Scenario | None = None, seed: int = 0) -> Any:
+        """Build a fresh run -- a manual flight (scenario None) or a scenario's plan -- and swap
+        it in; returns the previous run (the caller closes it). When building fails nothing
+        changes (and no empty recording folder is left behind)."""
         sc = scenario or scenario_from_mapping(
             {"name": "console", "workspace": self.workspace, "phases": [{"hover": {"duration": MAX_DURATION}}]},
             "<console>",
         )
         if self.link is not None and scenario is not None:
             raise ValueError("scenario files fly the simulator; on a link use the Fly controls (or `tmdc-console hil fly`)")
+        if self.link is None:
+            check_scenario(sc, self.vehicle, self.gains)  # refused before any file is made
         recorder = None
-        self.recording_dir = None
-        folder = None
-        if self.record:
-            stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]
-            kind = "link" if self.link is not None else sc.name
-            folder = self.logs_dir / f"{stamp}_{kind}_{self.preset}"
-            folder.mkdir(parents=True, exist_ok=True)
-            self.recording_dir = folder / "recording"
-            if self.link is None:  # a link run records from its own thread, beside its tlog
-                recorder = Recorder(
-                    self.recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
-                )
-        self.pilot = ManualPilot()
-        if self.link is not None:
-            from .link_run import LinkRun
+        recording_dir = folder = None
+        pilot = ManualPilot()
+        try:
+            if self.record:
+                stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]
+                kind = "link" if self.link is not None else sc.name
+                folder = self.logs_dir / f"{stamp}_{kind}_{self.preset}"
+                folder.mkdir(parents=True, exist_ok=True)
+                recording_dir = folder / "recording"
+                if self.link is None:  # a link run records from its own thread, beside its tlog
+                    recorder = Recorder(
+                        recording_dir, provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
+                    )
+            if self.link is not None:
+                from .link_run import LinkRun
 
-            info = provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console", "link": str(self.link)}
-            self.run = LinkRun(self.link, self.preset, self.gains, folder, info, self.pilot, trace_window=TRACE_WINDOW)
-        else:
-            plan = None if scenario is not None else self.pilot
-            self.run = SimRun(
-                sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan, trace_window=TRACE_WINDOW
-            )
-        self.run.on_event = self._on_event
+                info = provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console", "link": str(self.link)}
+                run = LinkRun(self.link, self.preset, self.gains, folder, info, pilot, trace_window=TRACE_WINDOW)
+            else:
+                plan = None if scenario is not None else pilot
+                run = SimRun(
+                    sc, self.vehicle, self.preset, self.gains, seed=seed, recorder=recorder, plan=plan, trace_window=TRACE_WINDOW
+                )
+        except BaseException:
+            if recorder is not None:
+                recorder.close()
+            if folder is not None:
+                shutil.rmtree(folder, ignore_errors=True)
+            raise
+        run.on_event = self._on_event
+        run.on_fault = self._on_run_fault
+        with self._kill_lock:  # KILL always acts on the run in force
+            old = getattr(self, "run", None)
+            self.run, self.pilot, self._scenario = run, pilot, scenario
+            self.recording_dir = recording_dir
+            self._kill_seen = self._kill_gen  # a new flight starts disarmed, not killed
+            self.killed = None
+        self.safe_state = None
+        self._fault_streak = 0
         self.telemetry.clear()
         self.events_log = []
         self.steps = []
         self._refresh_status()
+        return old
 
-    def _close_run(self) -> None:
-        run = getattr(self, "run", None)
+    def _close_run(self, run: Any = None) -> None:
+        run = run if run is not None else getattr(self, "run", None)
         if run is not None:
             run.close()
 
     def _on_event(self, t: float, ev: Event) -> None:
-        self.events_log.append((t, ev.kind, ev.params.model_dump()))
+        self._log_event(t, ev.kind, ev.params.model_dump())
+
+    def _log_event(self, t: float, kind: str, params: dict[str, Any]) -> None:
+        self.events_log.append((t, kind, params))
         if len(self.events_log) > EVENTS_KEPT:
             del self.events_log[:-EVENTS_KEPT]
+
+    def _on_run_fault(self, t: float, stage: str, message: str) -> None:
+        """A fault the run survived (an event skipped, the recording stopped): an error event."""
+        self._record_fault(stage, message, t)
+        self._log_event(t, "error", {"stage": stage, "error": message})
 
     @property
     def is_link(self) -> bool:
@@ -346,8 +458,8 @@ class Session:
         try:
             self.reset(keep_reference=False)
         except Exception:
-            self.link = old
-            self._new_run()
+            # back to the link of the run in force (the old one, or none after a fallback)
+            self.link = old if self.is_link == (old is not None) else None
             raise
         self._notify("plant")
 
@@ -364,13 +476,157 @@ class Session:
             self.run.plant.disarm()
         self.pilot.disarm()
 
-    def kill(self) -> None:
-        """Motors off now, in every state (a link: forced disarm, streaming stops)."""
-        if self.is_link:
-            self.run.plant.kill()
-        elif self._scenario is not None:
-            self.run.plant.fc.armed = False
-        self.pilot.disarm()
+    def kill(self, reason: str = "KILL") -> dict[str, Any]:
+        """Motors off now, in every state, from any thread, without waiting for the loop: the
+        simulator's flight controller is disarmed (its motors stop on the next physics step);
+        on a link the vehicle is force-disarmed (repeated by the link's own I/O thread) and set
+        points stop. The pilot is disarmed by the loop's next pass. Holds until the next arm
+        (a manual flight) or the next flight (a scenario). Returns the kill record."""
+        with self._kill_lock:
+            run = self.run
+            error = None
+            if getattr(run, "is_link", False):
+                try:
+                    run.plant.kill()
+                except Exception as exc:  # noqa: BLE001 - reported with the kill, never lost in a 500
+                    error = f"the forced disarm could not be sent: {type(exc).__name__}: {exc}"
+                    log.exception("KILL on the link failed")
+            else:
+                run.plant.fc.armed = False
+            self._kill_gen += 1
+            self.killed = {"t": round(run.plant.time, 3), "wall": time.time(), "reason": reason}
+            if error:
+                self.killed["error"] = error
+            killed = self.killed
+        self._wake.set()
+        log.warning("motors off (%s) at t = %.2f s", reason, killed["t"])
+        return killed
+
+    def _apply_kill(self) -> None:
+        with self._kill_lock:
+            self._apply_kill_locked()
+
+    def _apply_kill_locked(self) -> None:
+        """Loop thread, kill lock held: a new KILL disarms the pilot; arming again ends it."""
+        if self._kill_gen != self._kill_seen:
+            self._kill_seen = self._kill_gen
+            self.pilot.disarm()
+        elif self.killed is not None and self._scenario is None and self.pilot.armed:
+            self.killed = None  # armed again after the kill: a new flight of the same session
+
+    # ---- faults, the safe state and the supervisor's reports ---------------------------------
+    def _where(self) -> str:
+        """The stage the loop thread is in now (for a stuck loop's report)."""
+        stage = self._stage
+        if stage == "tick":
+            return getattr(self.run, "stage", "") or "tick"
+        return stage or "idle"
+
+    def _record_fault(self, stage: str, message: str, t: float | None = None) -> dict[str, Any]:
+        t = self.run.plant.time if t is None else t
+        entry = {"t": round(t, 3), "wall": time.time(), "stage": stage, "error": message}
+        self.faults.append(entry)
+        self.fault_count += 1
+        return entry
+
+    def _fault(self, exc: Exception, stage: str) -> None:
+        """Loop thread: a tick (or its telemetry) raised. Reported; the loop goes on; a control
+        stage failing FAULT_TICKS times in a row puts the flight in the safe state."""
+        message = f"{type(exc).__name__}: {exc}"
+        self._record_fault(stage, message)
+        key = (stage, message)
+        if key != self._last_fault_key:  # the first of a run of identical faults, with its traceback
+            log.error("loop fault in the %s stage", stage, exc_info=exc)
+            self._last_fault_key = key
+        if stage in CONTROL_STAGES:
+            self._fault_streak += 1
+            if self._fault_streak >= FAULT_TICKS and not self._in_safe_state():
+                self._to_safe_state(f"{self._fault_streak} ticks in a row failed in the {stage} stage ({message})")
+        now = time.monotonic()
+        if now - self._fault_status_at > 0.1:  # a fault on every tick: the status at 10 Hz, not per tick
+            self._fault_status_at = now
+            try:
+                self._refresh_status()
+            except Exception:  # noqa: BLE001 - the status itself may be what fails; the supervisor reports
+                pass
+
+    def _in_safe_state(self) -> bool:
+        """Motors off (the simulator: killed and not armed again), or nothing streaming (a link)."""
+        run = self.run
+        if getattr(run, "is_link", False):
+            from ..hil.plant import LinkState
+
+            return run.plant.state not in (LinkState.ARMING, LinkState.ARMED)
+        return self.killed is not None
+
+    def _to_safe_state(self, reason: str) -> None:
+        """Any thread. The simulator: motors off (KILL). A link: the failsafe -- set points stop,
+        the vehicle is asked to land -- when it is armed or arming (force-disarming a flying
+        vehicle would drop it)."""
+        run = self.run
+        if getattr(run, "is_link", False):
+            from ..hil.plant import LinkState
+
+            if run.plant.state in (LinkState.ARMING, LinkState.ARMED):
+                run.plant.failsafe("control_fault", reason)
+        else:
+            self.kill(reason)
+        self.safe_state = {"t": round(run.plant.time, 3), "wall": time.time(), "reason": reason}
+        log.error("safe state: %s", reason)
+
+    def _loop_died(self, exc: BaseException) -> None:
+        """Supervisor thread, before the restart: the flight goes to the safe state."""
+        message = f"{type(exc).__name__}: {exc}"
+        self._record_fault("loop", f"the control loop stopped: {message}")
+        self._to_safe_state(f"the control loop stopped ({message}) and was restarted")
+        self._loop_note = f"control loop restarted after {message}"
+        try:  # the loop is dead: nothing else is touching its objects
+            self._refresh_status()
+        except Exception:  # noqa: BLE001 - what killed the loop may break the status too
+            self.status = self.status | {"loop": self._loop_view(), "alert": self._alert()}
+
+    def _loop_stuck(self, seconds: float, stage: str) -> None:
+        """Supervisor thread, every 50 ms while the loop has not beaten for STUCK_AFTER s."""
+        self._loop_note = f"control loop stuck in {stage} for {seconds:.1f} s"
+        if getattr(self.run, "is_link", False) and not self._in_safe_state():
+            self._to_safe_state(f"the control loop was stuck in {stage} for {seconds:.1f} s: set points stopped")
+        self.status = self.status | {"loop": self._loop_view(state="stuck", stuck_s=round(seconds, 2), stage=stage)}
+        self.status["alert"] = self._alert()
+
+    def _loop_recovered(self, seconds: float) -> None:
+        self._loop_note = f"control loop was stuck for {seconds:.1f} s, running again"
+
+    def _loop_view(self, state: str | None = None, **extra: Any) -> dict[str, Any]:
+        sup = self.supervisor
+        if state is None:
+            state = "stuck" if sup.stuck_since is not None else ("restarted" if sup.restarts else "running")
+        return {
+            "state": state,
+            "cycles": self._cycles,
+            "faults": self.fault_count,
+            "last_fault": self.faults[-1] if self.faults else None,
+            "restarts": sup.restarts,
+            "note": self._loop_note,
+            "safe_state": self.safe_state,
+            **extra,
+        }
+
+    def _alert(self) -> str | None:
+        """One line for the page when something needs the user's attention, else None."""
+        parts = []
+        if self.safe_state is not None:
+            parts.append(f"SAFE STATE at t = {self.safe_state['t']:.1f} s: {self.safe_state['reason']}")
+        elif self.killed is not None:
+            parts.append(f"KILLED at t = {self.killed['t']:.1f} s ({self.killed['reason']}): motors off")
+        if self._loop_note and (self.supervisor.stuck_since is not None or self.supervisor.restarts):
+            parts.append(self._loop_note)
+        f = self.faults[-1] if self.faults else None
+        if f is not None and self.safe_state is None:
+            parts.append(f"fault in {f['stage']} at t = {f['t']:.1f} s: {f['error']}")
+        rec_err = getattr(self.run, "recorder_error", None)
+        if rec_err:
+            parts.append(f"recording stopped: {rec_err}")
+        return " · ".join(parts) or None
 
     def set_dry_run(self, on: bool) -> None:
         if not self.is_link:
@@ -391,8 +647,19 @@ class Session:
         if keep_reference and self.run.plant.time > 1.0:
             self.reference = self.run.trace()
             self.reference_label = f"{self.status.get('scenario', '')} [{self.preset}] previous"
-        self._close_run()
-        self._new_run(load_scenario(scenario) if scenario else None, seed)
+        sc = load_scenario(scenario) if scenario else None
+        if self.is_link and self.link is not None:
+            # a link's port opens once: the old connection closes before the new one opens, and
+            # if the new one fails the console falls back to the simulator (never without a run)
+            self._close_run()
+            try:
+                self._new_run(sc, seed)
+            except Exception:
+                self.link = None
+                self._new_run()
+                raise
+        else:  # built first: if that fails, the flight in force goes on untouched
+            self._close_run(self._new_run(sc, seed))
         self.paused = False
         self._notify("reset")
 
@@ -406,10 +673,10 @@ class Session:
         changed = gains.diff(self.gains)
         if not changed:
             return {}
+        self.run.set_gains(gains)  # first: a refusal (a rate scale in force) changes nothing
         self._undo.append(self.gains)
         del self._undo[:-100]
         self.gains = gains
-        self.run.set_gains(gains)
         now = time.time()
         self.last_gain_change = {
             "keys": list(changed),
@@ -424,9 +691,10 @@ class Session:
     def undo_gains(self) -> bool:
         if not self._undo:
             return False
-        prev = self._undo.pop()
-        self.gains = prev
+        prev = self._undo[-1]
         self.run.set_gains(prev)
+        self._undo.pop()
+        self.gains = prev
         self._notify("gains")
         return True
 
@@ -538,7 +806,7 @@ class Session:
             "vehicle": self.vehicle.name,
             "scenario": self._scenario.name if self._scenario else "manual",
             "flight": self.pilot.state if isinstance(run.plan, ManualPilot) else ("done" if run.finished else "scenario"),
-            "armed": self.pilot.armed if isinstance(run.plan, ManualPilot) else True,
+            "armed": (self.pilot.armed if isinstance(run.plan, ManualPilot) else True) and self.killed is None,
             "crash": pl.crash.reason if getattr(pl, "crash", None) else None,
             "z": round(float(self.scene.p[2]), 4),
             "plant": "mavlink" if self.is_link else "simulation",
@@ -546,6 +814,10 @@ class Session:
             "payloads": [p.name for p in pl.payloads.values()] if not self.is_link else [],
             "link": self.link_status(),
             "recording": str(self.recording_dir) if self.recording_dir else None,
+            "recording_error": getattr(run, "recorder_error", None),
+            "killed": self.killed,
+            "loop": self._loop_view(),
+            "alert": self._alert(),
             "pacing_error_ms_median": round(1000 * statistics.median(pe), 3) if pe else None,
             "pacing_error_ms_p95": round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
         }

@@ -113,6 +113,13 @@ class ConsoleUI:
 
         self.session.submit(fn, wait=False).add_done_callback(report)
 
+    def _on_kill(self, ev: Any) -> None:
+        """KILL never queues behind the loop: it answers with the loop busy, stuck or restarting."""
+        self.session.kill("KILL from the page")
+        client = getattr(ev, "client", None)
+        if client is not None:
+            client.add_notification("Motors off", "", color="green", auto_close_seconds=2.0)
+
     # ---- main panel ---------------------------------------------------------------------------
     def _build_main(self) -> None:
         gui = self.server.gui
@@ -126,7 +133,7 @@ class ConsoleUI:
         self.kill = gui.add_button(
             "KILL motors", color="red", hint="Motors off at once, in the air too (the vehicle falls); on a link, a forced disarm."
         )
-        self.kill.on_click(lambda ev: self._submit(ev, lambda s: s.kill(), "Motors off"))
+        self.kill.on_click(self._on_kill)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Fly", viser.Icon.PLANE):
             self._build_fly()
@@ -719,6 +726,8 @@ class ConsoleUI:
     def _refresh_status(self) -> None:
         st = self.session.status
         flag = f" — **CRASH: {st['crash']}** (Reset to fly again)" if st.get("crash") else ""
+        if st.get("alert"):
+            flag += f"\n\n⚠ **{st['alert']}**"
         pause = " ⏸ paused" if st.get("paused") else ""
         self.status_md.content = (
             f"**t = {st.get('t', 0):.1f} s** (x{st.get('speed', 1):g}){pause} · **{st.get('flight', '')}** · `{st.get('preset', '')}` · "

@@ -66,9 +66,13 @@ def disarm(session: SessionDep) -> dict[str, Any]:
 
 
 @router.post("/kill", summary="Motors off at once, in the air too, on any plant: always available")
-def kill(session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.kill())
-    return {"flight": session.pilot.state, "link": session.link_status()}
+async def kill(session: SessionDep) -> dict[str, Any]:
+    """Never waits for the control loop: answers (and stops the motors) with the loop busy,
+    stuck or restarting. Async on purpose: it runs on the server's event loop at once, with no
+    hand-over to a worker thread (the kill path only takes its own short locks)."""
+    killed = session.kill("KILL from the API")
+    # the motors are off now; the pilot's own state follows on the loop's next pass
+    return {"flight": "disarmed", "motors": "off", "killed": killed, "link": session.link_status()}
 
 
 @router.post("/takeoff")

@@ -10,6 +10,7 @@ from pydantic import BaseModel, Field, create_model
 
 from ...core import GainError, Gains, block_names, spec, specs
 from ...core.gains import _BLOCKS
+from ...loop.runner import scaled_rates
 from ..deps import SessionDep, run_on_loop, unprocessable
 from ..session import Session
 
@@ -77,6 +78,7 @@ def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
     asked = time.time()
     try:
         new = session.gains.with_updates(flat)
+        scaled_rates(new, getattr(session.run, "rate_scale", 1.0))  # a rates event in force scales them
     except GainError as exc:
         raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
     changed = run_on_loop(session, lambda s: s.set_gains(new, note="api", requested_wall=asked))

@@ -7,6 +7,8 @@ from typing import Any, Literal
 from fastapi import APIRouter
 from pydantic import BaseModel, Field, ValidationError
 
+from ...core import GainError
+from ...loop.runner import scaled_rates
 from ...scenarios.model import EVENTS
 from ..deps import SessionDep, run_on_loop, unprocessable
 
@@ -26,7 +28,11 @@ class TuningStep(BaseModel):
 @router.post("/scenario/events", summary="Apply a grasp, release, push, fan, gusts, battery, rates or sensor event now")
 def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     try:
-        EVENTS[req.kind](**req.params)
+        params = EVENTS[req.kind](**req.params)
+        if req.kind == "rates" and not session.is_link:
+            scaled_rates(session.gains, params.scale)
+    except GainError as exc:
+        raise unprocessable(["body", "params", "scale"], f"rates: {exc}") from None
     except ValidationError as exc:
         err = exc.errors()[0]
         raise unprocessable(["body", "params", *[str(x) for x in err["loc"]]], f"{req.kind}: {err['msg']}") from None

@@ -7,6 +7,8 @@ from typing import Any, Literal
 from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
+from ...loop.runner import check_scenario
+from ...scenarios import ScenarioError, load_scenario
 from ...scenarios.model import SCENARIO_DIR
 from ...vehicle import VEHICLE_DIR
 from ..deps import SessionDep, run_on_loop, unprocessable
@@ -33,7 +35,7 @@ class VehicleRequest(BaseModel):
 
 
 @router.get("/session", summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing")
-def get_state(session: SessionDep) -> dict[str, Any]:
+async def get_state(session: SessionDep) -> dict[str, Any]:  # a snapshot read: no worker thread needed
     return dict(session.status) | {"last_gain_change": session.last_gain_change}
 
 
@@ -65,6 +67,11 @@ def set_speed(req: SpeedRequest, session: SessionDep) -> dict[str, Any]:
 def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
     if req.scenario is not None and req.scenario not in scenarios():
         raise unprocessable(["body", "scenario"], f"no scenario named {req.scenario!r}; shipped: {', '.join(scenarios())}")
+    if req.scenario is not None and not session.is_link:
+        try:  # refused here, before the flight starts, not by the loop mid-flight
+            check_scenario(load_scenario(req.scenario), session.vehicle, session.gains)
+        except ScenarioError as exc:
+            raise unprocessable(["body", "scenario"], str(exc)) from None
     run_on_loop(session, lambda s: s.reset(scenario=req.scenario, seed=req.seed))
     return session.status
 
