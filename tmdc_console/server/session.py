@@ -596,6 +596,8 @@ class Session:
 
     def _loop_stuck(self, seconds: float, stage: str) -> None:
         """Supervisor thread, every 50 ms while the loop has not beaten for STUCK_AFTER s."""
+        if not self._loop_note.startswith("control loop stuck"):
+            log.warning("control loop stuck in %s for %.2f s", stage, seconds)
         self._loop_note = f"control loop stuck in {stage} for {seconds:.1f} s"
         if getattr(self.run, "is_link", False) and not self._in_safe_state():
             self._to_safe_state(f"the control loop was stuck in {stage} for {seconds:.1f} s: set points stopped")
@@ -603,6 +605,7 @@ class Session:
         self.status["alert"] = self._alert()
 
     def _loop_recovered(self, seconds: float) -> None:
+        log.warning("control loop running again after %.2f s stuck", seconds)
         self._loop_note = f"control loop was stuck for {seconds:.1f} s, running again"
 
     def _loop_view(self, state: str | None = None, **extra: Any) -> dict[str, Any]:
@@ -730,6 +733,7 @@ class Session:
         if on and self.is_link:
             raise ValueError("a vehicle on a link cannot be paused (its offboard failsafe would trigger): land, or KILL")
         self.paused = on
+        self._refresh_status()  # the status says so (and shows the time it stopped at) before the caller reads it
 
     def single_step(self, seconds: float = 0.1) -> None:
         """While paused: advance ``seconds`` of plant time, then pause again."""
