@@ -13,7 +13,6 @@ if TYPE_CHECKING:
     from .core import AxisMode, Command, Controller, Estimate, GainError, Gains, Setpoint, make_controller
 
 __version__ = "0.1.0"
-
 __getattr__, __dir__ = lazy_exports(
     __name__,
     dict.fromkeys(

@@ -96,6 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:2] == ["logs", "info"]:  # the quick look at a log: no simulator, controller or server imported
+        from .logio.cli import info_main
+
+        return info_main(argv[2:])
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)

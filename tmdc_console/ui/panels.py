@@ -210,6 +210,14 @@ class TabView:
 
         self.session.submit(fn, wait=False).add_done_callback(report)
 
+    def _on_kill(self, ev: Any) -> None:
+        """KILL never queues behind the loop: it answers with the loop busy, stuck or restarting."""
+        self.session.kill("KILL from the page")
+        client = getattr(ev, "client", None)
+        if client is not None:
+            client.add_notification("Motors off", "", color="green", auto_close_seconds=2.0)
+
+    # ---- main panel ---------------------------------------------------------------------------
     def _build_main(self) -> None:
         gui = self.gui
         gui.main_panel.dock_right()
@@ -222,7 +230,7 @@ class TabView:
         self.kill = gui.add_button(
             "KILL motors", color="red", hint="Motors off at once, in the air too (the vehicle falls); on a link, a forced disarm."
         )
-        self.kill.on_click(lambda ev: self._submit(ev, lambda s: s.kill(), "Motors off"))
+        self.kill.on_click(self._on_kill)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Fly", viser.Icon.PLANE):
             self._build_fly()
@@ -704,6 +712,8 @@ class TabView:
     def _refresh_status(self) -> None:
         st = self.session.status
         flag = f" — **CRASH: {st['crash']}** (Reset to fly again)" if st.get("crash") else ""
+        if st.get("alert"):
+            flag += f"\n\n⚠ **{st['alert']}**"
         pause = " ⏸ paused" if st.get("paused") else ""
         ft = st.get("flight_t")
         clock = (

@@ -8,6 +8,8 @@ from typing import Any, Literal
 from fastapi import APIRouter
 from pydantic import Field, ValidationError
 
+from ...core import GainError
+from ...loop.runner import scaled_rates
 from ...scenarios.model import EVENTS
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 
@@ -28,7 +30,11 @@ class TuningStep(StrictBody):
 def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     try:
         # strict, as JSON: true/false or "1" are not numbers (a scenario file's YAML is read laxly)
-        EVENTS[req.kind].model_validate_json(json.dumps(req.params), strict=True)
+        params = EVENTS[req.kind].model_validate_json(json.dumps(req.params), strict=True)
+        if req.kind == "rates" and not session.is_link:
+            scaled_rates(session.gains, params.scale)
+    except GainError as exc:
+        raise unprocessable(["body", "params", "scale"], f"rates: {exc}") from None
     except ValidationError as exc:
         err = exc.errors()[0]
         raise unprocessable(["body", "params", *[str(x) for x in err["loc"]]], f"{req.kind}: {err['msg']}") from None
