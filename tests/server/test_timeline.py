@@ -74,7 +74,8 @@ def test_loading_a_profile_shows_its_diff_first_and_undoes_in_one_step(client):
     assert ev["kind"] == "profile" and "the paper's table" in ev["label"] and "preset tmdc -> da" in ev["label"]
     # one undo step: the gains and the preset as they were before the load
     u = client.post("/api/gains/undo").json()
-    assert u["values"]["tmaf"]["alpha_z"] == 0.7 and client.get("/api/session").json()["preset"] == "tmdc"
+    assert u["values"]["tmaf"]["alpha_z"] == 0.7
+    wait_for(lambda: client.get("/api/session").json()["preset"] == "tmdc", timeout=10)  # the status refreshes on a tick
     assert client.post("/api/gains/undo").json()["values"]["tmaf"]["alpha_z"] == 0.6  # then the edit itself
     client.post("/api/gains/reset")
 

@@ -182,8 +182,17 @@ def _common(q: argparse.ArgumentParser) -> None:
     )
 
 
+def _later_common(q: argparse.ArgumentParser) -> None:
+    """The common arguments, added when ``q`` is used: their default comes from the phases
+    module (numpy), which ``tmdc-console --help`` must not pay for."""
+    if hasattr(q, "defer"):
+        q.defer(_common)
+    else:
+        _common(q)
+
+
 def _info_parser(q: argparse.ArgumentParser) -> None:
-    _common(q)
+    _later_common(q)
     q.add_argument("--json", action="store_true", help="print JSON")
     q.set_defaults(func=_info, command="logs")
 
@@ -213,7 +222,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("logs", help="review flight logs: ROS 1/2 bags, PX4 ULog")
     sub = p.add_subparsers(dest="logs_command", required=True)
-    common = _common
+    common = _later_common
 
     q = sub.add_parser("info", help=INFO_HELP)
     _info_parser(q)
