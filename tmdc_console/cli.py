@@ -13,8 +13,6 @@ import importlib
 import sys
 from collections.abc import Callable
 
-from .core.preset_names import PRESET_NAMES
-
 #: modules that add subcommands: each defines register(subparsers)
 SUBCOMMAND_MODULES = (".server.cli", ".hil.cli", ".logio.cli", ".bench.cli", ".sweep.cli")
 
@@ -67,6 +65,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .core.preset_names import PRESET_NAMES  # (a tuple; `logs info` does not get here at all)
+
     parser = Parser(prog="tmdc-console", description="Tune, dry-run and review the TMDC quadrotor controller.")
     sub = parser.add_subparsers(dest="command", required=True)
 
