@@ -1,6 +1,13 @@
 """Sweep throughput: cases per minute on 1 and 2 local workers, and what the Ray path adds.
 
     python tests/benchmarks/bench_sweep.py [--cases 16] [--seconds 6] [--no-ray]
+    python tests/benchmarks/bench_sweep.py --spec alpha_vs_rate [--before TREE] [--rounds 1]
+
+``--spec NAME`` flies a shipped sweep (``sim/sweeps/NAME.yaml``) whole, fresh, on 1 and on 2
+local workers, each in its own process, and prints simulated seconds per wall second (the sum
+of every case's flown time over the sweep's wall time, pool start and tables included) and per
+CPU second. ``--before TREE`` runs another checkout of the project (``git archive`` of an
+earlier commit) in the same rounds, interleaved, for a before/after on one machine.
 
 Every case is the same short scenario (take-off, hover, one 15 N push) at a different
 ``tmaf.alpha_z``, so all cases cost about the same. Printed side by side in one run:
@@ -16,6 +23,10 @@ columns of one run, not runs on different days.
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -49,12 +60,77 @@ def timed(spec, out: Path, **kw) -> tuple[float, float]:  # noqa: ANN001
     return wall, cpu
 
 
+HERE = Path(__file__).resolve()
+REPO = HERE.parents[2]
+
+
+def child_spec(name: str, workers: int, out: Path) -> dict:
+    """Fly sweep ``name`` fresh into ``out``; wall and CPU time, simulated seconds."""
+    from tmdc_console.sweep.run import run_sweep
+    from tmdc_console.sweep.spec import load_sweep
+
+    spec = load_sweep(name)
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = run_sweep(spec, out, workers=workers, progress=False)
+    wall = time.perf_counter() - t0
+    rows = [json.loads(line)["row"] for line in (out / "cases.jsonl").read_text().splitlines() if line.strip()]
+    sim = sum((r.get("metrics") or {}).get("duration_s") or 0.0 for r in rows)
+    # CPU of every case (in the workers) plus this process's own (pool, tables, maps)
+    cpu = sum(r.get("cpu_s") or 0.0 for r in rows) + (time.process_time() - c0 if workers > 1 else 0.0)
+    return {"wall_s": wall, "sim_s": sim, "cpu_s": cpu, "cases": res["total"], "ran": res["ran"]}
+
+
+def spec_throughput(args: argparse.Namespace) -> None:
+    trees = [("this tree", REPO)] + ([("before", Path(args.before).resolve())] if args.before else [])
+    results: dict[tuple[str, int], list[dict]] = {}
+    for r in range(args.rounds):
+        for workers in (1, 2):
+            for label, tree in trees if r % 2 == 0 else trees[::-1]:
+                with tempfile.TemporaryDirectory() as tmp:
+                    res_file = Path(tmp) / "res.json"
+                    cmd = [sys.executable, str(HERE), "--spec", args.spec, "--child-workers", str(workers)]
+                    cmd += ["--child-out", str(res_file), "--child-dir", str(Path(tmp) / "sweep")]
+                    proc = subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=str(tree)), capture_output=True, text=True)
+                    if proc.returncode != 0:
+                        print(f"{label}, {workers} workers failed: {proc.stderr[-2000:]}", file=sys.stderr)
+                        continue
+                    res = json.loads(res_file.read_text())
+                results.setdefault((label, workers), []).append(res)
+                print(f"round {r + 1}: {label}, {workers} worker(s): {res['wall_s']:.1f} s wall", file=sys.stderr)
+    print(f"\nsweep {args.spec}, fresh, {args.rounds} round(s), medians\n")
+    print(f"{'tree':<10} {'workers':>7} {'cases':>6} {'sim s':>7} {'wall s':>7} {'sim s / wall s':>15} {'sim s / CPU s':>14}")
+    med = {}
+    for (label, workers), rs in results.items():
+        wall = float(np.median([x["wall_s"] for x in rs]))
+        sps = float(np.median([x["sim_s"] / x["wall_s"] for x in rs]))
+        spc = float(np.median([x["sim_s"] / x["cpu_s"] for x in rs]))
+        med[(label, workers)] = sps
+        print(f"{label:<10} {workers:>7} {rs[0]['cases']:>6} {rs[0]['sim_s']:>7.0f} {wall:>7.1f} {sps:>15.2f} {spc:>14.2f}")
+    if args.before:
+        for workers in (1, 2):
+            a, b = med.get(("this tree", workers)), med.get(("before", workers))
+            if a and b:
+                print(f"speed-up over --before, {workers} worker(s): {a / b:.2f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=16, help="cases per configuration")
     ap.add_argument("--seconds", type=float, default=6.0, help="hover time of each case (s)")
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray column")
+    ap.add_argument("--spec", default=None, help="fly this shipped sweep whole on 1 and 2 workers instead")
+    ap.add_argument("--before", default=None, metavar="TREE", help="with --spec: another checkout, in the same rounds")
+    ap.add_argument("--rounds", type=int, default=1, help="with --spec: interleaved rounds")
+    ap.add_argument("--child-workers", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--child-out", help=argparse.SUPPRESS)
+    ap.add_argument("--child-dir", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child_workers:
+        Path(args.child_out).write_text(json.dumps(child_spec(args.spec, args.child_workers, Path(args.child_dir))))
+        return
+    if args.spec:
+        spec_throughput(args)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         tmpd = Path(tmp)
         scenario = tmpd / "short_push.yaml"
