@@ -1,7 +1,11 @@
 """Onboard sensing and estimation: simulated sensors, the EKF and the land detector."""
 
-from .ekf import PositionEkf
-from .land_detector import LandDetector
-from .sensors import SensorSuite
+from ..compiled import honour_environment  # noqa: E402
+
+honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
+
+from .ekf import PositionEkf  # noqa: E402
+from .land_detector import LandDetector  # noqa: E402
+from .sensors import SensorSuite  # noqa: E402
 
 __all__ = ["LandDetector", "PositionEkf", "SensorSuite"]

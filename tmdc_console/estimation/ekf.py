@@ -6,19 +6,110 @@ with the flight controller's attitude and with gravity removed, drives the predi
 positions correct it. With attitude given by the autopilot the model is linear, so this is
 the linear special case of the EKF.
 
+The model does not couple the axes (F, Q, H and R are the same 3-state filter on each of x, y,
+z, and the initial covariance is diagonal), so the 9-state filter is exactly three 3-state
+filters on (p_i, v_i, b_i): that is how it is computed, with every cross-axis covariance zero.
+
 Delayed fixes (the SLAM latency) are fused where they belong in time: the filter keeps a short
 history, rewinds to the capture time, updates, and replays the stored IMU inputs.
+
+Written in Cython's pure Python mode (see :mod:`tmdc_console.compiled`): compiled by
+``pip install``, the same source runs as C.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 
-import numpy as np
+import cython
 
 
+@cython.cfunc
+@cython.inline
+def _predict_axis(
+    x: cython.double[9],
+    p: cython.double[27],
+    ax: cython.int,
+    u: cython.double,
+    dt: cython.double,
+    q_acc: cython.double,
+    q_bias: cython.double,
+) -> cython.void:
+    """One axis of x <- F x + B u, P <- F P F^T + Q over (p, v, b); F = [[1, dt, -dt^2/2],
+    [0, 1, -dt], [0, 0, 1]], B = [dt^2/2, dt, 0], Q from a white acceleration and a bias walk."""
+    r: cython.int
+    c: cython.int
+    f: cython.double[9] = [1.0, dt, -0.5 * dt * dt, 0.0, 1.0, -dt, 0.0, 0.0, 1.0]
+    fp: cython.double[9] = [0.0] * 9
+    pp: cython.double[9] = [0.0] * 9
+    g0: cython.double = 0.5 * dt * dt
+    g1: cython.double = dt
+    o: cython.int = 9 * ax
+    xp: cython.double = x[ax]
+    xv: cython.double = x[3 + ax]
+    xb: cython.double = x[6 + ax]
+    x[ax] = (xp + f[1] * xv + f[2] * xb) + 0.5 * dt * dt * u
+    x[3 + ax] = (xv + f[5] * xb) + dt * u
+    for r in range(3):
+        for c in range(3):
+            fp[3 * r + c] = f[3 * r] * p[o + c] + f[3 * r + 1] * p[o + 3 + c] + f[3 * r + 2] * p[o + 6 + c]
+    for r in range(3):
+        for c in range(3):
+            pp[3 * r + c] = fp[3 * r] * f[3 * c] + fp[3 * r + 1] * f[3 * c + 1] + fp[3 * r + 2] * f[3 * c + 2]
+    p[o] = pp[0] + g0 * g0 * q_acc
+    p[o + 1] = pp[1] + g0 * g1 * q_acc
+    p[o + 2] = pp[2]
+    p[o + 3] = pp[3] + g1 * g0 * q_acc
+    p[o + 4] = pp[4] + g1 * g1 * q_acc
+    p[o + 5] = pp[5]
+    p[o + 6] = pp[6]
+    p[o + 7] = pp[7]
+    p[o + 8] = pp[8] + q_bias * dt
+
+
+@cython.cfunc
+@cython.inline
+def _correct_axis(
+    x: cython.double[9], p: cython.double[27], ax: cython.int, z: cython.double, r_pos: cython.double
+) -> cython.void:
+    """One axis of the position update: K = P H^T / (H P H^T + r), x += K (z - p), P -= K H P,
+    then P is made symmetric."""
+    r: cython.int
+    c: cython.int
+    o: cython.int = 9 * ax
+    k: cython.double[3] = [0.0, 0.0, 0.0]
+    row: cython.double[3] = [p[o], p[o + 1], p[o + 2]]
+    pn: cython.double[9] = [0.0] * 9
+    s: cython.double = p[o] + r_pos
+    for r in range(3):
+        k[r] = p[o + 3 * r] / s
+    y: cython.double = z - x[ax]
+    x[ax] = x[ax] + k[0] * y
+    x[3 + ax] = x[3 + ax] + k[1] * y
+    x[6 + ax] = x[6 + ax] + k[2] * y
+    for r in range(3):
+        for c in range(3):
+            pn[3 * r + c] = p[o + 3 * r + c] - k[r] * row[c]
+    for r in range(3):
+        for c in range(3):
+            p[o + 3 * r + c] = 0.5 * (pn[3 * r + c] + pn[3 * c + r])
+
+
+@cython.cclass
 class PositionEkf:
     """Kalman filter on [p, v, b]; ``predict`` per IMU sample, ``update`` per position fix."""
+
+    q_acc = cython.declare(cython.double, visibility="public")
+    q_bias = cython.declare(cython.double, visibility="public")
+    r_pos = cython.declare(cython.double, visibility="public")
+    history_s = cython.declare(cython.double, visibility="public")
+    _x: cython.double[9]
+    _p: cython.double[27]  # per axis i, the 3x3 covariance of (p_i, v_i, b_i), row-major, at 9 i
+    _u: cython.double[3]
+    _t: cython.double
+    _has_t: cython.bint
+    _hist: object  # deque of (t after predict, x, P, u, dt) for the replay of delayed fixes
 
     def __init__(
         self, accel_noise: float = 0.08, position_noise: float = 0.01, attitude_noise: float = 0.003, history_s: float = 0.5
@@ -29,92 +120,116 @@ class PositionEkf:
         self.q_bias = 0.002**2  # bias random walk per second
         self.r_pos = max(position_noise, 1e-3) ** 2
         self.history_s = history_s
-        self._fq_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
-    def reset(self, p0: np.ndarray | None = None) -> None:
-        self.x = np.zeros(9)
+    def reset(self, p0: Sequence[float] | None = None) -> None:
+        """Zero state (position ``p0`` if given, m), the initial covariance, no history."""
+        i: cython.int
+        self._x = [0.0] * 9
         if p0 is not None:
-            self.x[:3] = p0
-        self.P = np.diag([0.05**2] * 3 + [0.05**2] * 3 + [0.1**2] * 3)
-        self.t: float | None = None
-        self.u = np.zeros(3)
-        # (t after predict, x, P, u, dt) for the replay of delayed fixes
-        self._hist: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray, float]] = deque()
-
-    @staticmethod
-    def _fq(dt: float, q_acc: float, q_bias: float) -> tuple[np.ndarray, np.ndarray]:
-        f = np.eye(9)
-        f[0:3, 3:6] = np.eye(3) * dt
-        f[0:3, 6:9] = -np.eye(3) * 0.5 * dt * dt
-        f[3:6, 6:9] = -np.eye(3) * dt
-        q = np.zeros((9, 9))
-        g = np.array([0.5 * dt * dt, dt])
+            for i in range(3):
+                self._x[i] = float(p0[i])
+        self._p = [0.0] * 27
         for i in range(3):
-            q[np.ix_([i, 3 + i], [i, 3 + i])] = np.outer(g, g) * q_acc
-            q[6 + i, 6 + i] = q_bias * dt
-        return f, q
+            self._p[9 * i] = 0.05**2
+            self._p[9 * i + 4] = 0.05**2
+            self._p[9 * i + 8] = 0.1**2
+        self._has_t = False
+        self._t = 0.0
+        self._u = [0.0, 0.0, 0.0]
+        self._hist = deque()
 
-    def _predict(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        key = round(dt, 9)
-        fq = self._fq_cache.get(key)
-        if fq is None:
-            if len(self._fq_cache) > 64:  # jittery dt: do not grow without bound
-                self._fq_cache.clear()
-            fq = self._fq_cache[key] = self._fq(dt, self.q_acc, self.q_bias)
-        f, q = fq
-        b = np.zeros(9)
-        b[0:3] = 0.5 * dt * dt * u
-        b[3:6] = dt * u
-        return f @ x + b, f @ p @ f.T + q
+    @property
+    def t(self) -> float | None:
+        """Time (s) of the last prediction, None before the first."""
+        return self._t if self._has_t else None
 
-    def predict(self, t: float, accel_world: np.ndarray) -> None:
+    @property
+    def x(self):  # noqa: ANN201 - np.ndarray, imported lazily
+        """State [p (m), v (m/s), b (m/s^2)], world frame (a copy)."""
+        import numpy as np
+
+        return np.array([self._x[i] for i in range(9)])
+
+    @property
+    def P(self):  # noqa: ANN201, N802 - the covariance is P everywhere in the docs
+        """9x9 covariance of [p, v, b] (a copy; cross-axis terms are zero)."""
+        import numpy as np
+
+        out = np.zeros((9, 9))
+        for ax in range(3):
+            for r in range(3):
+                for c in range(3):
+                    out[3 * r + ax, 3 * c + ax] = self._p[9 * ax + 3 * r + c]
+        return out
+
+    def state(self) -> tuple:
+        """The state as 9 floats: p (m), v (m/s), b (m/s^2), world."""
+        return tuple(self._x[i] for i in range(9))
+
+    @cython.cfunc
+    def _advance(self, x: cython.double[9], p: cython.double[27], u: cython.double[3], dt: cython.double) -> cython.void:
+        ax: cython.int
+        for ax in range(3):
+            _predict_axis(x, p, ax, u[ax], dt, self.q_acc, self.q_bias)
+
+    def predict(self, t: float, accel_world: Sequence[float]) -> None:
         """Propagate to time t (s) with the IMU's acceleration (world, gravity removed, m/s^2)."""
-        u = np.asarray(accel_world, dtype=float)
-        dt = 0.0 if self.t is None else t - self.t
+        u: cython.double[3] = [float(accel_world[0]), float(accel_world[1]), float(accel_world[2])]
+        dt: cython.double = t - self._t if self._has_t else 0.0
         if dt > 0:
-            self.x, self.P = self._predict(self.x, self.P, self.u, min(dt, 0.1))
-        self.t, self.u = t, u
-        self._hist.append((t, self.x.copy(), self.P.copy(), u, dt))
-        while self._hist and self._hist[0][0] < t - self.history_s:
-            self._hist.popleft()
-
-    def update(self, t_capture: float, z: np.ndarray) -> None:
-        """Fuse a position fix captured at ``t_capture`` (s), possibly in the past."""
-        z = np.asarray(z, dtype=float)
+            self._advance(self._x, self._p, self._u, dt if dt < 0.1 else 0.1)
+        self._t = t
+        self._has_t = True
+        self._u = u
         hist = self._hist
-        idx = None
+        hist.append((t, self.state(), tuple(self._p[i] for i in range(27)), (u[0], u[1], u[2]), dt))
+        while hist and hist[0][0] < t - self.history_s:
+            hist.popleft()
+
+    def update(self, t_capture: float, z: Sequence[float]) -> None:
+        """Fuse a position fix (m, world) captured at ``t_capture`` (s), possibly in the past."""
+        i: cython.int
+        j: cython.int
+        ax: cython.int
+        x: cython.double[9]
+        p: cython.double[27]
+        u: cython.double[3]
+        zz: cython.double[3] = [float(z[0]), float(z[1]), float(z[2])]
+        hist = self._hist
+        idx: cython.int = -1
         for i in range(len(hist) - 1, -1, -1):
             if hist[i][0] <= t_capture:
                 idx = i
                 break
-        if idx is None:  # older than the history (or no IMU yet): fuse now
-            self.x, self.P = self._correct(self.x, self.P, z)
+        if idx < 0:  # older than the history (or no IMU yet): fuse now
+            for ax in range(3):
+                _correct_axis(self._x, self._p, ax, zz[ax], self.r_pos)
             return
-        _, x, p, u, _ = hist[idx]
-        x, p = self._correct(x, p, z)
-        hist[idx] = (hist[idx][0], x, p, u, hist[idx][4])
+        entry = hist[idx]
+        x = list(entry[1])
+        p = list(entry[2])
+        for ax in range(3):
+            _correct_axis(x, p, ax, zz[ax], self.r_pos)
+        hist[idx] = (entry[0], tuple(x[i] for i in range(9)), tuple(p[i] for i in range(27)), entry[3], entry[4])
         for j in range(idx + 1, len(hist)):
-            tj, _, _, uj, dtj = hist[j]
-            x, p = self._predict(x, p, hist[j - 1][3], min(dtj, 0.1)) if dtj > 0 else (x, p)
-            hist[j] = (tj, x.copy(), p.copy(), uj, dtj)
-        self.x, self.P = x, p
-
-    def _correct(self, x: np.ndarray, p: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s = p[0:3, 0:3] + np.eye(3) * self.r_pos
-        k = p[:, 0:3] @ np.linalg.inv(s)
-        x = x + k @ (z - x[0:3])
-        p = p - k @ p[0:3, :]
-        return x, 0.5 * (p + p.T)
+            entry = hist[j]
+            dtj: cython.double = entry[4]
+            if dtj > 0:
+                u = hist[j - 1][3]
+                self._advance(x, p, u, dtj if dtj < 0.1 else 0.1)
+            hist[j] = (entry[0], tuple(x[i] for i in range(9)), tuple(p[i] for i in range(27)), entry[3], dtj)
+        self._x = x
+        self._p = p
 
     @property
-    def position(self) -> np.ndarray:
-        return self.x[0:3].copy()
+    def position(self):  # noqa: ANN201
+        return self.x[0:3]
 
     @property
-    def velocity(self) -> np.ndarray:
-        return self.x[3:6].copy()
+    def velocity(self):  # noqa: ANN201
+        return self.x[3:6]
 
     @property
-    def accel_bias(self) -> np.ndarray:
-        return self.x[6:9].copy()
+    def accel_bias(self):  # noqa: ANN201
+        return self.x[6:9]

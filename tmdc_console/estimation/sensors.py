@@ -1,12 +1,19 @@
 """Simulated onboard sensors: an IMU, the flight controller's attitude, slow SLAM position.
 
-Noise and biases are drawn from the generator the caller passes, so a seed fixes them.
-Frames: IMU in body FLU and measures specific force (a resting vehicle reads +g on z);
-position in the world frame (ENU), as the SLAM system reports the body origin.
+Noise and biases are drawn from the generator the caller passes, so a seed fixes them; each
+sample draws its noise in one call (accelerometer then gyro; attitude; position), the same
+stream as one draw per axis triple. Frames: IMU in body FLU and measures specific force (a
+resting vehicle reads +g on z); position in the world frame (ENU), as the SLAM system reports
+the body origin. Vectors in and out are 3 floats; rotations 9 floats, row-major, body to world.
+
+Written in Cython's pure Python mode (see :mod:`tmdc_console.compiled`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import cython
 import numpy as np
 
 from ..core.gains import GRAVITY
@@ -21,23 +28,40 @@ class SensorSuite:
         self.rng = rng
         self.accel_bias = rng.normal(0.0, spec.accel_bias, 3)
         self.gyro_bias = rng.normal(0.0, spec.gyro_bias, 3)
+        self._ab = [float(x) for x in self.accel_bias]
+        self._gb = [float(x) for x in self.gyro_bias]
         self.position_latency = spec.position_latency
         self.dropout_until = -1.0  # position samples lost until this time (s)
 
-    def imu(self, a_world: np.ndarray, omega_body: np.ndarray, r_body_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(specific force in body FLU m/s^2, gyro rad/s) for the true acceleration and rates."""
-        f_body = r_body_to_world.T @ (a_world + np.array([0.0, 0.0, GRAVITY]))
-        acc = f_body + self.accel_bias + self.rng.normal(0.0, self.spec.accel_noise, 3)
-        gyr = omega_body + self.gyro_bias + self.rng.normal(0.0, self.spec.gyro_noise, 3)
+    def imu(self, a_world: Sequence[float], omega_body: Sequence[float], r: Sequence[float]) -> tuple[tuple, tuple]:
+        """(specific force in body FLU m/s^2, gyro rad/s) for the true acceleration (world,
+        gravity removed), the true body rates and the body-to-world rotation ``r``."""
+        ax: cython.double = a_world[0]
+        ay: cython.double = a_world[1]
+        az: cython.double = a_world[2] + GRAVITY
+        sa: cython.double = self.spec.accel_noise
+        sg: cython.double = self.spec.gyro_noise
+        n = self.rng.standard_normal(6).tolist()
+        ab = self._ab
+        gb = self._gb
+        acc = (
+            (r[0] * ax + r[3] * ay + r[6] * az) + ab[0] + sa * n[0],
+            (r[1] * ax + r[4] * ay + r[7] * az) + ab[1] + sa * n[1],
+            (r[2] * ax + r[5] * ay + r[8] * az) + ab[2] + sa * n[2],
+        )
+        gyr = (omega_body[0] + gb[0] + sg * n[3], omega_body[1] + gb[1] + sg * n[4], omega_body[2] + gb[2] + sg * n[5])
         return acc, gyr
 
-    def attitude(self, rpy: tuple[float, float, float]) -> tuple[float, float, float]:
+    def attitude(self, rpy: Sequence[float]) -> tuple[float, float, float]:
         """The flight controller's own attitude estimate (rad): truth plus small noise."""
-        n = self.rng.normal(0.0, self.spec.attitude_noise, 3)
-        return (rpy[0] + n[0], rpy[1] + n[1], rpy[2] + n[2])
+        s: cython.double = self.spec.attitude_noise
+        n = self.rng.standard_normal(3).tolist()
+        return (rpy[0] + s * n[0], rpy[1] + s * n[1], rpy[2] + s * n[2])
 
-    def position(self, p: np.ndarray, t: float) -> np.ndarray | None:
+    def position(self, p: Sequence[float], t: float) -> tuple[float, float, float] | None:
         """A SLAM fix (m, world) or None while a dropout lasts."""
         if t < self.dropout_until:
             return None
-        return p + self.rng.normal(0.0, self.spec.position_noise, 3)
+        s: cython.double = self.spec.position_noise
+        n = self.rng.standard_normal(3).tolist()
+        return (p[0] + s * n[0], p[1] + s * n[1], p[2] + s * n[2])

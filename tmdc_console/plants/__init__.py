@@ -4,6 +4,10 @@ All sit behind :class:`tmdc_console.plants.base.Plant`, so the loop, recorder an
 care which one is connected.
 """
 
-from .base import Plant, TruthState
+from ..compiled import honour_environment  # noqa: E402
+
+honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
+
+from .base import Plant, TruthState  # noqa: E402
 
 __all__ = ["Plant", "TruthState"]

@@ -36,6 +36,14 @@ class TruthState:
     contact: str = ""
 
 
+@dataclass
+class Crash:
+    """Why and when (plant time, s) a simulated flight ended."""
+
+    t: float
+    reason: str
+
+
 class Plant(ABC):
     """A vehicle the loop can fly. Time is the plant's own: simulated seconds for a simulator,
     the link's clock for hardware, the log's for a replay."""

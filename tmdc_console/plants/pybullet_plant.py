@@ -15,20 +15,18 @@ origin = base position - R @ cog.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.frames import euler_to_matrix
 from ..core.gains import GRAVITY
 from ..core.types import Command, Estimate
 from ..estimation import LandDetector, PositionEkf, SensorSuite
 from ..estimation.vibration import RotorVibration
 from ..vehicle import VehicleSpec
-from .base import Plant, TruthState
+from .base import Crash, Plant, TruthState
 from .disturbances import Fan, GaussMarkov, Push
-from .flight_controller import FlightController
+from .dynamics import FlightController, VehicleDynamics
 from .quiet_pybullet import connect_direct, pb
 
 FC_INTEGRATE_ABOVE = 10.0  # % thrust command above which the emulated FC's rate integrator runs
@@ -59,63 +57,37 @@ class Payload:
     size: float
 
 
-@dataclass
-class Crash:
-    t: float
-    reason: str
-
-
-@dataclass
-class _Latched:
-    """Sensor outputs held between samples (what the companion computer last received)."""
-
-    acc_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    acc_body: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, GRAVITY]))
-    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    t_imu: float = 0.0
-
-
 class PyBulletPlant(Plant):
     """One simulated vehicle in its own PyBullet DIRECT server."""
 
     kind = "pybullet"
 
-    def __init__(self, spec: VehicleSpec, workspace: Workspace | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, spec: VehicleSpec, workspace: Workspace | None = None, seed: int = 0, world: PyBulletWorld | None = None
+    ) -> None:
         self.spec = spec
         self.workspace = workspace or Workspace()
         self.seed = seed
-        self.client = connect_direct()
         self.dt = 1.0 / spec.physics_hz
         self.fc_every = int(round(spec.physics_hz / spec.flight_controller.rate_hz))
+        #: the flight controller's rate integrator runs above this thrust command (%)
+        self.fc_integrate_above = FC_INTEGRATE_ABOVE
+        # contacts and crash limits every 5 ms: fine enough to catch a touch, cheap enough
+        self.contact_every = max(1, int(round(spec.physics_hz * 0.005)))
         self.fc = FlightController(spec)
-        self._build_world()
+        self._owns_world = world is None
+        self.world = world if world is not None else PyBulletWorld(spec, self.workspace)
+        if self.world.dt != self.dt:
+            raise ValueError(f"a shared world steps at {self.world.dt} s, this vehicle at {self.dt} s")
+        self.client = self.world.client
+        self.ground, self.ground_z, self.obstacles = self.world.ground, self.world.ground_z, self.world.obstacles
+        self.slot = self.world.take_slot()
+        self._build_body()
         self.reset(seed)
 
     # ---- construction ---------------------------------------------------------------------
-    def _build_world(self) -> None:
+    def _build_body(self) -> None:
         c, spec = self.client, self.spec
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
-        pb.setTimeStep(self.dt, physicsClientId=c)
-        pb.setPhysicsEngineParameter(numSolverIterations=20, deterministicOverlappingPairs=1, physicsClientId=c)
-        self.ground_z = -spec.airframe.gear_height
-        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-        self.ground = pb.createMultiBody(0, plane, basePosition=[0, 0, self.ground_z], physicsClientId=c)
-        pb.changeDynamics(self.ground, -1, lateralFriction=0.8, restitution=0.0, physicsClientId=c)
-        self.obstacles: dict[int, str] = {}  # static body -> what touching it is called
-        ws = self.workspace
-        if ws.ceiling:
-            ceil = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[20, 20, 0.05], physicsClientId=c)
-            self.obstacles[
-                pb.createMultiBody(0, ceil, basePosition=[0, 0, self.ground_z + ws.ceiling + 0.05], physicsClientId=c)
-            ] = "ceiling"
-        if ws.kind == "constrained":
-            y = spec.half_width + ws.wall_clearance
-            box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[6, 0.05, 2.0], physicsClientId=c)
-            for s, side in ((1, "left"), (-1, "right")):
-                body = pb.createMultiBody(0, box, basePosition=[0, s * (y + 0.05), self.ground_z + 2.0], physicsClientId=c)
-                self.obstacles[body] = f"{side} wall"
         # Vehicle: one rigid body (frame + gripper arm) whose base frame is the combined CoG.
         cog = spec.cog
         sx, sy, sz = spec.airframe.size
@@ -152,17 +124,8 @@ class PyBulletPlant(Plant):
             angularDamping=0.0,
             physicsClientId=c,
         )
-        self._rotor_r = [list(r - cog) for r in spec.rotor_positions]  # lever arms about the CoG
         self._cog = cog
-        self._spin = tuple(float(x) for x in spec.rotor_spin)
-        # constants of the per-step path
-        self._motor_alpha = self.dt / (spec.rotors.motor_tau + self.dt)
-        self._kq = spec.rotors.torque_coefficient
-        self._ge_r16 = spec.rotors.radius**2 / 16.0
-        self._ge_hmin = 0.5 * spec.rotors.radius
-        self._batt = 1.0
-        # contacts and crash limits every 5 ms: fine enough to catch a touch, cheap enough
-        self._contact_every = max(1, int(round(spec.physics_hz * 0.005)))
+        self.world.filter(self.body, self.slot)
 
     def reset(self, seed: int | None = None, start: tuple[float, float, float] | None = None) -> None:
         """Back on the ground at the origin (or at rest in the air at ``start``, m), fresh
@@ -185,89 +148,148 @@ class PyBulletPlant(Plant):
         pb.resetBasePositionAndOrientation(self.body, list(origin + self._cog), [0, 0, 0, 1], physicsClientId=c)
         pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         self.fc.reset()
-        self.step_count = 0
-        self._t = 0.0
-        self.motor = [0.0, 0.0, 0.0, 0.0]  # N, after the motor lag (before battery / ground effect)
-        self.motor_cmd = [0.0, 0.0, 0.0, 0.0]
-        self.rotor_thrust = [0.0, 0.0, 0.0, 0.0]  # N delivered
-        self.battery_factor = 1.0
-        self.battery_sag = self.spec.battery.sag_per_minute
-        self.flight_time = 0.0
-        self.sensors = SensorSuite(self.spec.sensors, sensor_rng)
-        self.ekf = PositionEkf(self.spec.sensors.accel_noise, self.spec.sensors.position_noise, self.spec.sensors.attitude_noise)
-        self.vibration = RotorVibration.for_vehicle(self.spec, vib_rng)
-        self.land = LandDetector()
-        self.land.landed = start is None or start[2] < self.land.low
-        #: per-rotor thrust commands (N) that bypass the flight controller, for open-loop tests
-        self.open_loop_motors: list[float] | None = None
-        self.latched = _Latched()
-        self._pos_queue: list[tuple[float, float, np.ndarray]] = []  # (deliver at, captured at, fix)
-        self._next_imu = 0.0
-        self._next_pos = 0.0
+        sensors = SensorSuite(self.spec.sensors, sensor_rng)
+        ekf = PositionEkf(self.spec.sensors.accel_noise, self.spec.sensors.position_noise, self.spec.sensors.attitude_noise)
+        vibration = RotorVibration.for_vehicle(self.spec, vib_rng)
+        land = LandDetector()
+        land.landed = start is None or start[2] < land.low
+        #: the per-step state and stepping (compiled); everything below reads it
+        self.dyn = VehicleDynamics(self, self.fc, sensors, ekf, vibration, land, Crash)
         self.gusts: GaussMarkov | None = None
         self._gust_rng = gust_rng
         self._fan_rng = fan_rng
         self.fan: Fan | None = None
         self.pushes: list[Push] = []
         self.external = np.zeros(3)
-        self.crash: Crash | None = None
-        self.contact = ""
-        self._read_state()
-        self._prev_v = self._v
-        self._imu_v, self._imu_v_t = np.zeros(3), 0.0
-        self._imu_log: list[tuple[float, np.ndarray, np.ndarray]] = []
-        self._a_imu = np.zeros(3)
-        self.ekf.reset(self.p.copy())
+        ekf.reset(self.p)
         if start is not None and start[2] > 0:
             # rotors already spinning at the torque-free hover split, so it does not drop at once
-            self.motor = self.fc.mix(self.spec.mass * GRAVITY, [0.0, 0.0, 0.0])
+            self.dyn.motor = self.fc.mix(self.spec.mass * GRAVITY, [0.0, 0.0, 0.0])
+
+    # ---- the per-step state, held by the dynamics ------------------------------------------
+    sensors = property(lambda self: self.dyn.sensors)
+    ekf = property(lambda self: self.dyn.ekf)
+    vibration = property(lambda self: self.dyn.vibration)
+    land = property(lambda self: self.dyn.land)
+    step_count = property(lambda self: self.dyn.step_count)
+    flight_time = property(lambda self: self.dyn.flight_time)
+    motor = property(lambda self: self.dyn.motor, doc="Per-rotor thrust after the motor lag (N).")
+    motor_cmd = property(lambda self: self.dyn.motor_cmd, doc="Per-rotor thrust commands (N).")
+    rotor_thrust = property(lambda self: self.dyn.rotor_thrust, doc="Per-rotor thrust delivered (N).")
+
+    @property
+    def crash(self) -> Crash | None:
+        return self.dyn.crash
+
+    @crash.setter
+    def crash(self, value: Crash | None) -> None:
+        self.dyn.crash = value
+
+    @property
+    def contact(self) -> str:
+        """What the vehicle touched at the last contact check ("" = nothing)."""
+        return self.dyn.contact
+
+    @property
+    def battery_factor(self) -> float:
+        return self.dyn.battery_factor
+
+    @property
+    def battery_sag(self) -> float:
+        return self.dyn.battery_sag
+
+    @property
+    def open_loop_motors(self) -> list[float] | None:
+        """Per-rotor thrust commands (N) that bypass the flight controller (open-loop tests, the
+        HIL world's own autopilot), or None."""
+        return self.dyn.open_loop_cmd if self.dyn.open_loop else None
+
+    @open_loop_motors.setter
+    def open_loop_motors(self, values: list[float] | None) -> None:
+        if values is None:
+            self.dyn.open_loop = False
+        else:
+            self.dyn.open_loop_cmd = values
+            self.dyn.open_loop = True
+
+    @property
+    def sense_enabled(self) -> bool:
+        """IMU, SLAM and EKF on (a benchmark switches them off to weigh them)."""
+        return self.dyn.sense_enabled
+
+    @sense_enabled.setter
+    def sense_enabled(self, on: bool) -> None:
+        self.dyn.sense_enabled = bool(on)
 
     # ---- Plant interface ------------------------------------------------------------------
     @property
     def time(self) -> float:
-        return self._t
+        return self.dyn.t
 
     def advance(self, t: float) -> None:
         """Step physics until ``t`` (s); stops early if the vehicle crashes."""
-        n = int(round((t - self._t) / self.dt))
-        for _ in range(n):
-            if self.crash:
-                return
-            self._step()
+        self.dyn.advance(self.steps_until(t))
+
+    def steps_until(self, t: float) -> int:
+        """Physics steps from now to ``t`` (s)."""
+        return int(round((t - self.dyn.t) / self.dt))
 
     def command(self, cmd: Command) -> None:
         self.fc.set_command(cmd.thrust, cmd.roll, cmd.pitch, cmd.yaw_rate)
 
     def estimate(self) -> Estimate:
-        x = self.ekf.x
-        la = self.latched
-        a = la.acc_world - x[6:9]
-        on_ground = self.land.update(self._t, float(x[2]), float(x[5]))
-        roll, pitch, yaw = la.rpy
-        return Estimate(t=self._t, p=x[0:3], v=x[3:6], a=a, roll=roll, pitch=pitch, yaw=yaw, omega=la.gyro, on_ground=on_ground)
+        d = self.dyn
+        x = d.ekf.state()
+        _, acc_w, _, gyro, rpy = d.latched
+        on_ground = d.land.update(d.t, x[2], x[5])
+        return Estimate(
+            t=d.t,
+            p=x[0:3],
+            v=x[3:6],
+            a=(acc_w[0] - x[6], acc_w[1] - x[7], acc_w[2] - x[8]),
+            roll=rpy[0],
+            pitch=rpy[1],
+            yaw=rpy[2],
+            omega=gyro,
+            on_ground=on_ground,
+        )
 
-    def drain_imu(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    @property
+    def latched(self) -> tuple:
+        """(t_imu, acc_world, acc_body, gyro, rpy): what the companion computer last received."""
+        return self.dyn.latched
+
+    def drain_imu(self) -> list[tuple[float, tuple, tuple]]:
         """IMU samples (t s, specific force m/s^2 body FLU, gyro rad/s) since the last drain."""
-        out, self._imu_log = self._imu_log, []
+        d = self.dyn
+        out, d.imu_log = d.imu_log, []
         return out
 
     def truth(self) -> TruthState:
+        d = self.dyn
+        qx, qy, qz, qw = d.quat_xyzw
         return TruthState(
-            t=self._t,
-            p=self.p.copy(),
-            v=self.v.copy(),
-            a=self._acc.copy(),
-            quat=np.array([self.q[3], self.q[0], self.q[1], self.q[2]]),
-            omega=self.omega_b.copy(),
-            rpy=self.rpy,
-            rotor_thrust=np.array(self.rotor_thrust),
+            t=d.t,
+            p=np.array(d.origin()),
+            v=np.array(d.vel),
+            a=np.array(d.accel()),
+            quat=np.array((qw, qx, qy, qz)),
+            omega=np.array(d.omega_body()),
+            rpy=d.rpy(),
+            rotor_thrust=np.array(d.rotor_thrust),
             mass=self.total_mass,
-            contact=self.contact,
+            contact=d.contact,
         )
 
     def close(self) -> None:
-        if self.client is not None and pb.isConnected(self.client):
-            pb.disconnect(self.client)
+        """Leave the world (and shut it down if this vehicle made it)."""
+        if self.client is None:
+            return
+        if self._owns_world:
+            self.world.close()
+        elif pb.isConnected(self.client):
+            for b in [self.body, *self._dropped, *(p.body for p in self.payloads.values())]:
+                pb.removeBody(b, physicsClientId=self.client)
         self.client = None
 
     # ---- scenario hooks -------------------------------------------------------------------
@@ -288,6 +310,7 @@ class PyBulletPlant(Plant):
         body = pb.createMultiBody(mass, col, basePosition=list(world), baseOrientation=list(self.q), physicsClientId=c)
         # the payload sits in (or on) the vehicle: never let it collide with the vehicle or with
         # another payload held at the same place, or the contact solver fights the constraint
+        self.world.filter(body, self.slot)
         for other in [self.body] + [p.body for p in self.payloads.values()]:
             pb.setCollisionFilterPair(other, body, -1, -1, 0, physicsClientId=c)
         v, w = pb.getBaseVelocity(self.body, physicsClientId=c)
@@ -326,7 +349,8 @@ class PyBulletPlant(Plant):
 
     def push(self, force: tuple[float, float, float], duration: float) -> None:
         """Apply ``force`` (N, world) for ``duration`` s from now."""
-        self.pushes.append(Push(np.asarray(force, dtype=float), self._t, duration))
+        self.pushes.append(Push(np.asarray(force, dtype=float), self.time, duration))
+        self._disturbed()
 
     def set_fan(self, on: bool, strength: float = 10.0, turbulence: float = 2.0, center=(0.0, 0.0), radius: float = 0.6) -> None:
         if not on:
@@ -334,25 +358,29 @@ class PyBulletPlant(Plant):
                 self.fan.on = False
             return
         self.fan = Fan(center, radius, strength, turbulence, self._fan_rng, height=self.workspace.ceiling + self.ground_z)
+        self._disturbed()
 
     def set_gusts(self, rms: float, tau: float = 0.5) -> None:
         """Wind gusts: ``rms`` N per horizontal axis (half of it vertically); 0 stops them."""
         self.gusts = GaussMarkov(np.array([rms, rms, 0.5 * rms]), tau, self._gust_rng) if rms > 0 else None
+        if self.gusts is not None:
+            self._disturbed()
 
     def set_battery(self, level: str | float) -> None:
         """ "full", "half" (50 % charge), "aged", or a thrust factor (0-1] for the same command."""
         b = self.spec.battery
+        d = self.dyn
         if level == "full":
-            self.battery_factor, self.battery_sag = 1.0, b.sag_per_minute
+            d.battery_factor, d.battery_sag = 1.0, b.sag_per_minute
         elif level == "half":
-            self.battery_factor, self.battery_sag = b.half_charge_factor, b.sag_per_minute
+            d.battery_factor, d.battery_sag = b.half_charge_factor, b.sag_per_minute
         elif level == "aged":
-            self.battery_factor, self.battery_sag = b.aged_factor, b.aged_sag_per_minute
+            d.battery_factor, d.battery_sag = b.aged_factor, b.aged_sag_per_minute
         else:
             f = float(level)
             if not 0.0 < f <= 1.0:
                 raise ValueError(f"battery factor must be in (0, 1], got {level!r}")
-            self.battery_factor = f
+            d.battery_factor = f
 
     def set_sensor(self, latency: float | None = None, dropout: float | None = None, vibration: float | None = None) -> None:
         """Change the position latency (s), drop position fixes for ``dropout`` s from now, or set
@@ -362,197 +390,121 @@ class PyBulletPlant(Plant):
         if vibration is not None:
             self.vibration.amplitude = vibration
         if dropout is not None:
-            self.sensors.dropout_until = self._t + dropout
+            self.sensors.dropout_until = self.time + dropout
 
-    # ---- the physics step -----------------------------------------------------------------
-    # The per-step path uses plain floats and tuples: numpy's per-call overhead on 3-vectors
-    # would cost more than the physics. numpy views (p, v, R, ...) are built on demand.
-    def _read_state(self) -> None:
-        c = self.client
-        pos, q = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
-        v, w = pb.getBaseVelocity(self.body, physicsClientId=c)
-        self._prev_v = getattr(self, "_v", v)
-        self._pos, self.q, self._v, self._w = pos, q, v, w
-        x, y, z, qw = q
-        self._R = (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)),
-            (2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)),
-            (2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)),
-        )
-        self._lazy: dict[str, object] = {}
-
-    def _cached(self, key: str, make):  # noqa: ANN001, ANN202 - tiny private helper
-        val = self._lazy.get(key)
-        if val is None:
-            val = self._lazy[key] = make()
-        return val
-
+    # ---- state as numpy, built on demand (the per-step path is in .dynamics) ---------------
     @property
     def R(self) -> np.ndarray:  # noqa: N802 - the rotation matrix is R everywhere in the docs
         """Body-to-world rotation (3x3)."""
-        return self._cached("R", lambda: np.array(self._R))
+        return np.array(self.dyn.rot).reshape(3, 3)
+
+    @property
+    def q(self) -> tuple[float, float, float, float]:
+        """Attitude quaternion as PyBullet gives it (x, y, z, w)."""
+        return self.dyn.quat_xyzw
 
     @property
     def com(self) -> np.ndarray:
-        return self._cached("com", lambda: np.array(self._pos))
+        return np.array(self.dyn.com)
 
     @property
     def p(self) -> np.ndarray:
         """Body-origin position (m, world)."""
-        return self._cached("p", lambda: self.com - self.R @ self._cog)
+        return np.array(self.dyn.origin())
 
     @property
     def v(self) -> np.ndarray:
-        return self._cached("v", lambda: np.array(self._v))
+        return np.array(self.dyn.vel)
 
     @property
     def omega_b(self) -> np.ndarray:
-        return self._cached("omega_b", lambda: self.R.T @ np.array(self._w))
+        return np.array(self.dyn.omega_body())
 
     @property
     def _acc(self) -> np.ndarray:
         """Linear acceleration of the CoG (m/s^2, world) over the last physics step."""
-        return self._cached("acc", lambda: (np.array(self._v) - np.array(self._prev_v)) / self.dt)
+        return np.array(self.dyn.accel())
 
     @property
     def rpy(self) -> tuple[float, float, float]:
-        r = self._R
-        return (math.atan2(r[2][1], r[2][2]), -math.asin(max(-1.0, min(1.0, r[2][0]))), math.atan2(r[1][0], r[0][0]))
+        return self.dyn.rpy()
 
-    def _step(self) -> None:
+    def _external(self, t: float) -> tuple[float, float, float] | None:
+        """Pushes, fan and gusts at ``t`` (N, world), once per physics step while any is set."""
+        if not (self.pushes or self.fan is not None or self.gusts is not None):
+            return None
+        ext = np.zeros(3)
+        for pu in self.pushes:
+            if pu.active(t):
+                ext += pu.force
+        self.pushes = [pu for pu in self.pushes if t < pu.start + pu.duration]
+        if self.fan is not None:
+            ext += self.fan.force(self.p, self.dt)
+        if self.gusts is not None:
+            ext += self.gusts.step(self.dt)
+        self.external = ext
+        return (float(ext[0]), float(ext[1]), float(ext[2]))
+
+    def _disturbed(self) -> None:
+        """A push, the fan or gusts were set: the dynamics asks for them every step."""
+        self.dyn.external_fn = self._external
+
+
+class PyBulletWorld:
+    """A PyBullet DIRECT server with the ground and the workspace's walls and ceiling, for one
+    vehicle or -- in a sweep's batch -- several that never touch each other.
+
+    Each vehicle takes a slot; its body and payloads are in a collision group of their own that
+    meets only the static world (ground, ceiling, walls) and itself, so vehicles share the
+    physics step and nothing else. Static bodies keep PyBullet's default filter.
+    """
+
+    MAX_SLOTS = 16
+
+    def __init__(self, spec: VehicleSpec, workspace: Workspace) -> None:
+        self.spec, self.workspace = spec, workspace
+        self.dt = 1.0 / spec.physics_hz
+        self.client = connect_direct()
+        self._slots = 0
         c = self.client
-        spec = self.spec
-        dt = self.dt
-        k = self.step_count
-        r = self._R
-        if k % self.fc_every == 0:
-            # The rate integrator runs once the rotors carry weight: on the skids it has no error
-            # to integrate, and at lift-off it must already hold the torque it will need.
-            integrate = self.fc.setpoint[0] > FC_INTEGRATE_ABOVE
-            w = self._w
-            omega_b = (
-                r[0][0] * w[0] + r[1][0] * w[1] + r[2][0] * w[2],
-                r[0][1] * w[0] + r[1][1] * w[1] + r[2][1] * w[2],
-                r[0][2] * w[0] + r[1][2] * w[1] + r[2][2] * w[2],
-            )
-            roll, pitch, _ = self.rpy
-            self.motor_cmd = self.fc.step(roll, pitch, omega_b, integrate)
-            if self.open_loop_motors is not None:
-                self.motor_cmd = list(self.open_loop_motors)
-            # battery: the thrust factor changes slowly, so once per flight-controller tick
-            self._batt = self.battery_factor * max(0.3, 1.0 - self.battery_sag * self.flight_time / 60.0)
-        # motors (first-order lag on thrust), then battery and ground effect per rotor; the
-        # Cheeseman-Bennett factor 1 / (1 - (R / 4h)^2) is inlined (see ground_effect_factor)
-        a = self._motor_alpha
-        m = self.motor
-        mc = self.motor_cmd
-        batt = self._batt
-        r16, h_min = self._ge_r16, self._ge_hmin
-        thrust = self.rotor_thrust
-        total = tau_x = tau_y = tau_z = 0.0
-        rz0, rz1, rz2 = r[2]
-        base_h = self._pos[2] - self.ground_z
-        kq = self._kq
-        for i in range(4):
-            mi = m[i] + (mc[i] - m[i]) * a
-            m[i] = mi
-            rx, ry, rzz = self._rotor_r[i]
-            h = base_h + rz0 * rx + rz1 * ry + rz2 * rzz
-            if h < h_min:
-                h = h_min
-            f = mi * batt / (1.0 - r16 / (h * h))
-            thrust[i] = f
-            total += f
-            tau_x += ry * f
-            tau_y -= rx * f
-            tau_z -= self._spin[i] * kq * f
-        # drag: linear in body axes plus rotor (induced) drag on the horizontal body speed
-        v = self._v
-        vb0 = r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2]
-        vb1 = r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2]
-        vb2 = r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2]
-        lin = spec.drag.linear
-        rd = spec.drag.rotor * total
-        d0 = -(lin[0] + rd) * vb0
-        d1 = -(lin[1] + rd) * vb1
-        d2 = -lin[2] * vb2 + total  # body z: thrust minus drag
-        fx = r[0][0] * d0 + r[0][1] * d1 + r[0][2] * d2
-        fy = r[1][0] * d0 + r[1][1] * d1 + r[1][2] * d2
-        fz = r[2][0] * d0 + r[2][1] * d1 + r[2][2] * d2
-        t = self._t
-        if self.pushes or self.fan is not None or self.gusts is not None:
-            ext = np.zeros(3)
-            for pu in self.pushes:
-                if pu.active(t):
-                    ext += pu.force
-            self.pushes = [pu for pu in self.pushes if t < pu.start + pu.duration]
-            if self.fan is not None:
-                ext += self.fan.force(self.p, dt)
-            if self.gusts is not None:
-                ext += self.gusts.step(dt)
-            self.external = ext
-            fx, fy, fz = fx + ext[0], fy + ext[1], fz + ext[2]
-        tx = r[0][0] * tau_x + r[0][1] * tau_y + r[0][2] * tau_z
-        ty = r[1][0] * tau_x + r[1][1] * tau_y + r[1][2] * tau_z
-        tz = r[2][0] * tau_x + r[2][1] * tau_y + r[2][2] * tau_z
-        pb.applyExternalForce(self.body, -1, (fx, fy, fz), self._pos, pb.WORLD_FRAME, physicsClientId=c)
-        pb.applyExternalTorque(self.body, -1, (tx, ty, tz), pb.WORLD_FRAME, physicsClientId=c)
-        pb.stepSimulation(physicsClientId=c)
-        self.step_count = k + 1
-        self._t = self.step_count * dt
-        self._read_state()
-        if not self.land.landed:
-            self.flight_time += dt
-        self._sense()
-        if k % self._contact_every == 0:
-            self._check_contacts()
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+        pb.setTimeStep(self.dt, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=20, deterministicOverlappingPairs=1, physicsClientId=c)
+        self.ground_z = -spec.airframe.gear_height
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        self.ground = pb.createMultiBody(0, plane, basePosition=[0, 0, self.ground_z], physicsClientId=c)
+        pb.changeDynamics(self.ground, -1, lateralFriction=0.8, restitution=0.0, physicsClientId=c)
+        self.obstacles: dict[int, str] = {}  # static body -> what touching it is called
+        ws = workspace
+        if ws.ceiling:
+            ceil = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[20, 20, 0.05], physicsClientId=c)
+            self.obstacles[
+                pb.createMultiBody(0, ceil, basePosition=[0, 0, self.ground_z + ws.ceiling + 0.05], physicsClientId=c)
+            ] = "ceiling"
+        if ws.kind == "constrained":
+            y = spec.half_width + ws.wall_clearance
+            box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[6, 0.05, 2.0], physicsClientId=c)
+            for s, side in ((1, "left"), (-1, "right")):
+                body = pb.createMultiBody(0, box, basePosition=[0, s * (y + 0.05), self.ground_z + 2.0], physicsClientId=c)
+                self.obstacles[body] = f"{side} wall"
 
-    def _sense(self) -> None:
-        t = self._t
-        s = self.spec.sensors
-        if t + 1e-9 >= self._next_imu:
-            self._next_imu += 1.0 / s.imu_hz
-            # Like a real IMU's anti-aliasing, a sample is the mean acceleration since the last
-            # one (its delta-velocity), not one physics step's: contact impulses average out.
-            v_now = np.array(self._v)
-            span = t - self._imu_v_t
-            a_mean = (v_now - self._imu_v) / span if span > 0 else self._acc
-            self._imu_v, self._imu_v_t = v_now, t
-            self._a_imu = a_mean
-            acc_b, gyro = self.sensors.imu(a_mean, self.omega_b, self.R)
-            if self.vibration.amplitude > 0 and span > 0:
-                acc_b = acc_b + self.vibration.window_mean(self.rotor_thrust, span)
-            rpy = self.sensors.attitude(self.rpy)
-            r_est = euler_to_matrix(*rpy)
-            acc_w = r_est @ acc_b - np.array([0.0, 0.0, GRAVITY])
-            la = self.latched
-            la.acc_world, la.acc_body, la.gyro, la.rpy, la.t_imu = acc_w, acc_b, gyro, rpy, t
-            self._imu_log.append((t, acc_b, gyro))
-            self.ekf.predict(t, acc_w)
-        if t + 1e-9 >= self._next_pos:
-            self._next_pos += 1.0 / s.position_hz
-            fix = self.sensors.position(self.p, t)
-            if fix is not None:
-                self._pos_queue.append((t + self.sensors.position_latency, t, fix))
-        while self._pos_queue and self._pos_queue[0][0] <= t + 1e-9:
-            _, captured, fix = self._pos_queue.pop(0)
-            self.ekf.update(captured, fix)
+    def take_slot(self) -> int:
+        if self._slots >= self.MAX_SLOTS:
+            raise ValueError(f"a world holds at most {self.MAX_SLOTS} vehicles")
+        self._slots += 1
+        return self._slots - 1
 
-    def _check_contacts(self) -> None:
-        c = self.client
-        self.contact = ""
-        if pb.getContactPoints(self.body, self.ground, physicsClientId=c):
-            self.contact = "ground"
-            if self.v[2] < -0.5 and self.crash is None:
-                self.crash = Crash(self._t, f"ground contact at {-self.v[2]:.2f} m/s (limit 0.5 m/s)")
-        for body, label in self.obstacles.items():
-            if pb.getContactPoints(self.body, body, physicsClientId=c):
-                self.contact = label
-                if self.crash is None:
-                    self.crash = Crash(self._t, f"{self.contact} contact")
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, self._R[2][2]))))
-        if tilt > 60.0 and self.crash is None:
-            self.crash = Crash(self._t, f"tilt {tilt:.0f} deg past 60 deg")
-        bx, by, bz = self.workspace.bounds
-        if (abs(self.p[0]) > bx or abs(self.p[1]) > by or self.p[2] > bz) and self.crash is None:
-            self.crash = Crash(self._t, f"left the workspace at ({self.p[0]:.2f}, {self.p[1]:.2f}, {self.p[2]:.2f}) m")
+    def filter(self, body: int, slot: int) -> None:
+        """Put ``body`` (a vehicle or its payload) in the collision group of vehicle ``slot``:
+        it meets the static world (PyBullet's static filter group, bit 1) and its own group."""
+        group = 1 << (slot + 2)
+        pb.setCollisionFilterGroupMask(body, -1, group, group | 2, physicsClientId=self.client)
+
+    def step(self) -> None:
+        pb.stepSimulation(self.client)
+
+    def close(self) -> None:
+        if self.client is not None and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self.client = None

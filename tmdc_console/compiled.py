@@ -1,0 +1,65 @@
+"""The simulator's per-step modules, compiled or not: one source, two ways to run it.
+
+The modules in :data:`MODULES` are plain Python written in Cython's "pure Python" mode: the
+same file runs as Python, or -- built by ``pip install`` (see ``setup.py``) -- as a C extension
+next to it, which Python's import system prefers. There is no second copy of any law: the C
+code is generated from the Python source. ``TMDC_PURE_PYTHON=1`` in the environment (or
+:func:`use_pure_python` before the first import) loads the Python sources even where the
+extensions exist, so the test suite can fly both paths and compare them.
+"""
+
+from __future__ import annotations
+
+import importlib.abc
+import importlib.machinery
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+#: modules with a compiled twin (same source); see setup.py
+MODULES = (
+    "tmdc_console.plants.dynamics",
+    "tmdc_console.estimation.ekf",
+    "tmdc_console.estimation.sensors",
+)
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+class _PureFinder(importlib.abc.MetaPathFinder):
+    """Finds the ``.py`` source of :data:`MODULES` before the extension finder does."""
+
+    def find_spec(self, name, path=None, target=None):  # noqa: ANN001, ANN201 - importlib protocol
+        if name not in MODULES:
+            return None
+        src = _ROOT / (name.replace(".", "/") + ".py")
+        return importlib.util.spec_from_file_location(name, src, loader=importlib.machinery.SourceFileLoader(name, str(src)))
+
+
+def use_pure_python() -> None:
+    """Load the Python sources of :data:`MODULES` from now on (call before they are imported)."""
+    loaded = [m for m in MODULES if m in sys.modules and is_compiled(sys.modules[m])]
+    if loaded:
+        raise RuntimeError(f"already imported compiled: {', '.join(loaded)}; call use_pure_python() first")
+    if not any(isinstance(f, _PureFinder) for f in sys.meta_path):
+        sys.meta_path.insert(0, _PureFinder())
+
+
+def honour_environment() -> None:
+    """``TMDC_PURE_PYTHON=1``: run the Python sources (called by the packages that hold MODULES)."""
+    if os.environ.get("TMDC_PURE_PYTHON", "") not in ("", "0"):
+        use_pure_python()
+
+
+def is_compiled(module: object) -> bool:
+    """True if ``module`` was loaded from a C extension."""
+    return not str(getattr(module, "__file__", "")).endswith(".py")
+
+
+def status() -> dict[str, bool]:
+    """Each module of :data:`MODULES` -> whether the compiled extension is what runs."""
+    out = {}
+    for name in MODULES:
+        out[name] = is_compiled(importlib.import_module(name))
+    return out
