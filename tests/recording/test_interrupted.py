@@ -36,27 +36,25 @@ def test_exception_in_with_block_keeps_everything_written(run: Run, tmp_path: Pa
     assert r.notes == []
 
 
-def test_interrupt_between_the_writes_of_one_call(run: Run, tmp_path: Path) -> None:
-    """Ctrl-C can land between /truth/odom and /truth/accel: the half sample is dropped, and said so."""
+def test_interrupt_inside_a_call_keeps_whole_samples(run: Run, tmp_path: Path) -> None:
+    """Ctrl-C can land inside truth(): its three messages are one buffer, so a sample is all in or
+    all out, and the reader has nothing to drop."""
     path = tmp_path / "half"
     with pytest.raises(KeyboardInterrupt), Recorder(path, {"k": 1}) as rec:
         for i in range(10):
             rec.truth(run.truth[i])
-        write, calls = rec._write, []
+        append = rec._append
 
-        def flaky(conn: object, ns: int, data: object) -> None:
-            calls.append(conn)
-            if len(calls) == 2:  # odom of step 10 is written, accel is not
-                raise KeyboardInterrupt
-            write(conn, ns, data)
+        def interrupted(ns: int, records: object, buf: object) -> None:
+            raise KeyboardInterrupt  # before the 11th sample is added
 
-        rec._write = flaky
+        rec._append = interrupted
         rec.truth(run.truth[10])
+        rec._append = append
     r = load_recording(path)
-    assert r.topics["/truth/odom"] == 11 and r.topics["/truth/accel"] == 10
-    assert len(r.truth["t"]) == len(r.truth["a"]) == len(r.truth["mass"]) == 10
+    assert r.topics["/truth/odom"] == r.topics["/truth/accel"] == r.topics["/truth/rotors"] == 10
     np.testing.assert_array_equal(r.truth["p"], [s.p for s in run.truth[:10]])
-    assert len(r.notes) == 1 and "/truth/odom" in r.notes[0] and "dropped" in r.notes[0]
+    assert r.notes == []
 
 
 KILLED = r"""
@@ -64,16 +62,16 @@ import os, sys
 import numpy as np
 from tmdc_console.recording import Recorder
 rec = Recorder(sys.argv[1], {"k": 1})
-for i in range(20000):  # > one 1 MiB chunk reaches the disk
+for i in range(20000):  # many chunks reach the disk
     rec.imu(i / 80, np.array([0.0, 0.0, 9.81]), np.zeros(3))
 os._exit(0)  # killed: no close
 """
 
 
-def test_killed_writer_gives_a_clear_error(tmp_path: Path) -> None:
+def test_killed_writer_gives_a_clear_error_naming_the_recovery(tmp_path: Path) -> None:
     path = tmp_path / "killed"
     subprocess.run([sys.executable, "-c", KILLED, str(path)], check=True)
-    with pytest.raises(RecordingError, match=r"killed: folder has no metadata.yaml.*never closed"):
+    with pytest.raises(RecordingError, match=r"killed: folder has no metadata.yaml.*never closed.*logs recover"):
         load_recording(path)
-    with pytest.raises(RecordingError, match=r"killed.mcap: truncated or unfinished MCAP"):
+    with pytest.raises(RecordingError, match=r"killed.mcap: truncated or unfinished MCAP.*logs recover"):
         load_recording(path / "killed.mcap")

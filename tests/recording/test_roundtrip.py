@@ -184,23 +184,29 @@ def test_zstd_chunks_and_uncompressed_both_read(run: Run, tmp_path: Path) -> Non
 
 
 def test_fast_layouts_match_rosbags(bag: tuple[Path, Recorder]) -> None:
-    """Every patched layout (fixed and keyed) passed its self-check and agrees on random values."""
+    """Every message group (fixed and keyed) passed its self-check and agrees with rosbags'
+    serializer, record headers included, on random values."""
     rec = bag[1]
-    packs = [getattr(rec, n) for n in vars(rec) if n.startswith("_p_") and callable(getattr(rec, n))]
-    for cache in (rec._p_cmd, rec._p_diag, rec._p_rotors):
+    groups = [rec._g_est, rec._g_imu, rec._g_sp]
+    for cache in (rec._g_truth, rec._g_cmd):
         assert cache, "keyed layouts were used by the run"
-        packs += cache.values()
+        groups += cache.values()
     rng = np.random.default_rng(1)
-    for pack in packs:
-        patch = pack.__self__
-        assert pack == patch._fast
-        n = sum(b - a for _, _, a, b in patch._parts)
-        values = [int(v) for v in rng.integers(0, 2**31, size=2)] + [float(v) for v in rng.normal(size=n - 2)]
-        if patch._type == "tmdc_msgs/msg/EstimateExtra":
-            values[2] = True
-        if patch._type == "tmdc_msgs/msg/AxisModes":
-            values[2:5] = [1, 0, 1]
-        assert bytes(patch._fast(*values)) == bytes(patch._slow(*values)), patch._type
+    for group in groups:
+        assert group.pack == group._fast
+        values = []
+        for lay in group._layouts:
+            ns = int(rng.integers(0, 2**62))
+            values += [ns, ns]
+            for char, _ in lay.leaves:
+                values.append(
+                    bool(rng.integers(0, 2))
+                    if char == "?"
+                    else int(rng.integers(0, 2))
+                    if char in "bBhHiIqQ"
+                    else float(rng.normal())
+                )
+        assert bytes(group._fast(*values)) == group._slow(*values), group._layouts[0].msgtype
 
 
 def test_empty_recording_has_run_info_at_zero(tmp_path: Path) -> None:

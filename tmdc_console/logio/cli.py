@@ -24,7 +24,17 @@ def _info(args: argparse.Namespace) -> int:
     for t in log.topics:
         n, first, last = times.get(t.topic, (t.count, t.first_s, t.last_s))
         rate = (n - 1) / (last - first) if n > 1 and first is not None and last is not None and last > first else 0.0
-        rows.append({"topic": t.topic, "type": t.msgtype, "count": t.count, "rate_hz": round(rate, 2), "role": t.role})
+        rows.append(
+            {
+                "topic": t.topic,
+                "type": t.msgtype,
+                "count": t.count,
+                "rate_hz": round(rate, 2),
+                "role": t.role,
+                "first_s": first,
+                "last_s": last,
+            }
+        )
     if args.json:
         print(json.dumps({"topics": rows, **log.summary()}, indent=2, default=str))
         return 0
@@ -121,6 +131,23 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recover(args: argparse.Namespace) -> int:
+    from ..recording.recovery import RecoveryError, recover, recover_unfinished
+
+    if args.all:
+        done = recover_unfinished(Path(args.file))
+        for r in done:
+            print(r.summary())
+        print(f"{len(done)} recording(s) recovered under {args.file}")
+        return 0
+    try:
+        print(recover(Path(args.file)).summary())
+    except RecoveryError as exc:
+        print(f"error: {exc}")
+        return 2
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``logs`` with its sub-subcommands to the main CLI."""
     from ..core import PRESETS
@@ -156,6 +183,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--name", default=None, help="name of the fitted vehicle")
     q.add_argument("--out", "-o", default=None, help="vehicle file to write (default FILE_fit.yaml)")
     q.set_defaults(func=_fit)
+    q = sub.add_parser("recover", help="close a recording whose process was killed (a valid bag again, listed as recovered)")
+    q.add_argument("file", help="a recording's bag folder or .mcap (with --all: a logs folder)")
+    q.add_argument("--all", action="store_true", help="every unfinished RUN/recording under the folder")
+    q.set_defaults(func=_recover)
     q = sub.add_parser("replay", help="open loop: the logged state into a controller, commands compared")
     common(q)
     q.add_argument("--controller", "-c", default="tmdc", choices=list(PRESETS))

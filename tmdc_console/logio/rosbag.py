@@ -85,7 +85,11 @@ def check_bag_path(path: Path) -> None:
     if path.is_dir():
         if not (path / "metadata.yaml").is_file():
             inside = ", ".join(sorted(p.name for p in path.iterdir())[:5]) or "empty folder"
-            raise LogError(path, f"ROS 2 bag folder without metadata.yaml (never closed, or not a bag; holds: {inside})")
+            raise LogError(
+                path,
+                f"ROS 2 bag folder without metadata.yaml (never closed, or not a bag; holds: {inside});"
+                f" `tmdc-console logs recover {path}` closes a killed recording",
+            )
         for f in sorted(path.glob("*.mcap")):
             _check_mcap(f, path)
         for f in sorted(path.glob("*.db3")):
@@ -120,7 +124,11 @@ def _check_mcap(mcap: Path, path: Path) -> None:
     if head != _MCAP_MAGIC:
         raise LogError(path, f"{inner}not an MCAP file (bad magic bytes)")
     if tail != _MCAP_MAGIC or size < 2 * len(_MCAP_MAGIC):
-        raise LogError(path, f"{inner}truncated or unfinished MCAP file (no end magic: was the recorder closed?)")
+        raise LogError(
+            path,
+            f"{inner}truncated or unfinished MCAP file (no end magic: was the recorder closed?"
+            f" `tmdc-console logs recover {path}` closes a killed recording)",
+        )
 
 
 def _check_db3(db3: Path, path: Path) -> None:
@@ -433,6 +441,11 @@ def read_bag(path: Path, mapping: Mapping | None = None, progress: bool = False,
 
 def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: set[str] | None) -> BagContents:
     notes: list[str] = []
+    if path.is_dir():
+        from ..recording.recovery import recovered_note
+
+        if (note := recovered_note(path)) is not None:
+            notes.append(f"recovered: {note}")
     ros1 = fmt == "ros1"
     with AnyReader([path], default_typestore=fallback_typestore(ros1)) as reader:
         topics = {c.topic: c.msgtype for c in reader.connections}

@@ -5,6 +5,7 @@ and their frames are listed in :data:`TOPICS`.
 """
 
 from .reader import Recording, RecordingError, load_recording
+from .recovery import Recovered, RecoveryError, recover, recover_unfinished
 from .schema import MSG_DEFINITIONS, TOPICS, TopicInfo, make_typestore, topics_markdown
 from .writer import Recorder, RecorderError, specific_force_body
 
@@ -15,9 +16,13 @@ __all__ = [
     "RecorderError",
     "Recording",
     "RecordingError",
+    "Recovered",
+    "RecoveryError",
     "TopicInfo",
     "load_recording",
     "make_typestore",
+    "recover",
+    "recover_unfinished",
     "specific_force_body",
     "topics_markdown",
 ]

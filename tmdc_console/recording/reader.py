@@ -77,7 +77,11 @@ def _check_path(path: Path) -> None:
         raise _fail(path, "does not exist")
     if path.is_dir():
         if not (path / "metadata.yaml").is_file():
-            raise _fail(path, "folder has no metadata.yaml: not a bag folder, or the recorder was never closed (killed?)")
+            raise _fail(
+                path,
+                "folder has no metadata.yaml: not a bag folder, or the recorder was never closed (killed?"
+                f" `tmdc-console logs recover {path}` closes it)",
+            )
         for mcap in sorted(path.glob("*.mcap")):
             _check_mcap(mcap, path)
     elif path.suffix not in _SUFFIXES:
@@ -90,7 +94,7 @@ def _check_mcap(mcap: Path, path: Path) -> None:
     size = mcap.stat().st_size
     inner = "" if mcap == path else f"{mcap.name}: "  # a file inside the bag folder ``path``
     if size == 0:
-        raise _fail(path, f"{inner}empty file (a recorder killed before writing its first 1 MiB chunk leaves this)")
+        raise _fail(path, f"{inner}empty file (a recorder killed before it wrote its header leaves this)")
     with mcap.open("rb") as fh:
         head = fh.read(len(_MAGIC))
         fh.seek(max(0, size - len(_MAGIC)))
@@ -98,7 +102,10 @@ def _check_mcap(mcap: Path, path: Path) -> None:
     if head != _MAGIC:
         raise _fail(path, f"{inner}not an MCAP file (bad magic)")
     if tail != _MAGIC or size < 2 * len(_MAGIC):
-        raise _fail(path, f"{inner}truncated or unfinished MCAP (no end magic: was the recorder closed?)")
+        raise _fail(
+            path,
+            f"{inner}truncated or unfinished MCAP (no end magic: was the recorder closed? `tmdc-console logs recover` closes it)",
+        )
 
 
 def _read_raw(path: Path) -> tuple[dict[str, int], dict[str, tuple[list[int], list[Any]]]]:

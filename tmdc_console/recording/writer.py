@@ -4,12 +4,17 @@ Every method takes plant time ``t`` in seconds (float, >= 0) and stores it as in
 nanoseconds, rounded, both as the bag time stamp and in the message header. Frames: world
 "world" FLU/ENU (z up), body "base_link" FLU; SI units; thrust in % of max thrust.
 
-Speed: the simulator writes ~12 messages per 80 Hz step at >= 30x real time. Building a
+Crash-safe: the MCAP is written in small chunks flushed as they close (half a second, see
+:mod:`.mcapfile`), schemas and channels first, so a killed process loses at most the last
+chunk, and ``tmdc-console logs recover`` (or the console at its next start) closes the file.
+
+Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Building a
 nav_msgs/Odometry with rosbags' classes and ``serialize_cdr`` costs ~8 us; most of our
 messages have a fixed layout (or one that changes only with a rarely-changing string such as
-the preset), so :class:`_Patch` serialises each layout once with rosbags and then only patches
-the numbers in with ``struct.pack_into`` (< 1 us). Every layout is checked against rosbags'
-own serializer when it is built and falls back to it on any difference.
+the preset), so :class:`_Layout` serialises each layout once with rosbags, and :class:`_Group`
+joins the messages one call writes -- MCAP record headers included -- into one template whose
+numbers a single ``struct.pack_into`` fills (~1 us for three messages). Every layout is checked
+against rosbags' own serializer when it is built and falls back to it on any difference.
 """
 
 from __future__ import annotations
@@ -28,13 +33,15 @@ from typing import Any
 
 import numpy as np
 from rosbags.interfaces import Nodetype
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys.store import Typestore
 
+from .. import __version__
 from ..core.frames import euler_to_quat, quat_to_matrix
 from ..core.gains import GRAVITY, Gains
 from ..core.types import Command, Estimate, Setpoint
 from ..plants.base import TruthState
+from .bagfolder import bag_metadata, write_metadata_yaml
+from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap
 from .schema import AXIS_MODE_CODES, TOPICS, make_typestore
 
 WORLD, BODY = "world", "base_link"
@@ -113,39 +120,110 @@ def _set(msg: Any, path: tuple, value: Any) -> None:
         setattr(msg, path[-1], value)
 
 
-class _Patch:
-    """Serialise messages of one layout by patching numbers into a rosbags-made template.
+class _Layout:
+    """One message layout: its CDR bytes made by rosbags from ``sample``, and where the numbers
+    of ``groups`` sit in them.
 
-    ``groups``: tuples of dotted field paths; each group becomes one ``pack_into`` and takes
-    its primitives in message-definition order (e.g. Quaternion is x, y, z, w). Strings and
-    sequence lengths are those of ``sample`` and stay constant. ``sample`` must not share
-    mutable parts between fields (the rosbags fallback sets leaves on a deep copy of it).
+    ``groups``: tuples of dotted field paths, in the order they come in the message; their
+    primitives (in message-definition order, e.g. Quaternion is x, y, z, w) are the values
+    :meth:`slow` and a :class:`_Group` take. Strings and sequence lengths are those of
+    ``sample`` and stay constant. ``sample`` must not share mutable parts between fields (the
+    rosbags fallback sets leaves on a deep copy of it).
     """
 
     def __init__(self, ts: Typestore, sample: Any, groups: Sequence[Sequence[str]]) -> None:
-        self._ts, self._sample, self._type = ts, sample, sample.__msgtype__
+        self._ts, self._sample, self.msgtype = ts, sample, sample.__msgtype__
         where = {tuple(path.split(".")): gi for gi, paths in enumerate(groups) for path in paths}
         leaves: list[list] = [[] for _ in groups]
         _walk(ts, sample, (), 0, where, leaves, None)
-        self.template = bytes(ts.serialize_cdr(sample, self._type))
-        parts, self._paths, start = [], [], 0
-        for group in filter(None, leaves):
-            fmt, cursor = "<", group[0][2]
-            for path, char, off in group:
+        self.cdr = bytes(ts.serialize_cdr(sample, self.msgtype))
+        flat = sum(leaves, [])
+        # offsets in the CDR bytes (after the 4-byte encapsulation header)
+        self.leaves = [(char, 4 + off) for _, char, off in flat]
+        self.paths = [path for path, _, _ in flat]
+        if [off for _, off in self.leaves] != sorted(off for _, off in self.leaves):
+            raise ValueError(f"{self.msgtype}: patch groups must come in message order")
+
+    def slow(self, *values: Any) -> bytes:
+        """The CDR bytes for ``values`` made by rosbags itself (the reference)."""
+        msg = copy.deepcopy(self._sample)
+        for path, value in zip(self.paths, values, strict=True):
+            _set(msg, path, value)
+        return bytes(self._ts.serialize_cdr(msg, self.msgtype))
+
+
+class _Group:
+    """The MCAP message records one Recorder call writes, as one template and one Struct.
+
+    Values of :meth:`pack`, per record in order: log time and publish time (ns), then the
+    record's layout values. ``records`` is (channel id, offset) of each record in the bytes.
+    """
+
+    def __init__(self, parts: Sequence[tuple[int, _Layout]]) -> None:
+        template = bytearray()
+        leaves: list[tuple[str, int]] = []
+        records = []
+        for cid, lay in parts:
+            start = len(template)
+            records.append((cid, start))
+            template += MESSAGE_HEADER.pack(5, 22 + len(lay.cdr), cid, 0, 0, 0) + lay.cdr
+            leaves += [(char, start + off) for char, off in [("Q", 15), ("Q", 23)] + [(c, 31 + o) for c, o in lay.leaves]]
+        # One pack_into per run of numbers whose gaps are zeros in the template (CDR alignment,
+        # zero covariances): a struct's pad bytes write zeros, so a run never spans a string,
+        # a length or another constant.
+        runs: list[list[tuple[str, int]]] = []
+        for char, off in leaves:
+            if runs:
+                prev_char, prev_off = runs[-1][-1]
+                gap_start = prev_off + struct.calcsize(prev_char)
+                if not any(template[gap_start:off]):
+                    runs[-1].append((char, off))
+                    continue
+            runs.append([(char, off)])
+        parts_out = []
+        a = 0
+        for run in runs:
+            fmt, cursor = "<", run[0][1]
+            for char, off in run:
                 fmt += f"{off - cursor}x{char}" if off > cursor else char
                 cursor = off + struct.calcsize(char)
-                self._paths.append(path)
-            parts.append((struct.Struct(fmt).pack_into, 4 + group[0][2], start, start + len(group)))
-            start += len(group)
-        self._parts = tuple(parts)
-        probe = [
-            (k % 2 == 1) if c == "?" else (k % 100 + 1) if c in "bBhHiIqQ" else k + 0.25
-            for k, (_, c, _) in enumerate(sum(leaves, []))
-        ]
+            parts_out.append((struct.Struct(fmt).pack_into, run[0][1], a, a + len(run)))
+            a += len(run)
+        self._parts = tuple(parts_out)
+        self.template = bytes(template)
+        self.records = tuple(records)
+        self._layouts = [lay for _, lay in parts]
         self.pack = self._fast
-        if bytes(self._fast(*probe)) != bytes(self._slow(*probe)):  # never seen; guards the layout walk
-            warnings.warn(f"recording: fast CDR layout of {self._type} disagrees with rosbags; using rosbags", stacklevel=2)
+        probe = self._probe()
+        fast = self._fast(*probe)
+        if any(self._cdr(fast, i) != self._slow_record(probe, i) for i in range(len(parts))) or bytes(fast) != self._slow(*probe):
+            warnings.warn(
+                f"recording: fast CDR layout of {self._layouts[0].msgtype} disagrees with rosbags; using rosbags", stacklevel=2
+            )
             self.pack = self._slow
+
+    def _probe(self) -> list:
+        values: list = []
+        k = 0
+        for lay in self._layouts:
+            values += [10**9 + k, 10**9 + k + 1]
+            for char, _ in lay.leaves:
+                k += 1
+                values.append((k % 2 == 1) if char == "?" else (k % 100 + 1) if char in "bBhHiIqQ" else k + 0.25)
+        return values
+
+    def _split(self, values: Sequence[Any], i: int) -> Sequence[Any]:
+        start = sum(2 + len(lay.leaves) for lay in self._layouts[:i])
+        return values[start : start + 2 + len(self._layouts[i].leaves)]
+
+    def _cdr(self, buf: bytes | bytearray, i: int) -> bytes:
+        start = self.records[i][1]
+        end = self.records[i + 1][1] if i + 1 < len(self.records) else len(buf)
+        return bytes(buf[start + 31 : end])
+
+    def _slow_record(self, values: Sequence[Any], i: int) -> bytes:
+        v = self._split(values, i)
+        return self._layouts[i].slow(*v[2:])
 
     def _fast(self, *values: Any) -> bytearray:
         buf = bytearray(self.template)
@@ -153,11 +231,13 @@ class _Patch:
             pack_into(buf, offset, *values[a:b])
         return buf
 
-    def _slow(self, *values: Any) -> memoryview:
-        msg = copy.deepcopy(self._sample)
-        for path, value in zip(self._paths, values, strict=True):
-            _set(msg, path, value)
-        return self._ts.serialize_cdr(msg, self._type)
+    def _slow(self, *values: Any) -> bytes:
+        out = bytearray()
+        for i, ((cid, _), lay) in enumerate(zip(self.records, self._layouts, strict=True)):
+            v = self._split(values, i)
+            cdr = lay.slow(*v[2:])
+            out += MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, v[0], v[1]) + cdr
+        return bytes(out)
 
 
 # ---- helpers ------------------------------------------------------------------------------------
@@ -209,48 +289,69 @@ class Recorder:
 
     ``run_info`` (provenance: version, git commit, vehicle, scenario, gains, seed, controller,
     ...) is written as JSON on ``/tmdc/run_info`` at the first time stamp any method is called
-    with (t = 0 if none). Use as a context manager, or call :meth:`close`: the bag is readable
-    only after close, and ``__exit__`` closes it even on an exception or KeyboardInterrupt.
-    Not thread-safe: call it from the loop's thread.
+    with (t = 0 if none). Use as a context manager, or call :meth:`close`: ``metadata.yaml``
+    and the MCAP's summary are written on close, and ``__exit__`` closes even on an exception
+    or KeyboardInterrupt. Until then the file holds every closed chunk (see :mod:`.mcapfile`);
+    a killed run's file is closed by :func:`~.recovery.recover`.
+    Not thread-safe: call it from one thread (:meth:`request_flush` excepted).
     """
 
-    def __init__(self, path: Path | str, run_info: dict[str, Any], *, compression: bool = DEFAULT_COMPRESSION) -> None:
+    def __init__(
+        self,
+        path: Path | str,
+        run_info: dict[str, Any],
+        *,
+        compression: bool = DEFAULT_COMPRESSION,
+        chunk_bytes: int = DEFAULT_CHUNK_BYTES,
+        flush_s: float = DEFAULT_FLUSH_S,
+    ) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise RecorderError(f"{self.path}: already exists; a recording is never overwritten, choose a new path")
         self._run_info_json = to_json(dict(run_info))  # fails before anything is created
         ts = self._ts = make_typestore()
-        bag = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compression:
-            bag.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        bag.open()
-        self._bag: Writer | None = bag
-        self._bag_stats = bag  # kept after close for counts
-        self._write = bag.write
+        self.path.mkdir(parents=True)
+        self.mcap_path = self.path / f"{self.path.name}.mcap"
+        out = self._out = ChunkedMcap(
+            self.mcap_path,
+            "ros2",
+            f"tmdc-console-{__version__}",
+            compression=compression,
+            chunk_bytes=chunk_bytes,
+            flush_s=flush_s,
+        )
+        self._append = out.append
         self._stamp = self._first_stamp  # swapped for _ns once run_info is written
         try:
-            self._conns = {name: bag.add_connection(name, info.msgtype, typestore=ts) for name, info in TOPICS.items()}
+            schemas: dict[str, int] = {}
+            self._conns: dict[str, int] = {}
+            self._hashes: dict[str, str] = {}
+            for name, info in TOPICS.items():
+                if info.msgtype not in schemas:
+                    msgdef, _ = ts.generate_msgdef(info.msgtype, ros_version=2)
+                    fmt = "ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg"
+                    schemas[info.msgtype] = out.add_schema(info.msgtype, fmt, msgdef.encode())
+                self._hashes[name] = ts.hash_rihs01(info.msgtype)
+                meta = {"offered_qos_profiles": "[]", "type_description_hash": self._hashes[name]}
+                self._conns[name] = out.add_channel(name, schemas[info.msgtype], "cdr", meta)
+            out.start()
             self._setup_layouts()
         except BaseException:
-            self.close()
+            out.abandon()
             raise
-        c = self._conns
-        self._c_truth = (c["/truth/odom"], c["/truth/accel"], c["/truth/rotors"])
-        self._c_est = (c["/estimate/odom"], c["/estimate/accel"], c["/estimate/extra"])
-        self._c_sp = (c["/setpoint/pose"], c["/setpoint/twist"], c["/setpoint/modes"])
-        self._c_cmd = (c["/tmdc/command"], c["/tmdc/diagnostics"])
-        self._c_imu, self._c_event, self._c_gains = c["/imu"], c["/tmdc/events"], c["/tmdc/gains"]
+        self._c_imu, self._c_event, self._c_gains = (self._conns[n] for n in ("/imu", "/tmdc/events", "/tmdc/gains"))
 
     def _setup_layouts(self) -> None:
         ts, T = self._ts, self._ts.types
         self._Header, self._Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
         V3, Q = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+        c = self._conns
 
         def v3() -> Any:
             return V3(0.0, 0.0, 0.0)
 
-        def patch(sample: Any, *groups: tuple[str, ...]) -> Any:
-            return _Patch(ts, sample, (("header.stamp",), *groups)).pack
+        def lay(sample: Any, *groups: tuple[str, ...]) -> _Layout:
+            return _Layout(ts, sample, (("header.stamp",), *groups))
 
         pose = T["geometry_msgs/msg/Pose"](T["geometry_msgs/msg/Point"](0.0, 0.0, 0.0), Q(0.0, 0.0, 0.0, 1.0))
         twist = T["geometry_msgs/msg/Twist"](v3(), v3())
@@ -267,17 +368,23 @@ class Recorder:
         )
         accel = T["geometry_msgs/msg/AccelStamped"](self._hdr(0, WORLD), T["geometry_msgs/msg/Accel"](v3(), v3()))
         modes = T["tmdc_msgs/msg/AxisModes"](self._hdr(0, WORLD), 0, 0, 0, 0.0)
-        self._p_odom = patch(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
-        self._p_accel = patch(accel, ("accel.linear",))
-        self._p_extra = patch(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
-        self._p_imu = patch(imu, ("angular_velocity",), ("linear_acceleration",))
-        self._p_pose = patch(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))
-        self._p_twist = patch(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))
-        self._p_modes = patch(modes, ("x", "y", "z", "yaw"))
+        self._l_odom = lay(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
+        self._l_accel = lay(accel, ("accel.linear",))
+        extra = lay(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
+        self._g_est = _Group(
+            [(c["/estimate/odom"], self._l_odom), (c["/estimate/accel"], self._l_accel), (c["/estimate/extra"], extra)]
+        )
+        self._g_imu = _Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
+        self._g_sp = _Group(
+            [
+                (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
+                (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
+                (c["/setpoint/modes"], lay(modes, ("x", "y", "z", "yaw"))),
+            ]
+        )
         # Layouts that depend on a string or a length: built on first use, cached by that key.
-        self._p_cmd: dict[str, Any] = {}
-        self._p_diag: dict[frozenset, Any] = {}
-        self._p_rotors: dict[tuple[int, str], Any] = {}
+        self._g_truth: dict[tuple[int, str], _Group] = {}
+        self._g_cmd: dict[tuple[str, frozenset], _Group] = {}
 
     def _hdr(self, ns: int, frame: str) -> Any:
         return self._Header(self._Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
@@ -285,126 +392,130 @@ class Recorder:
     def _keyed(self, cache: dict, key: Any, make: Any) -> Any:
         if len(cache) >= _CACHE_MAX:
             cache.clear()
-        pack = cache[key] = make()
-        return pack
+        group = cache[key] = make()
+        return group
 
     def _first_stamp(self, t: float) -> int:
         ns = _ns(t)
         self._write_run_info(ns)
         return ns
 
+    def _single(self, topic: str, ns: int, msg: Any) -> None:
+        """One message serialised by rosbags (the rare, variable ones: run info, events, gains)."""
+        cdr = bytes(self._ts.serialize_cdr(msg, msg.__msgtype__))
+        cid = self._conns[topic]
+        self._append(ns, ((cid, 0),), MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, ns, ns) + cdr)
+
     def _write_run_info(self, ns: int) -> None:
         self._stamp = _ns
-        msg = self._ts.types["std_msgs/msg/String"](self._run_info_json)
-        self._write(self._conns["/tmdc/run_info"], ns, self._ts.serialize_cdr(msg, "std_msgs/msg/String"))
+        self._single("/tmdc/run_info", ns, self._ts.types["std_msgs/msg/String"](self._run_info_json))
 
     @property
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic."""
-        n = self._bag_stats.counts
-        return {name: n[c.id] for name, c in self.__dict__.get("_conns", {}).items()}
+        n = self._out.counts
+        return {name: n[cid] for name, cid in self._conns.items()}
+
+    def request_flush(self) -> None:
+        """Have the next write close the open chunk, so the file on disk holds everything up to
+        now (any thread may call this: a download of the live recording)."""
+        self._out.request_flush()
+
+    @property
+    def chunks_written(self) -> int:
+        return self._out.chunks_written
 
     def _closed(self, *_: Any) -> None:
         raise RecorderError(f"{self.path}: the recording is closed")
 
-    # ---- public API: each call packs all its messages first, then writes them -----------------
+    # ---- public API: each call packs all its messages into one buffer, then appends it -------
     def truth(self, s: TruthState) -> None:
         """Ground truth -> /truth/odom, /truth/accel, /truth/rotors (see TOPICS for frames)."""
         ns = self._stamp(s.t)
         sec, nsec = divmod(ns, 1_000_000_000)
-        px, py, pz = _xyz(s.p)
-        qw, qx, qy, qz = _xyz(s.quat)
-        vx, vy, vz = _xyz(s.v)
-        wx, wy, wz = _xyz(s.omega)
-        ax, ay, az = _xyz(s.a)
         thrust = _xyz(s.rotor_thrust)
         key = (len(thrust), s.contact)
-        rotors = self._p_rotors.get(key) or self._keyed(self._p_rotors, key, lambda: self._rotors_layout(*key))
-        odom = self._p_odom(sec, nsec, px, py, pz, qx, qy, qz, qw, vx, vy, vz, wx, wy, wz)
-        accel = self._p_accel(sec, nsec, ax, ay, az)
-        rot = rotors(sec, nsec, *thrust, float(s.mass))
-        c_odom, c_accel, c_rot = self._c_truth
-        write = self._write
-        write(c_odom, ns, odom)
-        write(c_accel, ns, accel)
-        write(c_rot, ns, rot)
+        group = self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: self._truth_group(*key))
+        qw, qx, qy, qz = _xyz(s.quat)
+        buf = group.pack(
+            ns, ns, sec, nsec, *_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega),
+            ns, ns, sec, nsec, *_xyz(s.a),
+            ns, ns, sec, nsec, *thrust, float(s.mass),
+        )  # fmt: skip
+        self._append(ns, group.records, buf)
 
-    def _rotors_layout(self, n: int, contact: str) -> Any:
+    def _truth_group(self, n: int, contact: str) -> _Group:
+        c = self._conns
         msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
-        return _Patch(self._ts, msg, (("header.stamp",), ("thrust", "mass"))).pack
+        rotors = _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
+        return _Group([(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)])
 
     def estimate(self, e: Estimate) -> None:
         """State estimate -> /estimate/odom (quaternion from roll/pitch/yaw ZYX), /estimate/accel, /estimate/extra."""
         ns = self._stamp(e.t)
         sec, nsec = divmod(ns, 1_000_000_000)
-        px, py, pz = _xyz(e.p)
         qw, qx, qy, qz = euler_to_quat(e.roll, e.pitch, e.yaw).tolist()
-        vx, vy, vz = _xyz(e.v)
-        wx, wy, wz = _xyz(e.omega)
-        ax, ay, az = _xyz(e.a)
-        odom = self._p_odom(sec, nsec, px, py, pz, qx, qy, qz, qw, vx, vy, vz, wx, wy, wz)
-        accel = self._p_accel(sec, nsec, ax, ay, az)
-        extra = self._p_extra(sec, nsec, bool(e.on_ground))
-        c_odom, c_accel, c_extra = self._c_est
-        write = self._write
-        write(c_odom, ns, odom)
-        write(c_accel, ns, accel)
-        write(c_extra, ns, extra)
+        buf = self._g_est.pack(
+            ns, ns, sec, nsec, *_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega),
+            ns, ns, sec, nsec, *_xyz(e.a),
+            ns, ns, sec, nsec, bool(e.on_ground),
+        )  # fmt: skip
+        self._append(ns, self._g_est.records, buf)
 
     def imu(self, t: float, accel_body: Any, gyro_body: Any) -> None:
         """IMU sample -> /imu. accel_body: specific force incl. gravity, as an accelerometer reads
         it (m/s^2, body FLU; +9.81 z at rest, see :func:`specific_force_body`). gyro_body: rad/s."""
         ns = self._stamp(t)
         sec, nsec = divmod(ns, 1_000_000_000)
-        fx, fy, fz = _xyz(accel_body)
-        wx, wy, wz = _xyz(gyro_body)
-        self._write(self._c_imu, ns, self._p_imu(sec, nsec, wx, wy, wz, fx, fy, fz))
+        g = self._g_imu
+        self._append(ns, g.records, g.pack(ns, ns, sec, nsec, *_xyz(gyro_body), *_xyz(accel_body)))
 
     def setpoint(self, t: float, sp: Setpoint) -> None:
         """Set point -> /setpoint/pose (p*, yaw*), /setpoint/twist (v*), /setpoint/modes."""
         ns = self._stamp(t)
         sec, nsec = divmod(ns, 1_000_000_000)
-        px, py, pz = _xyz(sp.p)
-        vx, vy, vz = _xyz(sp.v)
         half = 0.5 * sp.yaw
         mx, my, mz = (_MODE_CODE[m] for m in sp.modes)
-        pose = self._p_pose(sec, nsec, px, py, pz, 0.0, 0.0, math.sin(half), math.cos(half))
-        twist = self._p_twist(sec, nsec, vx, vy, vz)
-        modes = self._p_modes(sec, nsec, mx, my, mz, float(sp.yaw))
-        c_pose, c_twist, c_modes = self._c_sp
-        write = self._write
-        write(c_pose, ns, pose)
-        write(c_twist, ns, twist)
-        write(c_modes, ns, modes)
+        g = self._g_sp
+        buf = g.pack(
+            ns, ns, sec, nsec, *_xyz(sp.p), 0.0, 0.0, math.sin(half), math.cos(half),
+            ns, ns, sec, nsec, *_xyz(sp.v),
+            ns, ns, sec, nsec, mx, my, mz, float(sp.yaw),
+        )  # fmt: skip
+        self._append(ns, g.records, buf)
 
     def command(self, cmd: Command, preset: str) -> None:
         """Controller output -> /tmdc/command and its internals -> /tmdc/diagnostics (stamp cmd.t)."""
         ns = self._stamp(cmd.t)
         sec, nsec = divmod(ns, 1_000_000_000)
         d = cmd.diag
-        pc = self._p_cmd.get(preset) or self._keyed(self._p_cmd, preset, lambda: self._cmd_layout(preset))
-        pd = self._p_diag.get(d.ticked) or self._keyed(self._p_diag, d.ticked, lambda: self._diag_layout(d.ticked))
-        c = pc(sec, nsec, float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate))
-        dg = pd(sec, nsec, *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma))
-        c_cmd, c_diag = self._c_cmd
-        write = self._write
-        write(c_cmd, ns, c)
-        write(c_diag, ns, dg)
+        key = (preset, d.ticked)
+        g = self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: self._cmd_group(*key))
+        buf = g.pack(
+            ns, ns, sec, nsec, float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate),
+            ns, ns, sec, nsec, *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma),
+        )  # fmt: skip
+        self._append(ns, g.records, buf)
 
-    def _cmd_layout(self, preset: str) -> Any:
-        msg = self._ts.types["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
-        return _Patch(self._ts, msg, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate"))).pack
-
-    def _diag_layout(self, ticked: frozenset[str]) -> Any:
-        z = np.zeros
-        msg = self._ts.types["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
-        return _Patch(self._ts, msg, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma"))).pack
+    def _cmd_group(self, preset: str, ticked: frozenset[str]) -> _Group:
+        T, c, z = self._ts.types, self._conns, np.zeros
+        cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
+        diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
+        return _Group(
+            [
+                (c["/tmdc/command"], _Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
+                (
+                    c["/tmdc/diagnostics"],
+                    _Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma"))),
+                ),
+            ]
+        )
 
     def event(self, t: float, kind: str, params: dict[str, Any] | None = None) -> None:
         """An event -> /tmdc/events (params as JSON; numpy values etc. converted)."""
         ns = self._stamp(t)
         msg = self._ts.types["tmdc_msgs/msg/Event"](self._hdr(ns, WORLD), str(kind), to_json(dict(params or {})))
-        self._write(self._c_event, ns, self._ts.serialize_cdr(msg, "tmdc_msgs/msg/Event"))
+        self._single("/tmdc/events", ns, msg)
 
     def gains(self, t: float, gains: Gains, preset: str) -> None:
         """The full gain set in force from ``t`` -> /tmdc/gains. Call at start and on every change."""
@@ -420,29 +531,33 @@ class Recorder:
             list(switches),
             np.fromiter(switches.values(), dtype=np.bool_, count=len(switches)),
         )
-        self._write(self._c_gains, ns, self._ts.serialize_cdr(msg, "tmdc_msgs/msg/GainSet"))
+        self._single("/tmdc/gains", ns, msg)
 
     # ---- closing ----------------------------------------------------------------------------------
     @property
     def closed(self) -> bool:
         """True once :meth:`close` ran."""
-        return self._bag is None
+        return self._out.closed
 
     def close(self) -> None:
         """Finish the MCAP (summary, footer) and write metadata.yaml. Idempotent."""
-        bag, self._bag = self._bag, None
-        if bag is None:
+        if self._out.closed:
             return
         try:
-            if self._stamp is not _ns and "_conns" in self.__dict__:
+            if self._stamp is not _ns:
                 self._write_run_info(0)  # nothing was recorded: still say what the run was
         finally:
-            self._write = self._stamp = self._closed
-            bag.close()
+            self._append = self._stamp = self._closed
+            out = self._out
+            out.close_chunk()
+            topics = {name: (TOPICS[name].msgtype, self._hashes[name]) for name in self._conns}
+            counts = self.counts
+            info = bag_metadata(self.mcap_path.name, topics, counts, *out.time_range, {})
+            out.close({"rosbag2": {"serialized_metadata": info["text"]}})
+            write_metadata_yaml(self.path, info["doc"])
 
     def __enter__(self) -> Recorder:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
-        # Unlike rosbags' Writer (which aborts, leaving an unreadable bag), always close properly.
         self.close()

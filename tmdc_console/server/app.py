@@ -66,6 +66,9 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        from .recordings import recover_at_start
+
+        app.state.recovered = recover_at_start(cfg.logs_dir)  # recordings a killed console left unfinished
         sess = Session(
             vehicle=cfg.vehicle,
             preset=cfg.preset,

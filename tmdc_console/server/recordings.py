@@ -1,9 +1,34 @@
-"""The console's recordings folder: list runs, serve a run's MCAP for download."""
+"""The console's recordings folder: list runs, serve a run's MCAP for download.
+
+A recording a killed console left unfinished is closed when the console starts again
+(:func:`recover_at_start`) and listed as recovered. The live recording downloads as a valid,
+closed MCAP of everything recorded up to the request: the recorder closes its open chunk, and
+the file on disk up to its last complete chunk is served with a summary built for it.
+"""
 
 from __future__ import annotations
 
+import logging
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from ..recording.bagfolder import bag_metadata, read_custom_data
+from ..recording.mcapfile import scan, tail_for
+from ..recording.recovery import Recovered, is_live, recover_unfinished, topic_info
+
+log = logging.getLogger(__name__)
+FLUSH_WAIT_S = 1.0  # how long a download of the live recording waits for its open chunk to close
+
+
+def recover_at_start(logs_dir: Path) -> list[Recovered]:
+    """Close every recording under ``logs_dir`` that a killed process left unfinished."""
+    done = recover_unfinished(logs_dir)
+    for r in done:
+        log.warning("recording %s", r.summary())
+    return done
 
 
 def list_recordings(logs_dir: Path) -> list[dict[str, Any]]:
@@ -17,6 +42,7 @@ def list_recordings(logs_dir: Path) -> list[dict[str, Any]]:
             continue
         mcaps = list(rec.glob("*.mcap"))
         size = sum(f.stat().st_size for f in rec.iterdir() if f.is_file())
+        custom = read_custom_data(rec)
         out.append(
             {
                 "name": folder.name,
@@ -24,6 +50,9 @@ def list_recordings(logs_dir: Path) -> list[dict[str, Any]]:
                 "mcap": str(mcaps[0]) if mcaps else None,
                 "size_mb": size / 1e6,
                 "complete": (rec / "metadata.yaml").exists(),
+                "live": bool(mcaps) and is_live(mcaps[0]),
+                "recovered": "recovered" in custom,
+                "recovered_note": custom.get("recovered"),
                 "mtime": folder.stat().st_mtime,
             }
         )
@@ -40,3 +69,46 @@ def recording_file(logs_dir: Path, name: str) -> Path:
     if not mcaps:
         raise FileNotFoundError(f"no recording named {name!r}")
     return mcaps[0]
+
+
+@dataclass
+class Snapshot:
+    """A valid MCAP made of a file's first ``prefix`` bytes and ``tail`` (summary, footer)."""
+
+    path: Path
+    prefix: int
+    tail: bytes
+    messages: int
+
+    @property
+    def size(self) -> int:
+        return self.prefix + len(self.tail)
+
+    def chunks(self, block: int = 1 << 20) -> Iterator[bytes]:
+        with self.path.open("rb") as fh:
+            left = self.prefix
+            while left > 0:
+                data = fh.read(min(block, left))
+                if not data:
+                    raise OSError(f"{self.path} shrank while being served")
+                left -= len(data)
+                yield data
+        yield self.tail
+
+
+def snapshot(mcap: Path, recorder: Any | None = None) -> Snapshot:
+    """The recording as a closed MCAP of what it holds now. ``recorder``: the one writing it
+    (asked to close its open chunk first, so the snapshot reaches the present)."""
+    if recorder is not None:
+        before = recorder.chunks_written
+        recorder.request_flush()
+        deadline = time.monotonic() + FLUSH_WAIT_S
+        while recorder.chunks_written == before and time.monotonic() < deadline and not recorder.closed:
+            time.sleep(0.01)
+    with mcap.open("rb") as fh:
+        c = scan(fh, mcap.stat().st_size)
+    if c.complete:
+        return Snapshot(mcap, c.size, b"", c.message_count)
+    topics, counts = topic_info(c)
+    md = bag_metadata(mcap.name, topics, counts, c.start_ns, c.end_ns, {"snapshot": "the live recording, as it was"})
+    return Snapshot(mcap, c.valid_end, tail_for(c, {"rosbag2": {"serialized_metadata": md["text"]}}), c.message_count)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import asyncio
 import math
+from pathlib import Path
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Query, WebSocket, WebSocketDisconnect
-from fastapi.responses import FileResponse
+from fastapi import APIRouter, HTTPException, Query, Response, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse, StreamingResponse
 
 from ..auth import websocket_allowed
 from ..deps import SessionDep
-from ..recordings import list_recordings, recording_file
+from ..recordings import list_recordings, recording_file, snapshot
 from ..session import Session
 from ..telemetry import FIELDS
 
@@ -57,12 +58,28 @@ def recordings(session: SessionDep) -> list[dict[str, Any]]:
     return list_recordings(session.logs_dir)
 
 
+def _live_recorder(session: Session, path: Path) -> Any | None:
+    """The recorder writing ``path`` right now, if it is this session's."""
+    rec = getattr(getattr(session, "run", None), "recorder", None)
+    rec = getattr(rec, "recorder", rec)  # a link run's recorder runs behind a queue
+    return rec if getattr(rec, "mcap_path", None) == path and hasattr(rec, "request_flush") else None
+
+
 @router.get("/recordings/{name}/download", summary="A flight's MCAP file (opens in Foxglove, PlotJuggler, rosbags)")
-def download(name: str, session: SessionDep) -> FileResponse:
+def download(name: str, session: SessionDep) -> Response:
+    """A finished recording as it is; the live one (or one a crash left unfinished) as a valid,
+    closed MCAP of everything recorded up to this request."""
     try:
         path = recording_file(session.logs_dir, name)
     except ValueError as exc:
         raise HTTPException(status_code=400, detail=str(exc)) from None
     except FileNotFoundError as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from None
-    return FileResponse(path, media_type="application/octet-stream", filename=f"{name}.mcap")
+    if (path.parent / "metadata.yaml").exists():
+        return FileResponse(path, media_type="application/octet-stream", filename=f"{name}.mcap")
+    try:
+        snap = snapshot(path, _live_recorder(session, path))
+    except (OSError, ValueError) as exc:
+        raise HTTPException(status_code=409, detail=f"{name}: the recording cannot be read: {exc}") from None
+    headers = {"Content-Length": str(snap.size), "Content-Disposition": f'attachment; filename="{name}.mcap"'}
+    return StreamingResponse(snap.chunks(), media_type="application/octet-stream", headers=headers)

@@ -1,0 +1,527 @@
+"""Crash-safe MCAP files: small chunks flushed as they close, and recovery of unfinished files.
+
+A recording's MCAP is laid out so that a killed process leaves a file that loses at most the
+chunk being filled (half a second of wall time, or ``chunk_bytes`` of messages):
+
+- magic, header, then every schema and channel, flushed before the first message;
+- chunks (zstd) each followed by its message indexes, written with one ``write`` and flushed
+  as the chunk closes -- at ``chunk_bytes`` of messages or ``flush_s`` of wall time, whichever
+  comes first, and on :meth:`ChunkedMcap.request_flush` (a download of the live recording);
+- on close, a metadata record, the data end, the summary (schemas, channels, statistics,
+  chunk and metadata indexes), summary offsets, footer and magic.
+
+:func:`scan` reads any prefix of such a file (or of another chunked, indexed MCAP) without
+decompressing more than its last chunk; :func:`tail_for` builds the summary that makes a
+prefix a complete file; :func:`recover_mcap` cuts an unfinished file at its last complete
+chunk and closes it in place. Records other than messages and message indexes are the
+``mcap`` package's own (its records module); message records, the hot path, are built by the
+caller as bytes (:data:`MESSAGE_HEADER`), checked against ``mcap`` in the tests.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import io
+import os
+import struct
+import time
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import zstandard
+from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+MAGIC = b"\x89MCAP0\r\n"
+#: a message record before its data: opcode, record length, channel id, sequence, log time, publish time
+MESSAGE_HEADER = struct.Struct("<BQHIQQ")
+_RECORD_HEAD = struct.Struct("<BQ")
+_CHUNK_FIXED = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
+_MINDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, records length
+DEFAULT_CHUNK_BYTES = 128 * 1024  # ~0.5 s of a simulated flight's topics at 80 Hz
+DEFAULT_FLUSH_S = 0.5  # wall time: a chunk never stays open longer than this
+
+
+class McapScanError(ValueError):
+    """The file is not an MCAP this module can read or recover."""
+
+
+def _build(*records: Any) -> bytes:
+    rb = RecordBuilder()
+    for rec in records:
+        rec.write(rb)
+    return rb.end()
+
+
+def _message_index(channel_id: int, entries: Sequence[tuple[int, int]]) -> bytes:
+    """A message index record: (log time ns, offset in the chunk's records) per message."""
+    flat = [v for entry in entries for v in entry]
+    body = struct.pack(f"<{len(flat)}Q", *flat)
+    return _MINDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+
+
+@dataclass
+class McapContents:
+    """What a scan of a (possibly unfinished) chunked MCAP found, up to ``valid_end`` bytes."""
+
+    profile: str = ""
+    library: str = ""
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    counts: dict[int, int] = field(default_factory=dict)  # channel id -> messages
+    start_ns: int | None = None
+    end_ns: int | None = None
+    metadata: list[tuple[Metadata, MetadataIndex]] = field(default_factory=list)
+    valid_end: int = 0  # bytes of the file that form complete records (data section)
+    size: int = 0  # bytes the file had
+    complete: bool = False  # the file already ends with a footer and magic
+    tail_index: bytes = b""  # rebuilt message indexes of the last chunk (appended at valid_end)
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.counts.values())
+
+
+class ChunkedMcap:
+    """Write one MCAP file in small, flushed chunks (see the module doc). Not thread-safe,
+    except :meth:`request_flush`, which any thread may call."""
+
+    def __init__(
+        self,
+        path: Path,
+        profile: str,
+        library: str,
+        *,
+        compression: bool = True,
+        chunk_bytes: int = DEFAULT_CHUNK_BYTES,
+        flush_s: float = DEFAULT_FLUSH_S,
+    ) -> None:
+        self.path = Path(path)
+        self._fh: BinaryIO | None = self.path.open("xb")
+        # held while writing: recovery leaves a locked (live) file alone; a killed process holds none
+        fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        self._profile, self._library = profile, library
+        self._compress = zstandard.ZstdCompressor(level=1).compress if compression else None
+        self._compression = "zstd" if compression else ""
+        self._limit, self._flush_s = chunk_bytes, flush_s
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._counts: dict[int, int] = {}
+        self._start_ns: int | None = None
+        self._end_ns: int | None = None
+        self._bufs: list[bytes | bytearray] = []
+        self._marks: list[tuple[int, Sequence[tuple[int, int]], int]] = []
+        self._size = 0
+        self._deadline = time.monotonic() + flush_s
+        self._started = False
+        self.chunks_written = 0
+
+    # ---- set-up -------------------------------------------------------------------------
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        sid = len(self._schemas) + 1
+        self._schemas[sid] = Schema(id=sid, name=name, encoding=encoding, data=data)
+        return sid
+
+    def add_channel(self, topic: str, schema_id: int, message_encoding: str, metadata: dict[str, str]) -> int:
+        cid = len(self._channels) + 1
+        self._channels[cid] = Channel(
+            id=cid, topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata=dict(metadata)
+        )
+        self._counts[cid] = 0
+        return cid
+
+    def start(self) -> None:
+        """Magic, header, schemas and channels, on disk before any message."""
+        head = _build(Header(profile=self._profile, library=self._library), *self._schemas.values(), *self._channels.values())
+        self._write(MAGIC + head)
+        self._started = True
+
+    def _write(self, data: bytes) -> None:
+        assert self._fh is not None
+        self._fh.write(data)
+        self._fh.flush()
+
+    # ---- the hot path -------------------------------------------------------------------
+    def append(self, ns: int, records: Sequence[tuple[int, int]], buf: bytes | bytearray) -> None:
+        """Add message records (``buf``, built by the caller) stamped ``ns``; ``records`` lists
+        (channel id, offset in ``buf``) of each message record in it."""
+        self._bufs.append(buf)
+        self._marks.append((ns, records, self._size))
+        self._size += len(buf)
+        if self._size >= self._limit or time.monotonic() >= self._deadline:
+            self.close_chunk()
+
+    def request_flush(self) -> None:
+        """Close the open chunk at the next message (safe from any thread)."""
+        self._deadline = 0.0
+
+    def close_chunk(self) -> None:
+        """Compress the open chunk and write it with its message indexes, then flush."""
+        self._deadline = time.monotonic() + self._flush_s
+        if not self._bufs:
+            return
+        data = b"".join(self._bufs)
+        index: dict[int, list[tuple[int, int]]] = {}
+        counts = self._counts
+        t0 = t1 = self._marks[0][0]
+        for ns, records, off in self._marks:
+            if ns < t0:
+                t0 = ns
+            elif ns > t1:
+                t1 = ns
+            for cid, rel in records:
+                entries = index.get(cid)
+                if entries is None:
+                    entries = index[cid] = []
+                entries.append((ns, off + rel))
+                counts[cid] += 1
+        self._bufs, self._marks, self._size = [], [], 0
+        self._start_ns = t0 if self._start_ns is None else min(self._start_ns, t0)
+        self._end_ns = t1 if self._end_ns is None else max(self._end_ns, t1)
+        assert self._fh is not None
+        offset = self._fh.tell()
+        blob, ci = _chunk_blob(offset, data, index, t0, t1, self._compress, self._compression)
+        self._write(blob)
+        self._chunk_indexes.append(ci)
+        self.chunks_written += 1
+
+    # ---- the end ------------------------------------------------------------------------
+    @property
+    def counts(self) -> dict[int, int]:
+        """Messages per channel id so far (closed chunks and the open one)."""
+        n = dict(self._counts)
+        for _, records, _ in self._marks:
+            for cid, _ in records:
+                n[cid] += 1
+        return n
+
+    @property
+    def time_range(self) -> tuple[int | None, int | None]:
+        """(first, last) message stamp in closed chunks (ns)."""
+        return self._start_ns, self._end_ns
+
+    @property
+    def closed(self) -> bool:
+        return self._fh is None
+
+    def close(self, metadata: dict[str, dict[str, str]] | None = None) -> McapContents:
+        """Last chunk, metadata records, summary, footer; the file is complete after this."""
+        if self._fh is None:
+            raise McapScanError(f"{self.path}: already closed")
+        if not self._started:
+            self.start()
+        self.close_chunk()
+        contents = McapContents(
+            profile=self._profile,
+            library=self._library,
+            schemas=self._schemas,
+            channels=self._channels,
+            chunk_indexes=self._chunk_indexes,
+            counts=dict(self._counts),
+            start_ns=self._start_ns,
+            end_ns=self._end_ns,
+            valid_end=self._fh.tell(),
+        )
+        self._write(tail_for(contents, metadata or {}))
+        self._fh.close()
+        self._fh = None
+        return contents
+
+    def abandon(self) -> None:
+        """Close the file handle without finishing (what a crash leaves)."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _chunk_blob(
+    offset: int, data: bytes, index: dict[int, list[tuple[int, int]]], t0: int, t1: int, compress: Any, compression: str
+) -> tuple[bytes, ChunkIndex]:
+    """A chunk record (at file ``offset``) and its message indexes, and its chunk index."""
+    packed = compress(data) if compress is not None else data
+    chunk = _build(
+        Chunk(
+            message_start_time=t0,
+            message_end_time=t1,
+            uncompressed_size=len(data),
+            uncompressed_crc=zlib.crc32(data),
+            compression=compression,
+            data=packed,
+        )
+    )
+    parts = [chunk]
+    offsets: dict[int, int] = {}
+    pos = offset + len(chunk)
+    for cid in sorted(index):
+        rec = _message_index(cid, index[cid])
+        offsets[cid] = pos
+        pos += len(rec)
+        parts.append(rec)
+    ci = ChunkIndex(
+        message_start_time=t0,
+        message_end_time=t1,
+        chunk_start_offset=offset,
+        chunk_length=len(chunk),
+        message_index_offsets=offsets,
+        message_index_length=pos - offset - len(chunk),
+        compression=compression,
+        compressed_size=len(packed),
+        uncompressed_size=len(data),
+    )
+    return b"".join(parts), ci
+
+
+def tail_for(c: McapContents, metadata: dict[str, dict[str, str]]) -> bytes:
+    """Everything after the data section's last complete record that makes ``c`` a complete
+    MCAP: rebuilt message indexes of the last chunk (if any), metadata records, data end,
+    summary, summary offsets, footer, magic. Offsets assume it is written at ``c.valid_end``."""
+    out = bytearray(c.tail_index)
+    md_indexes = [mi for _, mi in c.metadata]
+    for name, entries in metadata.items():
+        rec = _build(Metadata(name=name, metadata=dict(entries)))
+        md_indexes.append(MetadataIndex(offset=c.valid_end + len(out), length=len(rec), name=name))
+        out += rec
+    out += _build(DataEnd(data_section_crc=0))
+    summary_start = c.valid_end + len(out)
+    summary = RecordBuilder()
+    offsets: list[SummaryOffset] = []
+
+    def group(opcode: Opcode, records: list[Any]) -> None:
+        if not records:
+            return
+        start = summary.count
+        for rec in records:
+            rec.write(summary)
+        offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start, group_length=summary.count - start))
+
+    group(Opcode.SCHEMA, list(c.schemas.values()))
+    group(Opcode.CHANNEL, list(c.channels.values()))
+    stats = Statistics(
+        message_count=c.message_count,
+        schema_count=len(c.schemas),
+        channel_count=len(c.channels),
+        attachment_count=0,
+        metadata_count=len(md_indexes),
+        chunk_count=len(c.chunk_indexes),
+        message_start_time=c.start_ns or 0,
+        message_end_time=c.end_ns or 0,
+        channel_message_counts={cid: n for cid, n in sorted(c.counts.items())},
+    )
+    group(Opcode.STATISTICS, [stats])
+    group(Opcode.CHUNK_INDEX, list(c.chunk_indexes))
+    group(Opcode.METADATA_INDEX, md_indexes)
+    offset_start = summary_start + summary.count
+    for so in offsets:
+        so.write(summary)
+    data = summary.end()
+    crc = zlib.crc32(data)
+    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, offset_start), crc)
+    out += data
+    out += _build(Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc))
+    out += MAGIC
+    return bytes(out)
+
+
+# ---- reading a prefix ------------------------------------------------------------------------
+@dataclass
+class _ChunkHead:
+    """A chunk record's fixed fields; its data stays in the file (at ``data_at``)."""
+
+    message_start_time: int
+    message_end_time: int
+    uncompressed_size: int
+    uncompressed_crc: int
+    compression: str
+    compressed_size: int
+    data_at: int
+
+    @classmethod
+    def read(cls, fh: BinaryIO, pos: int) -> _ChunkHead:
+        fh.seek(pos + 9)
+        t0, t1, size, crc = _CHUNK_FIXED.unpack(fh.read(_CHUNK_FIXED.size))
+        (n,) = struct.unpack("<I", fh.read(4))
+        compression = fh.read(n).decode()
+        (csize,) = struct.unpack("<Q", fh.read(8))
+        return cls(t0, t1, size, crc, compression, csize, fh.tell())
+
+
+def _index_chunk(fh: BinaryIO, chunk: _ChunkHead) -> dict[int, list[tuple[int, int]]]:
+    """Message indexes of a chunk, from its records."""
+    fh.seek(chunk.data_at)
+    raw = fh.read(chunk.compressed_size)
+    if chunk.compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "":
+        data = raw
+    else:
+        import lz4.frame
+
+        data = lz4.frame.decompress(raw)
+    if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc):
+        raise McapScanError("a chunk's data does not match its size or checksum")
+    index: dict[int, list[tuple[int, int]]] = {}
+    pos = 0
+    while pos < len(data):
+        op, length = _RECORD_HEAD.unpack_from(data, pos)
+        if op == Opcode.MESSAGE:
+            _, _, cid, _, log_time, _ = MESSAGE_HEADER.unpack_from(data, pos)
+            index.setdefault(cid, []).append((log_time, pos))
+        pos += 9 + length
+    if pos != len(data):
+        raise McapScanError("a chunk's records overrun its data")
+    return index
+
+
+def scan(fh: BinaryIO, size: int | None = None) -> McapContents:
+    """Read the records of an MCAP's first ``size`` bytes (default: all of it) up to the last
+    complete chunk; see :class:`McapContents`. Only the last chunk is decompressed (to rebuild
+    its message indexes, which an interrupted write may have cut)."""
+    fh.seek(0, io.SEEK_END)
+    end = fh.tell() if size is None else size
+    c = McapContents(size=end)
+    fh.seek(0)
+    if fh.read(len(MAGIC)) != MAGIC:
+        raise McapScanError("not an MCAP file (bad magic)")
+    pos = len(MAGIC)
+    last_chunk: tuple[int, _ChunkHead, int] | None = None  # (offset, chunk, end of the chunk record)
+    pending: dict[int, int] = {}  # message index offsets following the last chunk
+    pending_counts: dict[int, int] = {}
+    c.valid_end = pos
+    data_end = False
+
+    def commit_chunk() -> None:
+        nonlocal last_chunk, pending, pending_counts
+        if last_chunk is None:
+            return
+        off, ch, chunk_end = last_chunk
+        c.chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=ch.message_start_time,
+                message_end_time=ch.message_end_time,
+                chunk_start_offset=off,
+                chunk_length=chunk_end - off,
+                message_index_offsets=dict(pending),
+                message_index_length=c.valid_end - chunk_end,
+                compression=ch.compression,
+                compressed_size=ch.compressed_size,
+                uncompressed_size=ch.uncompressed_size,
+            )
+        )
+        for cid, n in pending_counts.items():
+            c.counts[cid] = c.counts.get(cid, 0) + n
+        if pending_counts:
+            c.start_ns = ch.message_start_time if c.start_ns is None else min(c.start_ns, ch.message_start_time)
+            c.end_ns = ch.message_end_time if c.end_ns is None else max(c.end_ns, ch.message_end_time)
+        last_chunk, pending, pending_counts = None, {}, {}
+
+    while pos + 9 <= end:
+        fh.seek(pos)
+        op, length = _RECORD_HEAD.unpack(fh.read(9))
+        rec_end = pos + 9 + length
+        if rec_end > end:
+            break  # cut mid-record: everything from here is lost
+        if op == Opcode.MESSAGE_INDEX:
+            if last_chunk is None:
+                raise McapScanError(f"a message index at byte {pos} follows no chunk")
+            cid, rec_len = struct.unpack("<HI", fh.read(6))
+            pending[cid] = pos
+            pending_counts[cid] = rec_len // 16
+            c.valid_end = rec_end
+            pos = rec_end
+            continue
+        commit_chunk()
+        if op in (Opcode.DATA_END, Opcode.FOOTER):
+            data_end = True
+            break
+        if op == Opcode.CHUNK:
+            last_chunk = (pos, _ChunkHead.read(fh, pos), rec_end)
+            c.valid_end = pos = rec_end
+            continue
+        body = ReadDataStream(io.BytesIO(fh.read(length)))
+        if op == Opcode.HEADER:
+            h = Header.read(body)
+            c.profile, c.library = h.profile, h.library
+        elif op == Opcode.SCHEMA:
+            s = Schema.read(body)
+            c.schemas[s.id] = s
+        elif op == Opcode.CHANNEL:
+            ch = Channel.read(body)
+            c.channels[ch.id] = ch
+            c.counts.setdefault(ch.id, 0)
+        elif op == Opcode.METADATA:
+            md = Metadata.read(body)
+            c.metadata.append((md, MetadataIndex(offset=pos, length=9 + length, name=md.name)))
+        elif op == Opcode.MESSAGE:
+            raise McapScanError(f"a message outside chunks at byte {pos}: only chunked files are handled")
+        # attachments and others: kept in the prefix as they are, not indexed
+        c.valid_end = rec_end
+        pos = rec_end
+    if last_chunk is not None:
+        # the last chunk: its indexes may be cut short, so rebuild them from its records
+        off, ch, chunk_end = last_chunk
+        try:
+            index = _index_chunk(fh, ch)
+        except (McapScanError, zstandard.ZstdError, struct.error):
+            c.valid_end = off  # a chunk that does not check out is dropped whole
+            last_chunk = None
+        else:
+            c.valid_end = chunk_end
+            tail = []
+            pending, pending_counts = {}, {}
+            p = chunk_end
+            for cid in sorted(index):
+                rec = _message_index(cid, index[cid])
+                pending[cid] = p
+                pending_counts[cid] = len(index[cid])
+                p += len(rec)
+                tail.append(rec)
+            c.tail_index = b"".join(tail)
+            valid = c.valid_end
+            c.valid_end = p
+            commit_chunk()
+            c.valid_end = valid
+    c.complete = data_end and _ends_complete(fh, end)
+    if not c.profile:
+        raise McapScanError("no MCAP header record")
+    return c
+
+
+def _ends_complete(fh: BinaryIO, end: int) -> bool:
+    if end < 2 * len(MAGIC) + 9:
+        return False
+    fh.seek(end - len(MAGIC))
+    return fh.read(len(MAGIC)) == MAGIC
+
+
+def recover_mcap(path: Path, metadata: dict[str, dict[str, str]] | None = None) -> McapContents:
+    """Close an unfinished MCAP in place: cut it after its last complete chunk and append the
+    summary. Returns what it holds; raises :class:`McapScanError` if it cannot be read."""
+    with path.open("r+b") as fh:
+        c = scan(fh)
+        if c.complete:
+            return c
+        tail = tail_for(c, metadata or {})
+        fh.truncate(c.valid_end)
+        fh.seek(c.valid_end)
+        fh.write(tail)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return c
