@@ -165,7 +165,8 @@ class PositionEkf:
 
     def state(self) -> tuple:
         """The state as 9 floats: p (m), v (m/s), b (m/s^2), world."""
-        return tuple(self._x[i] for i in range(9))
+        x = self._x
+        return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8])
 
     @cython.cfunc
     def _advance(self, x: cython.double[9], p: cython.double[27], u: cython.double[3], dt: cython.double) -> cython.void:

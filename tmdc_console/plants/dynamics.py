@@ -557,6 +557,26 @@ class VehicleDynamics:
             (self._rpy_meas[0], self._rpy_meas[1], self._rpy_meas[2]),
         )
 
+    def truth_values(self) -> tuple:
+        """Ground truth as 19 floats: body origin (m), velocity (m/s), acceleration over the
+        last step (m/s^2), all world; quaternion (w, x, y, z); body rates (rad/s, FLU); thrust
+        per rotor (N)."""
+        o: cython.double[3] = [0.0, 0.0, 0.0]
+        self._origin(o)
+        r = self._r
+        w = self._w
+        v = self._v
+        pv = self._prev_v
+        dt: cython.double = self._dt
+        th = self._thrust
+        return (
+            o[0], o[1], o[2], v[0], v[1], v[2],
+            (v[0] - pv[0]) / dt, (v[1] - pv[1]) / dt, (v[2] - pv[2]) / dt,
+            self._q[3], self._q[0], self._q[1], self._q[2],
+            r[0] * w[0] + r[3] * w[1] + r[6] * w[2], r[1] * w[0] + r[4] * w[1] + r[7] * w[2], r[2] * w[0] + r[5] * w[1] + r[8] * w[2],
+            th[0], th[1], th[2], th[3],
+        )  # fmt: skip
+
     # ---- stepping -----------------------------------------------------------------------
     def advance(self, n: cython.long) -> None:
         """``n`` physics steps of this vehicle alone in its world; stops early on a crash."""

@@ -267,16 +267,17 @@ class PyBulletPlant(Plant):
 
     def truth(self) -> TruthState:
         d = self.dyn
-        qx, qy, qz, qw = d.quat_xyzw
+        x = np.array(d.truth_values())  # one array; the fields are read-only views of it
+        x.flags.writeable = False
         return TruthState(
             t=d.t,
-            p=np.array(d.origin()),
-            v=np.array(d.vel),
-            a=np.array(d.accel()),
-            quat=np.array((qw, qx, qy, qz)),
-            omega=np.array(d.omega_body()),
+            p=x[0:3],
+            v=x[3:6],
+            a=x[6:9],
+            quat=x[9:13],
+            omega=x[13:16],
             rpy=d.rpy(),
-            rotor_thrust=np.array(d.rotor_thrust),
+            rotor_thrust=x[16:20],
             mass=self.total_mass,
             contact=d.contact,
         )

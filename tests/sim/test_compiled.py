@@ -1,0 +1,89 @@
+"""The compiled per-step path and its Python source fly the same flights, bit for bit.
+
+``pip install`` compiles tmdc_console's per-step modules (see tmdc_console/compiled.py); the
+rest of the suite flies the compiled ones. Here the same scenario, and the physics tests,
+fly on the Python sources too (``TMDC_PURE_PYTHON=1``, in a child process).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tmdc_console import compiled
+from tmdc_console.core.frames import euler_to_matrix
+from tmdc_console.plants.dynamics import euler_zyx_matrix
+
+REPO = Path(__file__).resolve().parents[2]
+FLIGHT = r"""
+import json, sys
+import numpy as np
+from tmdc_console import compiled
+from tmdc_console.loop.runner import SimRun
+from tmdc_console.scenarios import scenario_from_mapping
+from tmdc_console.vehicle import load_vehicle
+sc = scenario_from_mapping({"name": "eq", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 3.0}}],
+    "events": [{"at": {"phase": "hover", "after": 1.0}, "push": {"force": [2, 0, -15], "duration": 0.3}},
+               {"at": {"phase": "hover", "after": 0.5}, "gusts": {"rms": 1.0}},
+               {"at": {"phase": "hover", "after": 0.2}, "sensor": {"vibration": 2.0}}]}, "eq")
+run = SimRun(sc, load_vehicle("paper_quad"), "tmdc", seed=3)
+res = run.run()
+tr = res.trace
+out = {"compiled": compiled.status(), "t": tr.t.tolist(), "p": tr.p.tolist(), "thrust": tr.thrust.tolist(),
+       "est": tr.p_est.tolist(), "ekf": run.plant.ekf.x.tolist(), "motor": run.plant.motor}
+json.dump(out, open(sys.argv[1], "w"))
+"""
+
+
+def fly(tmp_path: Path, pure: bool) -> dict:
+    out = tmp_path / f"flight_{pure}.json"
+    env = dict(os.environ, PYTHONPATH=str(REPO), TMDC_PURE_PYTHON="1" if pure else "0")
+    subprocess.run([sys.executable, "-c", FLIGHT, str(out)], env=env, check=True, cwd=REPO)
+    return json.loads(out.read_text())
+
+
+def built() -> bool:
+    return all(compiled.status().values())
+
+
+@pytest.mark.skipif(not built(), reason="compiled modules not built (pip install -e . builds them)")
+def test_compiled_and_python_sources_fly_the_same_flight_bit_for_bit(tmp_path: Path) -> None:
+    c, py = fly(tmp_path, pure=False), fly(tmp_path, pure=True)
+    assert all(c["compiled"].values()) and not any(py["compiled"].values())
+    assert len(c["t"]) > 300
+    for key in ("t", "p", "thrust", "est", "ekf", "motor"):
+        assert c[key] == py[key], key  # exact: the C code does the Python source's float operations
+
+
+@pytest.mark.slow
+def test_the_physics_tests_pass_on_the_python_sources() -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO), TMDC_PURE_PYTHON="1")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/sim/test_physics.py"],
+        env=env,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:]
+
+
+def test_the_switch_loads_the_sources(tmp_path: Path) -> None:
+    code = "from tmdc_console import compiled; import json, sys; print(json.dumps(compiled.status()))"
+    env = dict(os.environ, PYTHONPATH=str(REPO), TMDC_PURE_PYTHON="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True, cwd=REPO)
+    assert not any(json.loads(out.stdout.strip().splitlines()[-1]).values())
+
+
+def test_the_inlined_rotation_is_the_core_one() -> None:
+    rng = np.random.default_rng(0)
+    for roll, pitch, yaw in rng.uniform(-3, 3, size=(200, 3)):
+        np.testing.assert_allclose(
+            np.array(euler_zyx_matrix(roll, pitch, yaw)).reshape(3, 3), euler_to_matrix(roll, pitch, yaw), atol=1e-15
+        )
