@@ -102,44 +102,87 @@ def resolve_gains(profile: str | None, overrides: Mapping[str, Any] | None = Non
 
 
 # ---- the run ----------------------------------------------------------------------------------
+class CaseFlight:
+    """One case being flown: its run, the commanded tilt it keeps, and its result row.
+
+    :func:`run_case` flies one alone; a sweep's batch (:mod:`tmdc_console.sweep.batch`) flies
+    several in one PyBullet ``world``, stepping them together -- the same runs either way.
+    """
+
+    def __init__(self, case: Case | Mapping[str, Any], world: Any | None = None) -> None:
+        from ..loop.runner import SimRun  # imported here: workers import lazily
+
+        self.case = case if isinstance(case, Case) else Case.from_dict(case)
+        self.row: dict[str, Any] = {
+            "case": self.case.to_dict(), "ok": False, "error": None, "metrics": None, "extra": None, "trace": None
+        }  # fmt: skip
+        self.run: Any | None = None
+        self.roll: list[float] = []
+        self.pitch: list[float] = []
+        try:
+            sc = resolve_scenario(self.case.scenario)
+            veh = load_vehicle(self.case.vehicle or sc.vehicle or DEFAULT_VEHICLE)
+            gains = resolve_gains(self.case.gains, self.case.overrides)
+            self.run = SimRun(sc, veh, preset=self.case.controller, gains=gains, seed=self.case.seed, world=world)
+        except Exception as exc:  # noqa: BLE001 - reported as a result, never swallowed silently
+            self.fail(exc)
+
+    @property
+    def flying(self) -> bool:
+        """Not failed, not finished, not past its max_time: the same test as SimRun.run's."""
+        run = self.run
+        return run is not None and self.row["error"] is None and not run.finished and run.plant.time < self.case.max_time
+
+    def commanded(self, cmd: Any) -> None:
+        """Keep the commanded tilt of one call (the chatter figure)."""
+        self.roll.append(cmd.roll)
+        self.pitch.append(cmd.pitch)
+
+    def fail(self, exc: BaseException) -> None:
+        self.row["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
+
+    def finish(self) -> dict[str, Any]:
+        """Metrics, extras and trace into the row (the caller adds cpu_s and wall_s); the run's
+        plant leaves its world."""
+        from ..loop.runner import RunResult
+
+        run, case, row = self.run, self.case, self.row
+        if run is not None:
+            try:
+                if row["error"] is None:
+                    if run.plan.phases and run.plan.phases[-1].end is None:
+                        run.plan.phases[-1].end = run.plant.time
+                    result = RunResult(run.metrics(), run.trace(), run.plan)
+                    metrics = result.metrics.as_dict()
+                    row["metrics"] = _jsonable(metrics)
+                    row["extra"] = trace_extras(result.trace, metrics, np.array(self.roll), np.array(self.pitch))
+                    if case.keep_trace:
+                        row["trace"] = _small_trace(result.trace, result.plan.fired)
+                    row["ok"] = True
+            except Exception as exc:  # noqa: BLE001
+                row["metrics"] = row["extra"] = row["trace"] = None
+                row["ok"] = False
+                self.fail(exc)
+            finally:
+                run.close()
+        return row
+
+
 def run_case(case: Case | Mapping[str, Any]) -> dict[str, Any]:
     """Fly one case headless (no recording, no plots) and return its result row.
 
     Any exception becomes a row with ``ok=False`` and the error text: a failure is a result.
     A crash of the vehicle is *not* an error: it is in ``metrics["crash"]``.
     """
-    from ..loop.runner import RunResult, SimRun  # imported here: workers import lazily
-
-    if not isinstance(case, Case):
-        case = Case.from_dict(case)
-    row: dict[str, Any] = {"case": case.to_dict(), "ok": False, "error": None, "metrics": None, "extra": None, "trace": None}
     t0, c0 = time.perf_counter(), time.process_time()
+    flight = CaseFlight(case)
     try:
-        sc = resolve_scenario(case.scenario)
-        veh = load_vehicle(case.vehicle or sc.vehicle or DEFAULT_VEHICLE)
-        gains = resolve_gains(case.gains, case.overrides)
-        run = SimRun(sc, veh, preset=case.controller, gains=gains, seed=case.seed)
-        roll: list[float] = []
-        pitch: list[float] = []
-        try:
-            # the same loop as SimRun.run, keeping the commanded tilt for the chatter figure
-            while not run.finished and run.plant.time < case.max_time:
-                cmd = run.step()
-                roll.append(cmd.roll)
-                pitch.append(cmd.pitch)
-            if run.plan.phases and run.plan.phases[-1].end is None:
-                run.plan.phases[-1].end = run.plant.time
-            result = RunResult(run.metrics(), run.trace(), run.plan)
-        finally:
-            run.close()
-        metrics = result.metrics.as_dict()
-        row["metrics"] = _jsonable(metrics)
-        row["extra"] = trace_extras(result.trace, metrics, np.array(roll), np.array(pitch))
-        if case.keep_trace:
-            row["trace"] = _small_trace(result.trace, result.plan.fired)
-        row["ok"] = True
+        # the same loop as SimRun.run, keeping the commanded tilt for the chatter figure
+        while flight.flying:
+            flight.commanded(flight.run.step())
     except Exception as exc:  # noqa: BLE001 - reported as a result, never swallowed silently
-        row["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
+        flight.fail(exc)
+    row = flight.finish()
     row["cpu_s"] = time.process_time() - c0
     row["wall_s"] = time.perf_counter() - t0
     return row

@@ -32,9 +32,18 @@ def _init_worker(niceness: int) -> None:
             pass
 
 
-def _work(item: tuple[int, dict[str, Any]]) -> tuple[int, dict[str, Any]]:
-    idx, case = item
-    return idx, run_case(case)
+def _work(item: tuple[list[int], list[dict[str, Any]]]) -> tuple[list[int], list[dict[str, Any]]]:
+    idx, cases = item
+    return idx, _fly(cases)
+
+
+def _fly(cases: Sequence[Case | dict[str, Any]]) -> list[dict[str, Any]]:
+    """One case alone, or several together in one PyBullet world (a batch)."""
+    if len(cases) == 1:
+        return [run_case(cases[0])]
+    from ..sweep.batch import run_batch
+
+    return run_batch(cases)
 
 
 def _order(cases: Sequence[Case]) -> list[int]:
@@ -57,23 +66,32 @@ def run_cases(
     desc: str = "bench",
     niceness: int = 0,
     on_row: Callable[[int, dict[str, Any]], None] | None = None,
+    batch: int = 1,
 ) -> list[dict[str, Any]]:
     """Fly every case; returns one result row per case, in the order given.
 
     workers: processes (1 runs in this process, no pool). niceness: added to each worker's
     nice value. progress: a tqdm bar on stderr. on_row(index, row) is called as rows arrive.
+    batch: fly up to this many cases that share a vehicle and workspace together in one
+    PyBullet world (:mod:`tmdc_console.sweep.batch`; the same rows, less PyBullet per step).
     """
     cs = [c if isinstance(c, Case) else Case.from_dict(c) for c in cases]
     rows: list[dict[str, Any] | None] = [None] * len(cs)
     order = _order(cs)
+    if batch > 1:
+        from ..sweep.batch import make_batches
+
+        groups = make_batches(cs, order, batch)
+    else:
+        groups = [[i] for i in order]
     crashes = 0
     bar = None
     pool = None
-    if workers > 1 and len(cs) > 1:
+    if workers > 1 and len(groups) > 1:
         # fork: workers inherit the imported project, and a caller's script needs no
         # `if __name__ == "__main__"` guard; each worker opens its own PyBullet client
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        pool = ctx.Pool(min(workers, len(cs)), initializer=_init_worker, initargs=(niceness,))
+        pool = ctx.Pool(min(workers, len(groups)), initializer=_init_worker, initargs=(niceness,))
     if progress:
         from tqdm import tqdm
 
@@ -92,12 +110,14 @@ def run_cases(
 
     try:
         if pool is None:  # in this process (its niceness is the caller's business)
-            for i in order:
-                done(i, run_case(cs[i]))
+            for g in groups:
+                for i, row in zip(g, _fly([cs[i] for i in g]), strict=True):
+                    done(i, row)
         else:
-            items = [(i, cs[i].to_dict()) for i in order]
-            for i, row in pool.imap_unordered(_work, items, chunksize=1):
-                done(i, row)
+            items = [(g, [cs[i].to_dict() for i in g]) for g in groups]
+            for g, got in pool.imap_unordered(_work, items, chunksize=1):
+                for i, row in zip(g, got, strict=True):
+                    done(i, row)
             pool.close()
             pool.join()
     finally:

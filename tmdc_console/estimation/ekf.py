@@ -169,6 +169,14 @@ class PositionEkf:
         return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8])
 
     @cython.cfunc
+    def _cov(self, p: cython.double[27]) -> tuple:
+        return (
+            p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
+            p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16], p[17],
+            p[18], p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26],
+        )  # fmt: skip
+
+    @cython.cfunc
     def _advance(self, x: cython.double[9], p: cython.double[27], u: cython.double[3], dt: cython.double) -> cython.void:
         ax: cython.int
         for ax in range(3):
@@ -184,7 +192,7 @@ class PositionEkf:
         self._has_t = True
         self._u = u
         hist = self._hist
-        hist.append((t, self.state(), tuple(self._p[i] for i in range(27)), (u[0], u[1], u[2]), dt))
+        hist.append((t, self.state(), self._cov(self._p), (u[0], u[1], u[2]), dt))
         while hist and hist[0][0] < t - self.history_s:
             hist.popleft()
 
@@ -212,14 +220,14 @@ class PositionEkf:
         p = list(entry[2])
         for ax in range(3):
             _correct_axis(x, p, ax, zz[ax], self.r_pos)
-        hist[idx] = (entry[0], tuple(x[i] for i in range(9)), tuple(p[i] for i in range(27)), entry[3], entry[4])
+        hist[idx] = (entry[0], tuple(x[i] for i in range(9)), self._cov(p), entry[3], entry[4])
         for j in range(idx + 1, len(hist)):
             entry = hist[j]
             dtj: cython.double = entry[4]
             if dtj > 0:
                 u = hist[j - 1][3]
                 self._advance(x, p, u, dtj if dtj < 0.1 else 0.1)
-            hist[j] = (entry[0], tuple(x[i] for i in range(9)), tuple(p[i] for i in range(27)), entry[3], dtj)
+            hist[j] = (entry[0], tuple(x[i] for i in range(9)), self._cov(p), entry[3], dtj)
         self._x = x
         self._p = p
 

@@ -1,8 +1,9 @@
 """Simulated onboard sensors: an IMU, the flight controller's attitude, slow SLAM position.
 
-Noise and biases are drawn from the generator the caller passes, so a seed fixes them; each
-sample draws its noise in one call (accelerometer then gyro; attitude; position), the same
-stream as one draw per axis triple. Frames: IMU in body FLU and measures specific force (a
+Noise and biases are drawn from the generator the caller passes, so a seed fixes them. After
+the biases, the noise is standard normals taken in order from blocks drawn ahead (a generator
+gives the same sequence in one call as in many): accelerometer then gyro, attitude, position,
+each scaled by its standard deviation -- the same numbers as one ``normal(0, sd, 3)`` per triple. Frames: IMU in body FLU and measures specific force (a
 resting vehicle reads +g on z); position in the world frame (ENU), as the SLAM system reports
 the body origin. Vectors in and out are 3 floats; rotations 9 floats, row-major, body to world.
 
@@ -19,6 +20,8 @@ import numpy as np
 from ..core.gains import GRAVITY
 from ..vehicle import Sensors
 
+_BLOCK = 1024  # standard normals drawn at a time (about 8 s of an 80 Hz IMU's noise)
+
 
 class SensorSuite:
     """Noise models with per-flight constant biases (drawn once at construction)."""
@@ -32,6 +35,17 @@ class SensorSuite:
         self._gb = [float(x) for x in self.gyro_bias]
         self.position_latency = spec.position_latency
         self.dropout_until = -1.0  # position samples lost until this time (s)
+        self._noise: list[float] = []
+        self._next = 0
+
+    def _normals(self, n: int) -> list[float]:
+        """The next ``n`` standard normals of the stream."""
+        i = self._next
+        if i + n > len(self._noise):
+            self._noise = self._noise[i:] + self.rng.standard_normal(_BLOCK).tolist()
+            i = 0
+        self._next = i + n
+        return self._noise[i : i + n]
 
     def imu(self, a_world: Sequence[float], omega_body: Sequence[float], r: Sequence[float]) -> tuple[tuple, tuple]:
         """(specific force in body FLU m/s^2, gyro rad/s) for the true acceleration (world,
@@ -41,7 +55,7 @@ class SensorSuite:
         az: cython.double = a_world[2] + GRAVITY
         sa: cython.double = self.spec.accel_noise
         sg: cython.double = self.spec.gyro_noise
-        n = self.rng.standard_normal(6).tolist()
+        n = self._normals(6)
         ab = self._ab
         gb = self._gb
         acc = (
@@ -55,7 +69,7 @@ class SensorSuite:
     def attitude(self, rpy: Sequence[float]) -> tuple[float, float, float]:
         """The flight controller's own attitude estimate (rad): truth plus small noise."""
         s: cython.double = self.spec.attitude_noise
-        n = self.rng.standard_normal(3).tolist()
+        n = self._normals(3)
         return (rpy[0] + s * n[0], rpy[1] + s * n[1], rpy[2] + s * n[2])
 
     def position(self, p: Sequence[float], t: float) -> tuple[float, float, float] | None:
@@ -63,5 +77,5 @@ class SensorSuite:
         if t < self.dropout_until:
             return None
         s: cython.double = self.spec.position_noise
-        n = self.rng.standard_normal(3).tolist()
+        n = self._normals(3)
         return (p[0] + s * n[0], p[1] + s * n[1], p[2] + s * n[2])

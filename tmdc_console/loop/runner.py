@@ -18,7 +18,7 @@ import numpy as np
 from ..analysis.metrics import Metrics, Trace, compute_metrics
 from ..core import Controller, Gains, make_controller
 from ..core.types import AxisMode, Command, Estimate, Setpoint
-from ..plants.pybullet_plant import PyBulletPlant, Workspace
+from ..plants.pybullet_plant import PyBulletPlant, PyBulletWorld, Workspace
 from ..scenarios.engine import FlightPlan
 from ..scenarios.model import Event, Scenario
 from ..vehicle import VehicleSpec
@@ -101,13 +101,15 @@ class SimRun:
         seed: int | None = None,
         recorder: Any | None = None,
         plan: Any | None = None,
+        world: PyBulletWorld | None = None,
     ) -> None:
+        """``world``: a PyBullet world shared with other runs (a sweep's batch); None: its own."""
         self.scenario = scenario
         self.vehicle = vehicle
         self.seed = scenario.seed if seed is None else seed
         ws = scenario.workspace
         self.plant = PyBulletPlant(
-            vehicle, Workspace(kind=ws.kind, ceiling=ws.ceiling, wall_clearance=ws.wall_clearance), seed=self.seed
+            vehicle, Workspace(kind=ws.kind, ceiling=ws.ceiling, wall_clearance=ws.wall_clearance), seed=self.seed, world=world
         )
         self.base_gains = gains or Gains()
         self.controller: Controller = make_controller(preset, self.base_gains)
@@ -185,15 +187,25 @@ class SimRun:
 
     def step(self) -> Command:
         """Advance to the next controller call, run it, hand the command to the plant."""
+        self.plant.advance_steps(self.begin_step())
+        return self.finish_step()
+
+    def begin_step(self) -> int:
+        """The next controller call's time on the call grid (with jitter): physics steps to it.
+        :meth:`step` is this, the plant's advance, then :meth:`finish_step`; a sweep's batch
+        advances several runs' plants together in between."""
         self._call_k += 1
         self._t_grid += self.call_period
         t_call = self._t_grid
         if self.jitter_s > 0:
             t_call += float(self._jitter_rng.uniform(-self.jitter_s, self.jitter_s))
         t_call = max(t_call, self.plant.time + self.plant.dt)
-        t_before = self.plant.time
-        self.plant.advance(t_call)
-        self.last_step_dt = self.plant.time - t_before
+        self._t_before = self.plant.time
+        return self.plant.steps_until(t_call)
+
+    def finish_step(self) -> Command:
+        """The controller call at the plant's time: estimate, set point, events, command."""
+        self.last_step_dt = self.plant.time - self._t_before
         t = self.plant.time
         est = self.plant.estimate()
         sp = self.plan.setpoint(t, est)

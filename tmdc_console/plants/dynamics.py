@@ -465,7 +465,8 @@ class VehicleDynamics:
     @property
     def rot(self) -> tuple:
         """Body-to-world rotation, 9 floats row-major."""
-        return tuple(self._r[i] for i in range(9))
+        r = self._r
+        return (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
 
     @property
     def vel(self) -> tuple[float, float, float]:
@@ -701,8 +702,11 @@ class VehicleDynamics:
                     self._a_imu[i] = (self._v[i] - self._prev_v[i]) / self._dt
                 self._imu_v[i] = self._v[i]
             self._imu_v_t = t
+            r = self._r
             acc_b, gyro = self.sensors.imu(
-                (self._a_imu[0], self._a_imu[1], self._a_imu[2]), self.omega_body(), tuple(self._r[i] for i in range(9))
+                (self._a_imu[0], self._a_imu[1], self._a_imu[2]),
+                self.omega_body(),
+                (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]),
             )
             ax: cython.double = acc_b[0]
             ay: cython.double = acc_b[1]
@@ -753,3 +757,26 @@ class VehicleDynamics:
         self._origin(o)
         if (abs(o[0]) > self._bounds[0] or abs(o[1]) > self._bounds[1] or o[2] > self._bounds[2]) and self.crash is None:
             self.crash = self._crash_cls(self.t, f"left the workspace at ({o[0]:.2f}, {o[1]:.2f}, {o[2]:.2f}) m")
+
+
+def lockstep(dyns: list, client: cython.int, remaining: list) -> cython.long:
+    """Step several vehicles of one PyBullet world together -- each one's forces, one
+    ``stepSimulation``, each one's state and sensors -- until the first of them is due for its
+    controller (``remaining`` physics steps each) or crashes. Returns the steps taken."""
+    d: VehicleDynamics
+    k: cython.long
+    n: cython.long = min(remaining)
+    first: VehicleDynamics = dyns[0]
+    stepsim = first._pb.stepSimulation
+    for k in range(n):
+        for d in dyns:
+            d.pre_step()
+        stepsim(client)
+        crashed: cython.bint = False
+        for d in dyns:
+            d.post_step()
+            if d.crash is not None:
+                crashed = True
+        if crashed:
+            return k + 1
+    return n

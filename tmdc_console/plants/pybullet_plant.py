@@ -230,6 +230,10 @@ class PyBulletPlant(Plant):
         """Step physics until ``t`` (s); stops early if the vehicle crashes."""
         self.dyn.advance(self.steps_until(t))
 
+    def advance_steps(self, n: int) -> None:
+        """``n`` physics steps (fewer if the vehicle crashes)."""
+        self.dyn.advance(n)
+
     def steps_until(self, t: float) -> int:
         """Physics steps from now to ``t`` (s)."""
         return int(round((t - self.dyn.t) / self.dt))
@@ -289,6 +293,9 @@ class PyBulletPlant(Plant):
         if self._owns_world:
             self.world.close()
         elif pb.isConnected(self.client):
+            for p in self.payloads.values():
+                if p.constraint is not None:
+                    pb.removeConstraint(p.constraint, physicsClientId=self.client)
             for b in [self.body, *self._dropped, *(p.body for p in self.payloads.values())]:
                 pb.removeBody(b, physicsClientId=self.client)
         self.client = None

@@ -29,7 +29,11 @@ Runner = Callable[..., list[dict[str, Any]]]
 def local_runner(
     cases: Sequence[Case], workers: int, progress: bool = True, desc: str = "sweep", on_row=None
 ) -> list[dict[str, Any]]:  # noqa: ANN001
-    return run_cases(cases, workers=workers, progress=progress, desc=desc, on_row=on_row)
+    """Local processes; cases that share a vehicle and workspace fly in batches, several
+    vehicles per PyBullet world (:mod:`.batch`: the same rows as one by one)."""
+    from .batch import batch_size
+
+    return run_cases(cases, workers=workers, progress=progress, desc=desc, on_row=on_row, batch=batch_size(len(cases), workers))
 
 
 def _load_done(path: Path) -> dict[str, dict[str, Any]]:
