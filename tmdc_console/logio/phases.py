@@ -77,6 +77,8 @@ def detect_phases(g: Grid) -> list[Phase]:
     counts: dict[str, int] = {}
 
     def add(kind: str, i0: int, i1: int, reached: float | None = None) -> None:
+        if i0 >= n:
+            return  # the log ends before this phase begins (a recording cut in flight has no landing)
         i1 = min(max(i1, i0 + 1), n)
         seg = g.p[i0:i1]
         target = tuple(float(x) for x in np.nanmedian(seg, axis=0)) if np.isfinite(seg).any() else (0.0, 0.0, 0.0)
