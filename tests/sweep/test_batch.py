@@ -63,7 +63,9 @@ def test_the_pool_with_batches_gives_the_rows_of_the_pool_without() -> None:
     cases = CASES[:4]
     assert len({batch_key(c) for c in cases}) == 1
     assert make_batches(cases, [3, 2, 1, 0], 3) == [[3, 2, 1], [0]]
-    for a, b in zip(run_cases(cases, workers=2, progress=False), run_cases(cases, workers=2, progress=False, batch=3), strict=True):
+    for a, b in zip(
+        run_cases(cases, workers=2, progress=False), run_cases(cases, workers=2, progress=False, batch=3), strict=True
+    ):
         same(a, b)
 
 
