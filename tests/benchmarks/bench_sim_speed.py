@@ -71,6 +71,36 @@ def child_ours(seconds: float, record: bool) -> dict:
     return {"cpu_s": cpu, "sim_s": run.plant.time, "steps": run.plant.step_count, "final_z": z, "bytes": size}
 
 
+def child_rec_share(seconds: float) -> dict:
+    """The recording's cost, paired: two identical runs (same seed) stepped call by call in
+    turn, one recording and one not, each call's CPU time summed on its side -- the machine's
+    load falls on both alike."""
+    from tmdc_console.loop.runner import SimRun
+    from tmdc_console.recording import Recorder
+    from tmdc_console.scenarios import scenario_from_mapping
+    from tmdc_console.vehicle import load_vehicle
+
+    sc = scenario_from_mapping(
+        {"name": "bench", "phases": [{"takeoff": {"z": HOVER_Z}}, {"hover": {"duration": seconds}}]}, "bench"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        on = SimRun(sc, load_vehicle("paper_quad"), "tmdc", recorder=Recorder(Path(tmp) / "rec", {"bench": True}))
+        off = SimRun(sc, load_vehicle("paper_quad"), "tmdc")
+        cpu = {"on": 0.0, "off": 0.0}
+        clock = time.process_time
+        while not (on.finished and off.finished):
+            for key, run in (("on", on), ("off", off)):
+                if not run.finished:
+                    c0 = clock()
+                    run.step()
+                    cpu[key] += clock() - c0
+        c0 = clock()
+        on.close()
+        cpu["on"] += clock() - c0
+        off.close()
+    return {"cpu_on": cpu["on"], "cpu_off": cpu["off"], "sim_s": on.plant.time, "steps": on.plant.step_count}
+
+
 def child_pyflyt(seconds: float) -> dict:
     import numpy as np
     from PyFlyt.core import Aviary
@@ -129,6 +159,7 @@ CHILDREN = {
     "ours_norec": lambda s: child_ours(s, False),
     "pyflyt": child_pyflyt,
     "bare": child_bare,
+    "rec_share": child_rec_share,
 }
 
 
@@ -177,13 +208,21 @@ def side_by_side(args: argparse.Namespace) -> None:
     else:
         contenders.append(("PyFlyt QuadX, position mode, 500 Hz", "pyflyt", py, REPO))
     contenders.append(("bare PyBullet: 4 forces, 2 reads, step", "bare", sys.executable, REPO))
+    shares = [("recording's share, paired", REPO)] + (
+        [("before: recording's share, paired", Path(args.before).resolve())] if args.before else []
+    )
     results: dict[str, list[dict]] = {label: [] for label, *_ in contenders}
+    share_results: dict[str, list[dict]] = {label: [] for label, _ in shares}
     for r in range(args.rounds):
         order = contenders[r % len(contenders) :] + contenders[: r % len(contenders)]  # rotate who goes first
         for label, kind, python, tree in order:
             res = spawn(kind, args.seconds, python, tree)
             if res is not None:
                 results[label].append(res)
+        for label, tree in shares:
+            res = spawn("rec_share", args.seconds, sys.executable, tree)
+            if res is not None:
+                share_results[label].append(res)
         print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
 
     def rtf(label: str, i: int) -> float | None:
@@ -218,7 +257,12 @@ def side_by_side(args: argparse.Namespace) -> None:
         share = statistics.median(
             1 - (b["cpu_s"] / b["steps"]) / (a["cpu_s"] / a["steps"]) for a, b in zip(on, off, strict=False)
         )
-        print(f"\nrecording's share of the loop (1 - off/on, per round, median): {100 * share:.1f} %")
+        print(f"\nrecording's share of the loop (1 - off/on, separate processes, median): {100 * share:.1f} %")
+    for label, rs in share_results.items():
+        if rs:
+            med = statistics.median(1 - x["cpu_off"] / x["cpu_on"] for x in rs)
+            us = statistics.median(1e6 * (x["cpu_on"] - x["cpu_off"]) / x["steps"] for x in rs)
+            print(f"{label} (one process, call by call): {100 * med:.1f} % ({us:.1f} us per physics step)")
         if on[-1].get("bytes"):
             print(f"recording size: {on[-1]['bytes'] / 1e6:.1f} MB for {on[-1]['sim_s']:.0f} s")
     if args.before and on:

@@ -116,4 +116,7 @@ def test_killed_console_recording_is_recovered_up_to_two_seconds_before_the_kill
     assert set(TOPICS) <= set(rows)  # every topic
     for topic in PER_CALL:
         assert rows[topic]["count"] > 0 and rows[topic]["last_s"] > t_kill - 2.0, (topic, rows[topic]["last_s"], t_kill)
+    print(
+        f"\nkilled at t = {t_kill:.2f} s; the recovered file ends {t_kill - min(rows[t]['last_s'] for t in PER_CALL):.2f} s before"
+    )
     assert any(n.startswith("recovered") for n in info["notes"])

@@ -58,7 +58,9 @@ class Payload:
 
 
 class PyBulletPlant(Plant):
-    """One simulated vehicle in its own PyBullet DIRECT server."""
+    """One simulated vehicle in its own PyBullet DIRECT server, or in a ``world`` it shares with
+    other vehicles it never touches (a sweep's batch; see :class:`PyBulletWorld`). The per-step
+    state and stepping live in :attr:`dyn` (:class:`~.dynamics.VehicleDynamics`)."""
 
     kind = "pybullet"
 

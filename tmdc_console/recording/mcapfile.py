@@ -99,6 +99,18 @@ class McapContents:
         return sum(self.counts.values())
 
 
+class RecordSet:
+    """Where the messages of one kind of buffer sit: (channel id, offset in the buffer) per
+    message record. The writer keeps the (stamp ns, offset in the chunk) of each buffer of this
+    kind added to the open chunk in ``marks``, and builds the message indexes from them."""
+
+    __slots__ = ("marks", "records")
+
+    def __init__(self, records: Sequence[tuple[int, int]]) -> None:
+        self.records = tuple(records)
+        self.marks: list[tuple[int, int]] = []
+
+
 class ChunkedMcap:
     """Write one MCAP file in small, flushed chunks (see the module doc). Not thread-safe,
     except :meth:`request_flush`, which any thread may call."""
@@ -128,7 +140,9 @@ class ChunkedMcap:
         self._start_ns: int | None = None
         self._end_ns: int | None = None
         self._bufs: list[bytes | bytearray] = []
-        self._marks: list[tuple[int, Sequence[tuple[int, int]], int]] = []
+        self._active: list[RecordSet] = []  # record sets with marks in the open chunk
+        self._t0: int | None = None  # first and last stamp in the open chunk
+        self._t1 = 0
         self._size = 0
         self._deadline = time.monotonic() + flush_s
         self._started = False
@@ -160,12 +174,19 @@ class ChunkedMcap:
         self._fh.flush()
 
     # ---- the hot path -------------------------------------------------------------------
-    def append(self, ns: int, records: Sequence[tuple[int, int]], buf: bytes | bytearray) -> None:
-        """Add message records (``buf``, built by the caller) stamped ``ns``; ``records`` lists
-        (channel id, offset in ``buf``) of each message record in it."""
+    def append(self, ns: int, records: RecordSet, buf: bytes | bytearray) -> None:
+        """Add message records (``buf``, built by the caller) stamped ``ns``; ``records`` says
+        where in ``buf`` each message record starts and on which channel."""
+        marks = records.marks
+        if not marks:
+            self._active.append(records)
+        marks.append((ns, self._size))
         self._bufs.append(buf)
-        self._marks.append((ns, records, self._size))
         self._size += len(buf)
+        if self._t0 is None or ns < self._t0:
+            self._t0 = ns
+        if ns > self._t1:
+            self._t1 = ns
         if self._size >= self._limit or time.monotonic() >= self._deadline:
             self.close_chunk()
 
@@ -181,19 +202,23 @@ class ChunkedMcap:
         data = b"".join(self._bufs)
         index: dict[int, list[tuple[int, int]]] = {}
         counts = self._counts
-        t0 = t1 = self._marks[0][0]
-        for ns, records, off in self._marks:
-            if ns < t0:
-                t0 = ns
-            elif ns > t1:
-                t1 = ns
-            for cid, rel in records:
+        t0, t1 = self._t0, self._t1
+        assert t0 is not None
+        merged = set()
+        for rs in self._active:
+            marks = rs.marks
+            for cid, rel in rs.records:
                 entries = index.get(cid)
                 if entries is None:
-                    entries = index[cid] = []
-                entries.append((ns, off + rel))
-                counts[cid] += 1
-        self._bufs, self._marks, self._size = [], [], 0
+                    index[cid] = [(ns, off + rel) for ns, off in marks]
+                else:
+                    entries += [(ns, off + rel) for ns, off in marks]
+                    merged.add(cid)
+                counts[cid] += len(marks)
+            rs.marks = []
+        for cid in merged:  # a channel fed by several kinds of buffer: in file order
+            index[cid].sort(key=lambda e: e[1])
+        self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
         self._start_ns = t0 if self._start_ns is None else min(self._start_ns, t0)
         self._end_ns = t1 if self._end_ns is None else max(self._end_ns, t1)
         assert self._fh is not None
@@ -208,9 +233,9 @@ class ChunkedMcap:
     def counts(self) -> dict[int, int]:
         """Messages per channel id so far (closed chunks and the open one)."""
         n = dict(self._counts)
-        for _, records, _ in self._marks:
-            for cid, _ in records:
-                n[cid] += 1
+        for rs in self._active:
+            for cid, _ in rs.records:
+                n[cid] += len(rs.marks)
         return n
 
     @property

@@ -41,7 +41,7 @@ from ..core.gains import GRAVITY, Gains
 from ..core.types import Command, Estimate, Setpoint
 from ..plants.base import TruthState
 from .bagfolder import bag_metadata, write_metadata_yaml
-from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap
+from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
 from .schema import AXIS_MODE_CODES, TOPICS, make_typestore
 
 WORLD, BODY = "world", "base_link"
@@ -68,6 +68,18 @@ _PRIM = {
 }
 _MODE_CODE = {mode: i for i, mode in enumerate(AXIS_MODE_CODES)}
 _CACHE_MAX = 256  # keyed layouts (preset, ticked loops, rotor count + contact) kept per topic
+
+
+_TYPESTORE: Typestore | None = None
+
+
+def _typestore() -> Typestore:
+    """One typestore per process: rosbags generates each type's serializer on its first use,
+    and a recorder made later (the console's next run) reuses them."""
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        _TYPESTORE = make_typestore()
+    return _TYPESTORE
 
 
 class RecorderError(RuntimeError):
@@ -168,30 +180,36 @@ class _Group:
             records.append((cid, start))
             template += MESSAGE_HEADER.pack(5, 22 + len(lay.cdr), cid, 0, 0, 0) + lay.cdr
             leaves += [(char, start + off) for char, off in [("Q", 15), ("Q", 23)] + [(c, 31 + o) for c, o in lay.leaves]]
-        # One pack_into per run of numbers whose gaps are zeros in the template (CDR alignment,
-        # zero covariances): a struct's pad bytes write zeros, so a run never spans a string,
-        # a length or another constant.
-        runs: list[list[tuple[str, int]]] = []
-        for char, off in leaves:
-            if runs:
-                prev_char, prev_off = runs[-1][-1]
-                gap_start = prev_off + struct.calcsize(prev_char)
-                if not any(template[gap_start:off]):
-                    runs[-1].append((char, off))
-                    continue
-            runs.append([(char, off)])
-        parts_out = []
-        a = 0
-        for run in runs:
-            fmt, cursor = "<", run[0][1]
-            for char, off in run:
-                fmt += f"{off - cursor}x{char}" if off > cursor else char
-                cursor = off + struct.calcsize(char)
-            parts_out.append((struct.Struct(fmt).pack_into, run[0][1], a, a + len(run)))
-            a += len(run)
-        self._parts = tuple(parts_out)
+        # One struct for all the records: numbers where the values go, pad bytes where the
+        # template is zero (CDR alignment, zero covariances), and the template's own bytes as
+        # constant "s" fields elsewhere (record headers, strings, lengths) -- so :meth:`pack`
+        # is one C call. Its Python wrapper is generated once per layout.
+        fmt, cursor, args, consts = "<", 0, [], {}
+        for i, (char, off) in enumerate(leaves):
+            gap = template[cursor:off]
+            if gap and any(gap):
+                name = f"_c{len(consts)}"
+                consts[name] = bytes(gap)
+                fmt += f"{len(gap)}s"
+                args.append(name)
+            elif gap:
+                fmt += f"{len(gap)}x"
+            fmt += char
+            args.append(f"a{i}")
+            cursor = off + struct.calcsize(char)
+        rest = template[cursor:]
+        if rest and any(rest):
+            consts["_tail"] = bytes(rest)
+            fmt += f"{len(rest)}s"
+            args.append("_tail")
+        elif rest:
+            fmt += f"{len(rest)}x"
+        params = ", ".join(f"a{i}" for i in range(len(leaves)))
+        space: dict[str, Any] = {"_pack": struct.Struct(fmt).pack, **consts}
+        exec(f"def pack({params}):\n    return _pack({', '.join(args)})\n", space)  # noqa: S102 - our own generated code
+        self._fast = space["pack"]
         self.template = bytes(template)
-        self.records = tuple(records)
+        self.records = RecordSet(records)
         self._layouts = [lay for _, lay in parts]
         self.pack = self._fast
         probe = self._probe()
@@ -216,24 +234,19 @@ class _Group:
         start = sum(2 + len(lay.leaves) for lay in self._layouts[:i])
         return values[start : start + 2 + len(self._layouts[i].leaves)]
 
-    def _cdr(self, buf: bytes | bytearray, i: int) -> bytes:
-        start = self.records[i][1]
-        end = self.records[i + 1][1] if i + 1 < len(self.records) else len(buf)
+    def _cdr(self, buf: bytes, i: int) -> bytes:
+        recs = self.records.records
+        start = recs[i][1]
+        end = recs[i + 1][1] if i + 1 < len(recs) else len(buf)
         return bytes(buf[start + 31 : end])
 
     def _slow_record(self, values: Sequence[Any], i: int) -> bytes:
         v = self._split(values, i)
         return self._layouts[i].slow(*v[2:])
 
-    def _fast(self, *values: Any) -> bytearray:
-        buf = bytearray(self.template)
-        for pack_into, offset, a, b in self._parts:
-            pack_into(buf, offset, *values[a:b])
-        return buf
-
     def _slow(self, *values: Any) -> bytes:
         out = bytearray()
-        for i, ((cid, _), lay) in enumerate(zip(self.records, self._layouts, strict=True)):
+        for i, ((cid, _), lay) in enumerate(zip(self.records.records, self._layouts, strict=True)):
             v = self._split(values, i)
             cdr = lay.slow(*v[2:])
             out += MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, v[0], v[1]) + cdr
@@ -309,7 +322,7 @@ class Recorder:
         if self.path.exists():
             raise RecorderError(f"{self.path}: already exists; a recording is never overwritten, choose a new path")
         self._run_info_json = to_json(dict(run_info))  # fails before anything is created
-        ts = self._ts = make_typestore()
+        ts = self._ts = _typestore()
         self.path.mkdir(parents=True)
         self.mcap_path = self.path / f"{self.path.name}.mcap"
         out = self._out = ChunkedMcap(
@@ -321,6 +334,7 @@ class Recorder:
             flush_s=flush_s,
         )
         self._append = out.append
+        self._singles: dict[int, RecordSet] = {}
         self._stamp = self._first_stamp  # swapped for _ns once run_info is written
         try:
             schemas: dict[str, int] = {}
@@ -336,6 +350,10 @@ class Recorder:
                 self._conns[name] = out.add_channel(name, schemas[info.msgtype], "cdr", meta)
             out.start()
             self._setup_layouts()
+            # the layouts keyed by a string build on first use: build the usual ones now, so their
+            # types' serializers are generated here rather than in the loop
+            self._keyed(self._g_truth, (4, ""), lambda: self._truth_group(4, ""))
+            self._keyed(self._g_cmd, ("tmdc", frozenset({"thrust"})), lambda: self._cmd_group("tmdc", frozenset({"thrust"})))
         except BaseException:
             out.abandon()
             raise
@@ -404,7 +422,10 @@ class Recorder:
         """One message serialised by rosbags (the rare, variable ones: run info, events, gains)."""
         cdr = bytes(self._ts.serialize_cdr(msg, msg.__msgtype__))
         cid = self._conns[topic]
-        self._append(ns, ((cid, 0),), MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, ns, ns) + cdr)
+        rs = self._singles.get(cid)
+        if rs is None:
+            rs = self._singles[cid] = RecordSet(((cid, 0),))
+        self._append(ns, rs, MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, ns, ns) + cdr)
 
     def _write_run_info(self, ns: int) -> None:
         self._stamp = _ns
