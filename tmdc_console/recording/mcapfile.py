@@ -54,7 +54,7 @@ MESSAGE_HEADER = struct.Struct("<BQHIQQ")
 _RECORD_HEAD = struct.Struct("<BQ")
 _CHUNK_FIXED = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
 _MINDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, records length
-DEFAULT_CHUNK_BYTES = 128 * 1024  # ~0.5 s of a simulated flight's topics at 80 Hz
+DEFAULT_CHUNK_BYTES = 256 * 1024  # ~1 s of a simulated flight's topics at 80 Hz
 DEFAULT_FLUSH_S = 0.5  # wall time: a chunk never stays open longer than this
 
 
@@ -287,7 +287,7 @@ def _chunk_blob(
             message_start_time=t0,
             message_end_time=t1,
             uncompressed_size=len(data),
-            uncompressed_crc=zlib.crc32(data),
+            uncompressed_crc=0,  # not computed (as rosbags writes): the record lengths catch a torn write
             compression=compression,
             data=packed,
         )
