@@ -55,7 +55,8 @@ _RECORD_HEAD = struct.Struct("<BQ")
 _CHUNK_FIXED = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
 _MINDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, records length
 DEFAULT_CHUNK_BYTES = 256 * 1024  # ~1 s of a simulated flight's topics at 80 Hz
-DEFAULT_FLUSH_S = 0.5  # wall time: a chunk never stays open longer than this
+DEFAULT_FLUSH_S = 0.5  # wall time: a chunk never stays open longer than this (plus a few messages)
+_CLOCK_EVERY = 8  # appends between looks at the clock
 
 
 class McapScanError(ValueError):
@@ -145,6 +146,7 @@ class ChunkedMcap:
         self._t1 = 0
         self._size = 0
         self._deadline = time.monotonic() + flush_s
+        self._countdown = _CLOCK_EVERY
         self._started = False
         self.chunks_written = 0
 
@@ -187,12 +189,18 @@ class ChunkedMcap:
             self._t0 = ns
         if ns > self._t1:
             self._t1 = ns
-        if self._size >= self._limit or time.monotonic() >= self._deadline:
+        self._countdown -= 1
+        if self._size >= self._limit:
             self.close_chunk()
+        elif self._countdown <= 0:  # the clock, every few messages: it costs more than the rest
+            self._countdown = _CLOCK_EVERY
+            if time.monotonic() >= self._deadline:
+                self.close_chunk()
 
     def request_flush(self) -> None:
         """Close the open chunk at the next message (safe from any thread)."""
         self._deadline = 0.0
+        self._countdown = 0
 
     def close_chunk(self) -> None:
         """Compress the open chunk and write it with its message indexes, then flush."""

@@ -205,9 +205,25 @@ class _Group:
         elif rest:
             fmt += f"{len(rest)}x"
         params = ", ".join(f"a{i}" for i in range(len(leaves)))
+        # stamped(ns, sec, nsec, *numbers): the same with each record's log time, publish time
+        # and header stamp taken from one stamp (every layout here starts with header.stamp)
+        stamp_of: dict[str, str] = {}
+        k, plain = 0, []
+        for lay in (lay for _, lay in parts):
+            if [p[-2:] for p in lay.paths[:2]] != [("stamp", "sec"), ("stamp", "nanosec")]:
+                raise ValueError(f"{lay.msgtype}: a recorded layout starts with header.stamp")
+            stamp_of.update({f"a{k}": "ns", f"a{k + 1}": "ns", f"a{k + 2}": "sec", f"a{k + 3}": "nsec"})
+            plain += [f"a{k + 4 + j}" for j in range(len(lay.leaves) - 2)]
+            k += 2 + len(lay.leaves)
+        stamped_args = ", ".join(stamp_of.get(a, a) for a in args)
         space: dict[str, Any] = {"_pack": struct.Struct(fmt).pack, **consts}
-        exec(f"def pack({params}):\n    return _pack({', '.join(args)})\n", space)  # noqa: S102 - our own generated code
+        exec(  # noqa: S102 - our own generated code: one call of one struct
+            f"def pack({params}):\n    return _pack({', '.join(args)})\n"
+            f"def stamped(ns, sec, nsec, {', '.join(plain)}):\n    return _pack({stamped_args})\n",
+            space,
+        )
         self._fast = space["pack"]
+        self.stamped = space["stamped"]
         self.template = bytes(template)
         self.records = RecordSet(records)
         self._layouts = [lay for _, lay in parts]
@@ -458,10 +474,8 @@ class Recorder:
         key = (len(thrust), s.contact)
         group = self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: self._truth_group(*key))
         qw, qx, qy, qz = _xyz(s.quat)
-        buf = group.pack(
-            ns, ns, sec, nsec, *_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega),
-            ns, ns, sec, nsec, *_xyz(s.a),
-            ns, ns, sec, nsec, *thrust, float(s.mass),
+        buf = group.stamped(
+            ns, sec, nsec, *_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega), *_xyz(s.a), *thrust, float(s.mass)
         )  # fmt: skip
         self._append(ns, group.records, buf)
 
@@ -476,10 +490,8 @@ class Recorder:
         ns = self._stamp(e.t)
         sec, nsec = divmod(ns, 1_000_000_000)
         qw, qx, qy, qz = euler_to_quat(e.roll, e.pitch, e.yaw).tolist()
-        buf = self._g_est.pack(
-            ns, ns, sec, nsec, *_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega),
-            ns, ns, sec, nsec, *_xyz(e.a),
-            ns, ns, sec, nsec, bool(e.on_ground),
+        buf = self._g_est.stamped(
+            ns, sec, nsec, *_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground)
         )  # fmt: skip
         self._append(ns, self._g_est.records, buf)
 
@@ -489,7 +501,7 @@ class Recorder:
         ns = self._stamp(t)
         sec, nsec = divmod(ns, 1_000_000_000)
         g = self._g_imu
-        self._append(ns, g.records, g.pack(ns, ns, sec, nsec, *_xyz(gyro_body), *_xyz(accel_body)))
+        self._append(ns, g.records, g.stamped(ns, sec, nsec, *_xyz(gyro_body), *_xyz(accel_body)))
 
     def setpoint(self, t: float, sp: Setpoint) -> None:
         """Set point -> /setpoint/pose (p*, yaw*), /setpoint/twist (v*), /setpoint/modes."""
@@ -498,10 +510,8 @@ class Recorder:
         half = 0.5 * sp.yaw
         mx, my, mz = (_MODE_CODE[m] for m in sp.modes)
         g = self._g_sp
-        buf = g.pack(
-            ns, ns, sec, nsec, *_xyz(sp.p), 0.0, 0.0, math.sin(half), math.cos(half),
-            ns, ns, sec, nsec, *_xyz(sp.v),
-            ns, ns, sec, nsec, mx, my, mz, float(sp.yaw),
+        buf = g.stamped(
+            ns, sec, nsec, *_xyz(sp.p), 0.0, 0.0, math.sin(half), math.cos(half), *_xyz(sp.v), mx, my, mz, float(sp.yaw)
         )  # fmt: skip
         self._append(ns, g.records, buf)
 
@@ -512,9 +522,9 @@ class Recorder:
         d = cmd.diag
         key = (preset, d.ticked)
         g = self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: self._cmd_group(*key))
-        buf = g.pack(
-            ns, ns, sec, nsec, float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate),
-            ns, ns, sec, nsec, *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma),
+        buf = g.stamped(
+            ns, sec, nsec, float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate),
+            *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma),
         )  # fmt: skip
         self._append(ns, g.records, buf)
 
