@@ -55,12 +55,17 @@ def _check_flight(log, clock0: float) -> None:  # noqa: ANN001
     assert abs(t_truth(ld.start) - FLIGHT.t_land[0]) < 0.6 and abs(t_truth(ld.end) - FLIGHT.t_land[1]) < 0.6
     assert np.allclose(h0.target, (0.0, 0.3, 1.0), atol=0.01) and np.allclose(h1.target, (1.0, 0.3, 1.0), atol=0.01)
     det = [e for e in log.events if e.source == "detected"]
-    assert [e.kind for e in det] == ["grasp", "push"]
-    grasp, push = det
+    assert [e.kind for e in det] == ["grasp", "push", "touchdown"]
+    grasp, push, touchdown = det
+    assert grasp.confidence >= 0.7 and push.confidence >= 0.7, (grasp.confidence, push.confidence)
+    assert not log.candidates, "nothing else looked like an event"
+    assert touchdown.t == pytest.approx(ld.end) and not touchdown.params["hard"]
+    assert all(a.end == b.start for a, b in zip(log.phases, log.phases[1:], strict=False)), "the phases partition the log"
     assert abs(t_truth(grasp.t) - FLIGHT.t_grasp) < 0.1
     assert abs(grasp.params["mass_ratio"] - FLIGHT.grasp_ratio) < 0.02
     assert abs(t_truth(push.t) - FLIGHT.t_push) < 0.1
-    assert push.params["accel"][2] < -2.0 and push.params["duration"] == pytest.approx(0.2, abs=0.1)
+    # the external acceleration (what the thrust does not explain) is the push itself: -4 m/s^2 for 0.3 s
+    assert push.params["accel"][2] < -3.0 and push.params["duration"] == pytest.approx(0.3, abs=0.1)
 
 
 @pytest.mark.parametrize("name", ["ros1", "ros2-mcap", "ros2-sqlite3", "bare-mcap", "bare-db3", "px4-ned"])
@@ -181,3 +186,25 @@ def test_own_recording_round_trip(tmp_path: Path) -> None:
     assert np.allclose(log["imu"]["accel"], ref.imu["accel"]) and np.allclose(log["thrust"]["thrust"], ref.command["thrust"])
     assert np.array_equal(log["position_setpoint"]["pos_mode"], ref.setpoint["modes"] == "position")
     assert [e.kind for e in log.events] == [k for _, k, _ in ref.events]
+
+
+def test_a_quick_look_at_a_log_imports_no_controller_and_no_scipy(tmp_path: Path) -> None:
+    """`logs info` stays within 2x of the reader library's own parse (bench_log_review.py) by not
+    importing the controller's gain models, the simulator or scipy; and it uses the same g."""
+    import subprocess
+    import sys
+
+    from tmdc_console.core.gains import GRAVITY
+
+    assert frames.GRAVITY == GRAVITY
+    path, _ = W.write_ulog(tmp_path / "f.ulg", FLIGHT)
+    code = (
+        "import sys, io, contextlib\n"
+        "from tmdc_console.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['logs', 'info', {str(path)!r}]) == 0\n"
+        "heavy = sorted(m for m in sys.modules if m.startswith(('tmdc_console.core', 'scipy', 'rosbags.highlevel', 'pybullet', 'matplotlib')))\n"
+        "print(heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
