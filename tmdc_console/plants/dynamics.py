@@ -435,6 +435,10 @@ class VehicleDynamics:
         self.read_state()
         self._prev_v = [self._v[0], self._v[1], self._v[2]]
 
+    def set_bounds(self, bounds: Sequence[float]) -> None:
+        """The workspace box (|x|, |y| half-extents and the top z, m) whose leaving is a crash."""
+        self._bounds = [float(bounds[0]), float(bounds[1]), float(bounds[2])]
+
     # ---- state, as Python sees it ---------------------------------------------------------
     def read_state(self) -> None:
         """Read the body's pose and velocity from PyBullet (after a step, or after a reset)."""

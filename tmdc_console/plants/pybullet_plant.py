@@ -168,6 +168,18 @@ class PyBulletPlant(Plant):
             # rotors already spinning at the torque-free hover split, so it does not drop at once
             self.dyn.motor = self.fc.mix(self.spec.mass * GRAVITY, [0.0, 0.0, 0.0])
 
+    @property
+    def workspace(self) -> Workspace:
+        """Where the vehicle flies; setting it moves the crash bounds (the walls and ceiling
+        are the world's, built once)."""
+        return self._workspace
+
+    @workspace.setter
+    def workspace(self, ws: Workspace) -> None:
+        self._workspace = ws
+        if "dyn" in self.__dict__:
+            self.dyn.set_bounds(ws.bounds)
+
     # ---- the per-step state, held by the dynamics ------------------------------------------
     sensors = property(lambda self: self.dyn.sensors)
     ekf = property(lambda self: self.dyn.ekf)
