@@ -301,6 +301,8 @@ class VehicleDynamics:
     #: called every step while set: (t s) -> external force (N, world) as 3 floats, or None to stop
     external_fn = cython.declare(object, visibility="public")
     crash = cython.declare(object, visibility="public")  # a Crash, or None
+    #: called once if the physics diverges (the plant drops its pushes, fan and gusts)
+    on_diverged = cython.declare(object, visibility="public")
     contact = cython.declare(str, visibility="public")
     step_count = cython.declare(cython.long, visibility="public")
     t = cython.declare(cython.double, visibility="public")
@@ -382,6 +384,7 @@ class VehicleDynamics:
         self._world_frame = pb.WORLD_FRAME
         self.fc, self.sensors, self.ekf, self.vibration, self.land = fc, sensors, ekf, vibration, land
         self.external_fn = None
+        self.on_diverged = None
         self.crash = None
         self.contact = ""
         self._dt = plant.dt
@@ -682,6 +685,9 @@ class VehicleDynamics:
         pb = self._pb
         pos, q = pb.getBasePositionAndOrientation(self._body, self._client)
         v, w = pb.getBaseVelocity(self._body, self._client)
+        # one multiply-compare per step: x * 0 is 0 for every finite x, NaN for NaN and +-inf
+        if (pos[0] + pos[1] + pos[2] + v[0] + v[1] + v[2] + w[0] + w[1] + w[2]) * 0.0 != 0.0:
+            pos, q, v, w = self._diverged(pos, v, w)
         self._set_state(pos, q, v, w)
         if not self.land.landed:
             self.flight_time += self._dt
@@ -689,6 +695,28 @@ class VehicleDynamics:
             self._sense()
         if k % self._contact_every == 0:
             self._check_contacts()
+
+    def _diverged(self, pos: tuple, v: tuple, w: tuple) -> tuple:
+        """The physics produced a non-finite state: that ends the flight as a crash, and the
+        body is put back at rest where it last was, so no NaN reaches the sensors, the EKF or
+        the telemetry; pushes, fan and gusts stop. Returns the state to carry on from."""
+        import math
+
+        bad = [
+            name for name, x in (("position", pos), ("velocity", v), ("angular velocity", w)) if not all(map(math.isfinite, x))
+        ]
+        if self.crash is None:
+            self.crash = self._crash_cls(
+                self.t, f"the physics diverged: non-finite {', '.join(bad)} (external force {self.external} N)"
+            )
+        last_pos, last_q = self.com, self.quat_xyzw
+        pb = self._pb
+        pb.resetBasePositionAndOrientation(self._body, list(last_pos), list(last_q), physicsClientId=self._client)
+        pb.resetBaseVelocity(self._body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self._client)
+        self.external_fn = None
+        if self.on_diverged is not None:
+            self.on_diverged()
+        return last_pos, last_q, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
     @cython.cfunc
     def _sense(self) -> cython.void:

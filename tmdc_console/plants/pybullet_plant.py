@@ -157,6 +157,7 @@ class PyBulletPlant(Plant):
         land.landed = start is None or start[2] < land.low
         #: the per-step state and stepping (compiled); everything below reads it
         self.dyn = VehicleDynamics(self, self.fc, sensors, ekf, vibration, land, Crash)
+        self.dyn.on_diverged = self._drop_disturbances
         self.gusts: GaussMarkov | None = None
         self._gust_rng = gust_rng
         self._fan_rng = fan_rng
@@ -466,6 +467,9 @@ class PyBulletPlant(Plant):
             ext += self.gusts.step(self.dt)
         self.external = ext
         return (float(ext[0]), float(ext[1]), float(ext[2]))
+
+    def _drop_disturbances(self) -> None:
+        self.pushes, self.fan, self.gusts = [], None, None
 
     def _disturbed(self) -> None:
         """A push, the fan or gusts were set: the dynamics asks for them every step."""

@@ -19,6 +19,7 @@ from ..core.frames import euler_to_quat
 from ..core.types import AxisMode, Command, Estimate, Setpoint
 from ..hil.plant import MavlinkPlant
 from ..hil.session import AsyncRecorder
+from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
@@ -40,6 +41,7 @@ class LinkRun:
         folder: Path | None,
         run_info: dict[str, Any],
         pilot: ManualPilot,
+        trace_window: float = 600.0,
     ) -> None:
         self.folder = folder
         tlog = folder / "session.tlog" if folder else None
@@ -59,17 +61,26 @@ class LinkRun:
         self.last_estimate: Estimate | None = None
         self.last_setpoint: Setpoint | None = None
         self.on_event = None
+        self.on_fault = None  # the recorder writes from its own thread (AsyncRecorder)
+        self.recorder_error: str | None = None
         self.finished = False
-        self._rows: list[tuple] = []
+        self.rate_scale = 1.0  # rates events fly the simulator only
+        self.stage = ""  # as SimRun.stage: what the step is doing now
+        self._rows = TraceWindow(trace_window)
 
     # ---- the SimRun surface -------------------------------------------------------------------
     def step(self) -> Command:
         pl = self.plant
         t = pl.time
+        self.stage = "plant"
         est = pl.estimate()
+        self.stage = "scenario"
         sp = self.plan.setpoint(t, est)
+        self.stage = "controller"
         cmd = self.controller.update(est, sp)
+        self.stage = "plant"
         pl.command(cmd)  # sent (armed), or counted as "would send" (dry run), after the safety chain
+        self.stage = "recorder"
         self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
         tr = self.view()
         self._rows.append(
@@ -90,7 +101,6 @@ class LinkRun:
                 not est.on_ground,
             )
         )
-        del self._rows[: max(0, len(self._rows) - 80 * 600)]  # the last 10 minutes
         rec = self.recorder
         if rec is not None:
             rec.estimate(est)
@@ -103,6 +113,7 @@ class LinkRun:
         for t_ev, kind, params in pl.drain_events():
             if rec is not None:
                 rec.event(t_ev, f"link_{kind}", params)
+        self.stage = ""
         return cmd
 
     def view(self) -> TruthState:
@@ -138,7 +149,7 @@ class LinkRun:
             self.on_event(self.plant.time, ev)
 
     def trace(self) -> Trace:
-        return Trace.from_rows(self._rows)
+        return self._rows.trace()
 
     def close(self) -> None:
         try:
