@@ -37,7 +37,7 @@ CASES = [
     Case(scenario(grasp=(1.5, {"name": "box", "mass": 0.5, "where": "jaw"}), release=(2.5, {"name": "box"})), "da", 2),
     Case(scenario(gusts=(0.2, {"rms": 2.0})), "mi", 3),
     # a push that slams it into the ground: a crash ends this run early, the others fly on
-    Case(scenario(push=(0.5, {"force": [0, 0, -400], "duration": 0.4})), "tmdc", 4),
+    Case(scenario(push=(0.5, {"force": [0, 0, -200], "duration": 0.8})), "tmdc", 4),
     Case(scenario(), "tmdc", 5, overrides={"tmaf.alpha_z": -1.0}),  # refused gains: an error row
 ]
 

@@ -253,7 +253,8 @@ class SimRun:
 
     def step(self) -> Command:
         """Advance to the next controller call, run it, hand the command to the plant."""
-        self.plant.advance_steps(self.begin_step())
+        self.begin_step()
+        self.plant.advance(self._t_call)
         return self.finish_step()
 
     def begin_step(self) -> int:
@@ -266,7 +267,7 @@ class SimRun:
         if self.jitter_s > 0:
             t_call += float(self._jitter_rng.uniform(-self.jitter_s, self.jitter_s))
         t_call = max(t_call, self.plant.time + self.plant.dt)
-        self._t_before = self.plant.time
+        self._t_before, self._t_call = self.plant.time, t_call
         self.stage = "plant"
         return self.plant.steps_until(t_call)
 
