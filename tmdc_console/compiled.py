@@ -5,7 +5,9 @@ same file runs as Python, or -- built by ``pip install`` (see ``setup.py``) -- a
 next to it, which Python's import system prefers. There is no second copy of any law: the C
 code is generated from the Python source. ``TMDC_PURE_PYTHON=1`` in the environment (or
 :func:`use_pure_python` before the first import) loads the Python sources even where the
-extensions exist, so the test suite can fly both paths and compare them.
+extensions exist, so the test suite can fly both paths and compare them. An extension older
+than its source (the source was edited after the last ``pip install -e .``) is never run: its
+Python source is, with a warning to rebuild -- a stale binary would be a second, drifted copy.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import importlib.machinery
 import importlib.util
 import os
 import sys
+import warnings
 from pathlib import Path
 
 #: modules with a compiled twin (same source); see setup.py
@@ -28,10 +31,14 @@ _ROOT = Path(__file__).resolve().parent.parent
 
 
 class _PureFinder(importlib.abc.MetaPathFinder):
-    """Finds the ``.py`` source of :data:`MODULES` before the extension finder does."""
+    """Finds the ``.py`` source of :data:`MODULES` (or of those in ``only``) before the extension
+    finder does."""
+
+    def __init__(self, only: frozenset[str] | None = None) -> None:
+        self.only = only
 
     def find_spec(self, name, path=None, target=None):  # noqa: ANN001, ANN201 - importlib protocol
-        if name not in MODULES:
+        if name not in MODULES or (self.only is not None and name not in self.only):
             return None
         src = _ROOT / (name.replace(".", "/") + ".py")
         return importlib.util.spec_from_file_location(name, src, loader=importlib.machinery.SourceFileLoader(name, str(src)))
@@ -46,10 +53,30 @@ def use_pure_python() -> None:
         sys.meta_path.insert(0, _PureFinder())
 
 
+def stale_extensions() -> list[str]:
+    """Modules of :data:`MODULES` whose built extension is older than their source."""
+    out = []
+    for name in MODULES:
+        src = _ROOT / (name.replace(".", "/") + ".py")
+        built = [p for suffix in importlib.machinery.EXTENSION_SUFFIXES if (p := src.with_suffix(suffix)).exists()]
+        if src.exists() and built and min(p.stat().st_mtime for p in built) < src.stat().st_mtime:
+            out.append(name)
+    return out
+
+
 def honour_environment() -> None:
-    """``TMDC_PURE_PYTHON=1``: run the Python sources (called by the packages that hold MODULES)."""
+    """``TMDC_PURE_PYTHON=1``: run the Python sources; and never a stale extension (called by the
+    packages that hold MODULES)."""
     if os.environ.get("TMDC_PURE_PYTHON", "") not in ("", "0"):
         use_pure_python()
+        return
+    stale = stale_extensions()
+    if stale and not any(isinstance(f, _PureFinder) for f in sys.meta_path):
+        warnings.warn(
+            f"compiled {', '.join(stale)} is older than its source: running the Python source (rebuild with `pip install -e .`)",
+            stacklevel=2,
+        )
+        sys.meta_path.insert(0, _PureFinder(frozenset(stale)))
 
 
 def is_compiled(module: object) -> bool:

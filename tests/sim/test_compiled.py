@@ -87,3 +87,22 @@ def test_the_inlined_rotation_is_the_core_one() -> None:
         np.testing.assert_allclose(
             np.array(euler_zyx_matrix(roll, pitch, yaw)).reshape(3, 3), euler_to_matrix(roll, pitch, yaw), atol=1e-15
         )
+
+
+def test_an_extension_older_than_its_source_is_never_run(tmp_path, monkeypatch):
+    """After an edit (or a pull) without `pip install -e .`, the old binary would be a second,
+    drifted copy of the law: the source runs instead, with a warning to rebuild."""
+    import importlib.machinery
+    import time
+
+    name = compiled.MODULES[0]
+    src = tmp_path / (name.replace(".", "/") + ".py")
+    src.parent.mkdir(parents=True)
+    built = src.with_suffix(importlib.machinery.EXTENSION_SUFFIXES[0])
+    src.write_text("# source\n")
+    built.write_bytes(b"")
+    monkeypatch.setattr(compiled, "_ROOT", tmp_path)
+    assert compiled.stale_extensions() == []  # built after the source
+    later = time.time() + 10
+    os.utime(src, (later, later))  # the source edited after the build
+    assert compiled.stale_extensions() == [name]
