@@ -216,6 +216,23 @@ def info_main(argv: list[str]) -> int:
         return 130
 
 
+def _recover(args: argparse.Namespace) -> int:
+    from ..recording.recovery import RecoveryError, recover, recover_unfinished
+
+    if args.all:
+        done = recover_unfinished(Path(args.file))
+        for r in done:
+            print(r.summary())
+        print(f"{len(done)} recording(s) recovered under {args.file}")
+        return 0
+    try:
+        print(recover(Path(args.file)).summary())
+    except RecoveryError as exc:
+        print(f"error: {exc}")
+        return 2
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``logs`` with its sub-subcommands to the main CLI."""
     from ..core.preset_names import PRESET_NAMES
@@ -245,6 +262,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--name", default=None, help="name of the fitted vehicle")
     q.add_argument("--out", "-o", default=None, help="vehicle file to write (default FILE_fit.yaml)")
     q.set_defaults(func=_fit)
+    q = sub.add_parser("recover", help="close a recording whose process was killed (a valid bag again, listed as recovered)")
+    q.add_argument("file", help="a recording's bag folder or .mcap (with --all: a logs folder)")
+    q.add_argument("--all", action="store_true", help="every unfinished RUN/recording under the folder")
+    q.set_defaults(func=_recover)
     q = sub.add_parser(
         "replay", help="the logged state into a controller (its command loop closed around the log), commands compared"
     )

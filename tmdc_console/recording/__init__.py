@@ -10,6 +10,7 @@ from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .reader import Recording, RecordingError, load_recording
+    from .recovery import Recovered, RecoveryError, recover, recover_unfinished
     from .schema import MSG_DEFINITIONS, TOPICS, TopicInfo, make_typestore, topics_markdown
     from .writer import Recorder, RecorderError, specific_force_body
 
@@ -18,6 +19,7 @@ __getattr__, __dir__ = lazy_exports(
     __name__,
     {
         **dict.fromkeys(("Recording", "RecordingError", "load_recording"), ".reader"),
+        **dict.fromkeys(("Recovered", "RecoveryError", "recover", "recover_unfinished"), ".recovery"),
         **dict.fromkeys(("MSG_DEFINITIONS", "TOPICS", "TopicInfo", "make_typestore", "topics_markdown"), ".schema"),
         **dict.fromkeys(("Recorder", "RecorderError", "specific_force_body"), ".writer"),
     },
@@ -30,9 +32,13 @@ __all__ = [
     "RecorderError",
     "Recording",
     "RecordingError",
+    "Recovered",
+    "RecoveryError",
     "TopicInfo",
     "load_recording",
     "make_typestore",
+    "recover",
+    "recover_unfinished",
     "specific_force_body",
     "topics_markdown",
 ]
