@@ -183,6 +183,27 @@ def test_zstd_chunks_and_uncompressed_both_read(run: Run, tmp_path: Path) -> Non
     np.testing.assert_array_equal(a.truth["p"], b.truth["p"])
 
 
+def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[Path, Recorder], monkeypatch) -> None:  # noqa: ANN001
+    """The fallback: a fast layout whose self-check fails warns, and from then on every call the
+    recorder makes (``stamped``) is serialised by rosbags -- the bytes rosbags makes."""
+    rec = bag[1]
+    for group in (rec._g_est, *rec._g_cmd.values()):
+        cls = type(group)
+        values = [float(v) for v in range(1, 1 + sum(len(lay.leaves) - 2 for lay in group._layouts))]
+        with monkeypatch.context() as m:
+            m.setattr(cls, "_slow_record", lambda self, values, i: b"not what the template makes")
+            with pytest.warns(UserWarning, match="disagrees with rosbags"):
+                broken = cls(group.parts)
+        assert not broken.fast
+        made_by = []
+        real_slow = cls._slow
+        with monkeypatch.context() as m:
+            m.setattr(cls, "_slow", lambda self, *v, log=made_by, slow=real_slow: log.append(1) or slow(self, *v))
+            out = broken.stamped(2_000_000_001, 2, 1, *values)
+        assert made_by, "rosbags serialised the call"
+        assert bytes(out) == bytes(group.stamped(2_000_000_001, 2, 1, *values))
+
+
 def test_fast_layouts_match_rosbags(bag: tuple[Path, Recorder]) -> None:
     """Every message group (fixed and keyed) passed its self-check and agrees with rosbags'
     serializer, record headers included, on random values."""

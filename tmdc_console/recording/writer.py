@@ -36,7 +36,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
 from .. import __version__
-from ..core.frames import euler_to_quat, quat_to_matrix
+from ..core.frames import euler_to_quat_wxyz, quat_to_matrix
 from ..core.gains import GRAVITY, Gains
 from ..core.types import Command, Estimate, Setpoint
 from ..plants.base import TruthState
@@ -228,13 +228,31 @@ class _Group:
         self.records = RecordSet(records)
         self._layouts = [lay for _, lay in parts]
         self.pack = self._fast
+        self.fast = True  # False: every call goes through rosbags (see use_rosbags)
+        self.parts = tuple(parts)
         probe = self._probe()
         fast = self._fast(*probe)
         if any(self._cdr(fast, i) != self._slow_record(probe, i) for i in range(len(parts))) or bytes(fast) != self._slow(*probe):
             warnings.warn(
                 f"recording: fast CDR layout of {self._layouts[0].msgtype} disagrees with rosbags; using rosbags", stacklevel=2
             )
-            self.pack = self._slow
+            self.use_rosbags()
+
+    def use_rosbags(self) -> None:
+        """Serialise with rosbags from now on, :meth:`pack` and :meth:`stamped` alike (the
+        recorder calls ``stamped``)."""
+        self.pack, self.fast = self._slow, False
+        counts = [len(lay.leaves) - 2 for lay in self._layouts]  # each layout's numbers after its stamp
+
+        def stamped(ns: int, sec: int, nsec: int, *plain: Any) -> bytes:
+            values: list = []
+            k = 0
+            for n in counts:
+                values += [ns, ns, sec, nsec, *plain[k : k + n]]
+                k += n
+            return self._slow(*values)
+
+        self.stamped = stamped
 
     def _probe(self) -> list:
         values: list = []
@@ -489,7 +507,7 @@ class Recorder:
         """State estimate -> /estimate/odom (quaternion from roll/pitch/yaw ZYX), /estimate/accel, /estimate/extra."""
         ns = self._stamp(e.t)
         sec, nsec = divmod(ns, 1_000_000_000)
-        qw, qx, qy, qz = euler_to_quat(e.roll, e.pitch, e.yaw).tolist()
+        qw, qx, qy, qz = euler_to_quat_wxyz(e.roll, e.pitch, e.yaw)
         buf = self._g_est.stamped(
             ns, sec, nsec, *_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground)
         )  # fmt: skip
