@@ -4,10 +4,21 @@ kind of error: a single line naming the file, the key and what is wrong."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
-from pydantic import ValidationError
+
+if TYPE_CHECKING:  # logs commands read YAML through this module without loading pydantic
+    from pydantic import ValidationError
+
+# libyaml's parser where PyYAML has it: the same data from every shipped file, ~7x faster (a
+# run reads its vehicle and scenario, a sweep every case's)
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def parse_yaml(text: str) -> Any:
+    """``yaml.safe_load``, with libyaml when available (raises ``yaml.YAMLError`` alike)."""
+    return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
 
 
 def describe_validation(exc: ValidationError) -> str:
@@ -26,7 +37,7 @@ def describe_validation(exc: ValidationError) -> str:
 def read_yaml(path: Path, error: type[ValueError]) -> Any:
     """Parse a YAML file; unreadable or malformed files raise ``error`` naming the file."""
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        return parse_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise error(f"{path}: cannot read ({exc.strerror or exc})") from None
     except yaml.YAMLError as exc:

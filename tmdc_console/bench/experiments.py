@@ -16,8 +16,7 @@ import copy
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from ..datafiles import parse_yaml
 from ..scenarios.model import resolve_scenario_path
 
 #: columns, in the order of the paper's table (TMDC, DA, GT) plus the project's MI
@@ -40,7 +39,7 @@ def _m(mid: str, path: str, label: str, unit: str = "m", paper: dict[str, Any] |
 
 def scenario_variant(name: str, suffix: str, add_events: list[dict[str, Any]]) -> dict[str, Any]:
     """A shipped scenario as a mapping with extra events (e.g. a rate change at t = 0)."""
-    data = yaml.safe_load(Path(resolve_scenario_path(name)).read_text(encoding="utf-8"))
+    data = parse_yaml(Path(resolve_scenario_path(name)).read_text(encoding="utf-8"))
     data = copy.deepcopy(data)
     data["name"] = f"{data['name']}{suffix}"
     data["events"] = list(add_events) + list(data.get("events") or [])

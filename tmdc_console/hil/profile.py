@@ -28,6 +28,8 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..datafiles import parse_yaml
+
 HIL_DIR = Path(__file__).resolve().parent.parent.parent / "hil"
 
 #: Messages the console can take its state from
@@ -244,7 +246,7 @@ def load_profile(name_or_path: str | Path) -> LinkProfile:
     """Read and validate a link profile (a path, or a name in ``hil/``)."""
     path = resolve_profile_path(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = parse_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ProfileError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except yaml.YAMLError as exc:

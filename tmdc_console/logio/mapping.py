@@ -36,6 +36,7 @@ from typing import Any
 
 import yaml
 
+from ..datafiles import parse_yaml
 from .errors import LogError
 from .frames import BODY_FRAMES, WORLD_FRAMES
 from .model import ROLE_SIGNALS
@@ -227,7 +228,7 @@ def load_mapping(path: Path | str) -> Mapping:
     """Read a mapping file (YAML, see the module docstring)."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = parse_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise LogError(path, f"cannot read mapping file ({exc.strerror or exc})") from None
     except yaml.YAMLError as exc:

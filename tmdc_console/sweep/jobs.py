@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from ..datafiles import parse_yaml
 from .spec import SWEEP_DIR, SweepError
 
 PROGRESS_FILE = "progress.json"
@@ -66,7 +67,7 @@ def inspect_spec(name_or_path: str | Path) -> SpecInfo:
 
     path = resolve_data_file(name_or_path, SWEEP_DIR, "sweep", SweepError)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = parse_yaml(path.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as exc:
         raise SweepError(f"{path}: {exc}") from exc
     if isinstance(data, dict) and "suite" in data:  # an auto-tune names a scenario suite
