@@ -11,14 +11,21 @@ import yaml
 if TYPE_CHECKING:  # logs commands read YAML through this module without loading pydantic
     from pydantic import ValidationError
 
-# libyaml's parser where PyYAML has it: the same data from every shipped file, ~7x faster (a
-# run reads its vehicle and scenario, a sweep every case's)
+# libyaml where PyYAML has it: the same data from every shipped file, and the same text, several
+# times faster (a run reads its vehicle and scenario, a sweep every case's; a recording's close
+# writes metadata.yaml)
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 def parse_yaml(text: str) -> Any:
     """``yaml.safe_load``, with libyaml when available (raises ``yaml.YAMLError`` alike)."""
     return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+
+
+def dump_yaml(obj: Any) -> str:
+    """``yaml.safe_dump(obj, sort_keys=False)``, with libyaml when available."""
+    return yaml.dump(obj, Dumper=_DUMPER, sort_keys=False)
 
 
 def describe_validation(exc: ValidationError) -> str:

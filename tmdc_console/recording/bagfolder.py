@@ -8,13 +8,9 @@ from typing import Any
 
 import yaml
 
+from ..datafiles import dump_yaml
+
 BAG_VERSION = 9
-# libyaml's emitter where PyYAML has it: the same text, ~5x faster (a recording's close writes it twice)
-_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-
-
-def _dump(obj: Any) -> str:
-    return yaml.dump(obj, Dumper=_DUMPER, sort_keys=False)
 
 
 def bag_metadata(
@@ -65,14 +61,14 @@ def bag_metadata(
         "custom_data": dict(custom_data) or None,
         "ros_distro": "rosbags",
     }
-    return {"doc": {"rosbag2_bagfile_information": info}, "text": _dump(info).strip()}
+    return {"doc": {"rosbag2_bagfile_information": info}, "text": dump_yaml(info).strip()}
 
 
 def write_metadata_yaml(folder: Path, doc: dict[str, Any]) -> Path:
     """Write ``folder/metadata.yaml`` atomically (a reader never sees half of it)."""
     path = folder / "metadata.yaml"
     tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(_dump(doc), encoding="utf-8")
+    tmp.write_text(dump_yaml(doc), encoding="utf-8")
     tmp.replace(path)
     return path
 
