@@ -10,6 +10,7 @@ answer and stop the motors at once. KILL latencies are printed (pytest -s).
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import math
 import statistics
@@ -181,6 +182,32 @@ def test_kill_goes_through_a_stuck_tick_and_the_vehicle_falls(client):
     st = wait_for(lambda: (lambda s: s if s["flight"] == "disarmed" and (s["crash"] or s["z"] < 0.05) else None)(state(client)))
     assert st["armed"] is False and st["killed"]["reason"] == "KILL from the API"
     assert sum(session.scene.rotor_thrust) < 0.5
+    fault.remove()
+
+
+@pytest.mark.slow
+def test_a_take_off_sent_before_kill_never_flies_after_it(client):
+    """Commands waiting for a busy loop when KILL comes are cancelled (409), not run after it: a
+    take-off clicked just before KILL must not restart the motors once the loop catches up."""
+    session = client.app.state.session
+    fresh(client)
+    fault = Fault(session, "controller", sleep=1.5, times=1)
+    wait_for(lambda: fault.sleeping)
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        takeoff = pool.submit(client.post, "/api/flight/takeoff", json={"z": 0.5})
+        time.sleep(0.3)  # the take-off is queued behind the stuck tick
+        assert not takeoff.done()
+        timed_kill(client)
+        r = takeoff.result(timeout=10)
+    assert r.status_code == 409 and "KILL" in r.json()["detail"], r.text
+    t0 = state(client)["t"]
+    wait_for(lambda: state(client)["t"] > t0 + 1.0)  # the loop runs on, a second later
+    st = state(client)
+    assert st["armed"] is False and st["flight"] == "disarmed" and st["z"] < 0.05, st
+    assert session.run.plant.fc.armed is False
+    # the next take-off, sent after the KILL, flies
+    assert client.post("/api/flight/takeoff", json={"z": 0.5}).status_code == 200
+    wait_for(lambda: state(client)["z"] > 0.2, timeout=60)
     fault.remove()
 
 

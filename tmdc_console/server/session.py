@@ -105,6 +105,10 @@ class StepResult:
     done: bool = False
 
 
+class CancelledByKill(ValueError):
+    """A command sent before a KILL that had not run when the KILL came (answered 409)."""
+
+
 class Session:
     """A paced simulated flight with everything the console can do to it."""
 
@@ -155,7 +159,8 @@ class Session:
         self.recording_dir: Path | None = None
         #: undo stack: the gains before each change, and the preset when the change switched it
         self._undo: list[tuple[Gains, str | None]] = []
-        self._queue: queue.Queue[tuple[Callable[[Session], Any], Future | None]] = queue.Queue()
+        #: commands for the loop thread, each with the KILL generation it was sent in
+        self._queue: queue.Queue[tuple[Callable[[Session], Any], Future | None, int]] = queue.Queue()
         self._step_budget = 0.0
         self._stop = threading.Event()
         self._wake = threading.Event()  # set by submit: the loop stops waiting and drains
@@ -214,9 +219,10 @@ class Session:
     # ---- the loop -----------------------------------------------------------------------------
     def submit(self, fn: Callable[[Session], Any], wait: bool = True, timeout: float = 5.0) -> Any:
         """Run ``fn(session)`` on the loop thread between ticks; with ``wait``, return its
-        result (or raise its exception)."""
+        result (or raise its exception). A KILL cancels every command sent before it that has
+        not run yet (:class:`CancelledByKill`): a take-off clicked before KILL never flies after it."""
         fut: Future = Future()
-        self._queue.put((fn, fut))
+        self._queue.put((fn, fut, self._kill_gen))
         self._wake.set()
         if not wait:
             return fut
@@ -225,9 +231,13 @@ class Session:
     def _drain(self) -> None:
         while True:
             try:
-                fn, fut = self._queue.get_nowait()
+                fn, fut, sent_in = self._queue.get_nowait()
             except queue.Empty:
                 return
+            if sent_in != self._kill_gen:
+                if fut is not None:
+                    fut.set_exception(CancelledByKill("not applied: KILL was pressed after this command was sent"))
+                continue
             self._stage = "command"
             try:
                 result = fn(self)
