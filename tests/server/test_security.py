@@ -81,8 +81,9 @@ def test_a_foreign_origin_is_refused_on_every_state_changing_route(console, orig
 
 
 def test_a_cross_site_request_without_origin_is_refused(console):
-    r = console.post("/api/flight/arm", headers={"Sec-Fetch-Site": "cross-site"})
-    assert r.status_code == 403
+    for value in ("cross-site", "same-site", "CROSS-SITE", " Cross-Site"):
+        r = console.post("/api/flight/arm", headers={"Sec-Fetch-Site": value})
+        assert r.status_code == 403, value
     assert console.post("/api/session/pause", headers={"Sec-Fetch-Site": "same-origin"}).status_code == 200
     console.post("/api/session/resume")
 
@@ -119,6 +120,30 @@ def test_strict_types_where_a_bool_or_a_number_is_meant(console):
         assert r.status_code == 422, (path, body, r.status_code, r.text)
     assert console.put("/api/flight/yaw", json={"yaw": 0}).status_code in (200, 409)  # an int is a number
     assert console.put("/api/session/speed", json={"speed": 4}).json()["speed"] == 4
+
+
+def test_every_request_body_refuses_unknown_keys(console):
+    """Generated from the schema: an object body with a key the route does not know is a 422."""
+    spec = console.app.openapi()
+    bodies = 0
+    for path, ops in spec["paths"].items():
+        for method, op in ops.items():
+            schema = op.get("requestBody", {}).get("content", {}).get("application/json", {}).get("schema", {})
+            ref = schema.get("$ref") or next((s["$ref"] for s in schema.get("anyOf", []) if "$ref" in s), None)
+            if ref is None:
+                continue  # not an object (a list of gain keys)
+            bodies += 1
+            model = spec["components"]["schemas"][ref.rsplit("/", 1)[-1]]
+            assert model.get("additionalProperties") is False, (method, path, model.get("title"))
+    assert bodies >= 20
+    for method, path, body in [
+        ("post", "/api/references", {"name": "ok", "extra": 1}),
+        ("put", "/api/references/active", {"name": "ok", "x": [1, 2]}),
+        ("put", "/api/references/align", {"align": "flight time", "offset": "5"}),
+        ("put", "/api/references/align", {"align": "flight time", "offset": True}),
+    ]:
+        r = console.request(method, path, json=body)
+        assert r.status_code == 422, (path, body, r.status_code, r.text)
 
 
 def test_request_bodies_are_capped(console):
@@ -200,6 +225,12 @@ def test_in_token_mode_any_host_with_the_token_but_never_a_foreign_origin(tmp_pa
         assert c.get("/api/session", headers=auth | {"Host": "192.168.1.5:8000"}).status_code == 200
         assert c.get("/api/session", headers={"Host": "192.168.1.5:8000"}).status_code == 401
         assert c.post("/api/flight/arm", headers=auth | {"Origin": EVIL}).status_code == 403
+        # ?token= is swapped for a cookie by a redirect that never leaves the console's origin
+        for path in ("/%2F%2Fevil.example", "/%5C%5Cevil.example", "/api/x%0D%0ASet-Cookie:%20a=b"):
+            r = c.get(f"{path}?token=t0k&view=plots", follow_redirects=False)
+            where = r.headers["location"]
+            assert r.status_code == 303 and where.startswith("/") and not where.startswith(("//", "/\\")), (path, where)
+            assert "\r" not in where and "\n" not in where and "view=plots" in where and "token" not in where
 
 
 @pytest.mark.parametrize(

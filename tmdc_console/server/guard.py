@@ -31,7 +31,7 @@ import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from http.cookies import CookieError, SimpleCookie
-from urllib.parse import parse_qs, urlencode, urlsplit
+from urllib.parse import parse_qs, quote, urlencode, urlsplit
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -88,6 +88,12 @@ def normalise_origin(origin: str) -> str | None:
         return None
     scheme = {"ws": "http", "wss": "https"}.get(scheme, scheme)
     return f"{scheme}://{parts.hostname.rstrip('.')}:{port or DEFAULT_PORTS[scheme]}"
+
+
+def same_origin_path(path: str) -> str:
+    """``path`` as a redirect target that stays on this origin: one leading slash (``//host``
+    would be another site) and percent-encoded (no CR/LF can split the header)."""
+    return quote("/" + path.lstrip("/\\"), safe="/:@!$&'()*+,;=-._~")
 
 
 @dataclass(frozen=True)
@@ -199,7 +205,7 @@ class RequestGuard:
                     403, f"cross-origin request refused (Origin {origin!r}); add it with --allowed-origin if you trust it"
                 )
         elif scope["type"] == "http" and scope.get("method") not in SAFE_METHODS:
-            if headers.get("sec-fetch-site") in ("cross-site", "same-site"):
+            if headers.get("sec-fetch-site", "").strip().lower() in ("cross-site", "same-site"):
                 raise Refused(403, "cross-site request refused")
         return presented, in_query
 
@@ -219,7 +225,7 @@ class RequestGuard:
         if in_query and scope.get("method") == "GET":
             # swap the query token for a cookie and drop it from the address bar
             qs = {k: v for k, v in parse_qs(scope.get("query_string", b"").decode("latin-1")).items() if k != "token"}
-            location = scope["path"] + (("?" + urlencode(qs, doseq=True)) if qs else "")
+            location = same_origin_path(scope["path"]) + (("?" + urlencode(qs, doseq=True)) if qs else "")
             cookie = f"{COOKIE}={presented}; HttpOnly; SameSite=Strict; Path=/"
             await send(
                 {

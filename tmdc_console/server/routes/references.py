@@ -6,9 +6,9 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from fastapi import APIRouter, HTTPException
-from pydantic import BaseModel, Field
+from pydantic import Field
 
-from ..deps import SessionDep, run_on_loop
+from ..deps import SessionDep, StrictBody, run_on_loop
 from ..session import ALIGNS
 
 router = APIRouter(prefix="/api/references", tags=["A/B references"])
@@ -16,15 +16,15 @@ router = APIRouter(prefix="/api/references", tags=["A/B references"])
 NamePattern = r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$"
 
 
-class KeepRequest(BaseModel):
+class KeepRequest(StrictBody):
     name: str = Field(pattern=NamePattern, description="a name for the kept flight (an existing one is replaced)")
 
 
-class ActiveRequest(BaseModel):
+class ActiveRequest(StrictBody):
     name: str | None = Field(None, pattern=NamePattern, description="the reference to show as A; null for none")
 
 
-class AlignRequest(BaseModel):
+class AlignRequest(StrictBody):
     align: Literal[ALIGNS] = Field("flight time", description="'flight time' (both since arming) or 'last event'")  # type: ignore[valid-type]
     offset: float = Field(0.0, ge=-3600, le=3600, allow_inf_nan=False, description="s added to A's time")
 
