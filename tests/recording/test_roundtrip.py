@@ -193,8 +193,8 @@ def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[P
         with monkeypatch.context() as m:
             m.setattr(cls, "_slow_record", lambda self, values, i: b"not what the template makes")
             with pytest.warns(UserWarning, match="disagrees with rosbags"):
-                broken = cls(group.parts)
-        assert not broken.fast
+                broken = cls([(cid, lay) for (cid, _), lay in zip(group.records.records, group._layouts, strict=True)])
+        assert broken.pack == broken._slow
         made_by = []
         real_slow = cls._slow
         with monkeypatch.context() as m:

@@ -8,7 +8,7 @@ from typing import Any
 
 import yaml
 
-from ..datafiles import dump_yaml
+from ..datafiles import dump_yaml, parse_yaml
 
 BAG_VERSION = 9
 
@@ -76,7 +76,7 @@ def write_metadata_yaml(folder: Path, doc: dict[str, Any]) -> Path:
 def read_custom_data(folder: Path) -> dict[str, str]:
     """The ``custom_data`` of a bag folder's metadata.yaml ({} if none or unreadable)."""
     try:
-        doc = yaml.safe_load((folder / "metadata.yaml").read_text(encoding="utf-8"))
+        doc = parse_yaml((folder / "metadata.yaml").read_text(encoding="utf-8"))
         return dict((doc or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {})
     except (OSError, yaml.YAMLError, AttributeError, TypeError, ValueError):
         return {}

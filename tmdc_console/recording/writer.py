@@ -228,8 +228,6 @@ class _Group:
         self.records = RecordSet(records)
         self._layouts = [lay for _, lay in parts]
         self.pack = self._fast
-        self.fast = True  # False: every call goes through rosbags (see use_rosbags)
-        self.parts = tuple(parts)
         probe = self._probe()
         fast = self._fast(*probe)
         if any(self._cdr(fast, i) != self._slow_record(probe, i) for i in range(len(parts))) or bytes(fast) != self._slow(*probe):
@@ -241,7 +239,7 @@ class _Group:
     def use_rosbags(self) -> None:
         """Serialise with rosbags from now on, :meth:`pack` and :meth:`stamped` alike (the
         recorder calls ``stamped``)."""
-        self.pack, self.fast = self._slow, False
+        self.pack = self._slow
         counts = [len(lay.leaves) - 2 for lay in self._layouts]  # each layout's numbers after its stamp
 
         def stamped(ns: int, sec: int, nsec: int, *plain: Any) -> bytes:
