@@ -12,7 +12,18 @@ import sys
 from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
-MODULES = ["tmdc_console/plants/dynamics.py", "tmdc_console/estimation/ekf.py", "tmdc_console/estimation/sensors.py"]
+# the same list as tmdc_console/compiled.py's MODULES (a test checks they agree)
+MODULES = [
+    "tmdc_console/plants/dynamics.py",
+    "tmdc_console/estimation/ekf.py",
+    "tmdc_console/estimation/sensors.py",
+    "tmdc_console/core/filters.py",
+    "tmdc_console/core/pid.py",
+    "tmdc_console/core/tmaf.py",
+    "tmdc_console/core/schedule.py",
+    "tmdc_console/core/attitude.py",
+    "tmdc_console/core/controller.py",
+]
 
 
 class OptionalBuildExt(build_ext):

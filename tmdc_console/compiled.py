@@ -25,6 +25,12 @@ MODULES = (
     "tmdc_console.plants.dynamics",
     "tmdc_console.estimation.ekf",
     "tmdc_console.estimation.sensors",
+    "tmdc_console.core.filters",
+    "tmdc_console.core.pid",
+    "tmdc_console.core.tmaf",
+    "tmdc_console.core.schedule",
+    "tmdc_console.core.attitude",
+    "tmdc_console.core.controller",
 )
 
 _ROOT = Path(__file__).resolve().parent.parent

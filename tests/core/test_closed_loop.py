@@ -109,7 +109,7 @@ def test_on_the_ground_nothing_integrates_sensor_bias():
     pl = VerticalPointMass(mass=3.4, accel_bias=0.05)
     ts, zs, th, _ = fly(ctrl, pl, Setpoint.vertical_velocity(0.0), 10.0)
     assert th.max() == 0.0 and zs.max() == 0.0
-    assert np.all(ctrl.pid_v.integral == 0) and ctrl.thrust_law.gamma[2] == 0.0
+    assert ctrl.pid_v.integral == [0.0, 0.0, 0.0] and ctrl.thrust_law.gamma[2] == 0.0
     # and the same controller still takes off normally afterwards
     ts, zs, *_ = fly(ctrl, pl, Setpoint.vertical_velocity(0.2), 8.0, t0=10.0)
     assert zs[-1] > 0.3

@@ -37,6 +37,18 @@ res = run.run()
 tr = res.trace
 out = {"compiled": compiled.status(), "t": tr.t.tolist(), "p": tr.p.tolist(), "thrust": tr.thrust.tolist(),
        "est": tr.p_est.tolist(), "ekf": run.plant.ekf.x.tolist(), "motor": run.plant.motor}
+# the other thrust and attitude laws, and a switch between them in flight (the bumpless transfer)
+short = scenario_from_mapping({"name": "eq2", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 1.5}}],
+    "events": [{"at": {"phase": "hover", "after": 0.5}, "push": {"force": [3, -2, -10], "duration": 0.2}}]}, "eq2")
+for preset, switch in (("tmaf-gt", "da"), ("mi", "tmdc")):
+    run = SimRun(short, load_vehicle("paper_quad"), preset, seed=4)
+    while not run.finished:
+        run.step()
+        if switch and run.plan.phases[-1].kind == "hover":
+            run.set_preset(switch)
+            switch = None
+    tr = run.trace()
+    out[preset] = [tr.p.tolist(), tr.thrust.tolist(), tr.gamma.tolist()]
 json.dump(out, open(sys.argv[1], "w"))
 """
 
@@ -57,7 +69,7 @@ def test_compiled_and_python_sources_fly_the_same_flight_bit_for_bit(tmp_path: P
     c, py = fly(tmp_path, pure=False), fly(tmp_path, pure=True)
     assert all(c["compiled"].values()) and not any(py["compiled"].values())
     assert len(c["t"]) > 300
-    for key in ("t", "p", "thrust", "est", "ekf", "motor"):
+    for key in ("t", "p", "thrust", "est", "ekf", "motor", "tmaf-gt", "mi"):
         assert c[key] == py[key], key  # exact: the C code does the Python source's float operations
 
 
@@ -72,6 +84,16 @@ def test_the_physics_tests_pass_on_the_python_sources() -> None:
         text=True,
     )
     assert proc.returncode == 0, proc.stdout[-3000:]
+
+
+def test_setup_builds_exactly_the_modules_listed_as_compiled() -> None:
+    import ast
+
+    tree = ast.parse((REPO / "setup.py").read_text())
+    listed = next(
+        ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "MODULES"
+    )
+    assert [p.removesuffix(".py").replace("/", ".") for p in listed] == list(compiled.MODULES)
 
 
 def test_the_switch_loads_the_sources(tmp_path: Path) -> None:

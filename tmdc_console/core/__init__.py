@@ -15,7 +15,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .._lazy import lazy_exports
+from ..compiled import honour_environment
 from .preset_names import PRESET_NAMES
+
+honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
 
 if TYPE_CHECKING:
     from .controller import PRESETS, Controller, Preset, preset_for

@@ -41,6 +41,7 @@ class DaLaw:
 
     def seed(self, force: np.ndarray, q: np.ndarray, gains: Gains) -> np.ndarray:
         """Bumpless start: set the integral so that the output equals ``force`` (%)."""
+        force, q = np.asarray(force, dtype=float), np.asarray(q, dtype=float)
         lim = gains.da.integral_max
         self.integral = np.clip(force - self._feedforward(q, gains), -lim, lim)
         if self.axes == 1:
@@ -50,7 +51,7 @@ class DaLaw:
 
     def retune(self, old: Gains, new: Gains, q: np.ndarray) -> None:
         """Absorb a change of mu into the integral (no thrust step on a gain change)."""
-        delta = (old.da.mu - new.da.mu) * (q + GRAVITY * E_Z)
+        delta = (old.da.mu - new.da.mu) * (np.asarray(q, dtype=float) + GRAVITY * E_Z)
         lim = new.da.integral_max
         self.integral = np.clip(self.integral + delta, -lim, lim)
         if self.axes == 1:
@@ -61,8 +62,9 @@ class DaLaw:
         if gains.options.da_accel_filter:
             self.lowpass.cutoff_hz = d.accel_cutoff_hz
             a = self.lowpass(a, dt)
+        q, a = np.asarray(q, dtype=float), np.asarray(a, dtype=float)
         e = q - a
-        inc = gains.vectors.lam * e * dt
+        inc = np.array(gains.vectors.lam) * e * dt
         if self.axes == 1 or spool:
             inc[:2] = 0.0
         ff = self._feedforward(q, gains)
@@ -103,6 +105,7 @@ class MiLaw:
 
         The controller shifts the velocity loop's integral by that much (bumpless transfer).
         """
+        force, q = np.asarray(force, dtype=float), np.asarray(q, dtype=float)
         q_needed = force * gains.mi.thrust_max / (100.0 * gains.mi.mass) - GRAVITY * E_Z
         shift = q_needed - q
         if self.axes == 1:
@@ -111,6 +114,7 @@ class MiLaw:
         return shift
 
     def tick(self, q: np.ndarray, a: np.ndarray, dt: float, gains: Gains, fz_max: float, spool: bool) -> np.ndarray:
+        q, a = np.asarray(q, dtype=float), np.asarray(a, dtype=float)
         f = self._force(q, gains)
         if self.axes == 1:
             f[:2] = 0.0

@@ -115,9 +115,11 @@ class Controller:
         for clock in self.clocks.values():
             clock.reset()
         self.thrust_law.reset(self.gains)
-        self.v_sp = np.zeros(3)
-        self.q = np.zeros(3)  # a*, x/y in the heading frame under DMC
-        self.force = np.array([0.0, 0.0, self.gains.limits.thrust_min])
+        # The loop's vectors are lists of three Python floats: numpy's per-call overhead on
+        # 3-element arrays was most of the controller's cost.
+        self.v_sp = [0.0, 0.0, 0.0]
+        self.q = [0.0, 0.0, 0.0]  # a*, x/y in the heading frame under DMC
+        self.force = [0.0, 0.0, self.gains.limits.thrust_min]
         self.thrust = self.gains.limits.thrust_min
         self.roll_sp = 0.0
         self.pitch_sp = 0.0
@@ -130,25 +132,23 @@ class Controller:
         self._spooling = False  # on the ground and asked to climb: the thrust law spools up
         self._tilt_hold = (0.0, 0.0)
         self._last_yaw = 0.0
-        self._a_smooth = np.zeros(3)  # slow average of the measured a, for bumpless switching
+        self._a_smooth = [0.0, 0.0, 0.0]  # slow average of the measured a, for bumpless switching
 
     def set_gains(self, gains: Gains) -> None:
         """Apply new gains between ticks, bumplessly (the next command continues the last)."""
         old, new = self.gains, gains
-        kv = lambda g, b, k: np.array([getattr(getattr(g, b), f"{k}_{a}") for a in "xyz"])  # noqa: E731
+        kv = lambda g, b, k: [getattr(getattr(g, b), f"{k}_{a}") for a in "xyz"]  # noqa: E731
         self.pid_p.retune(
             kv(old, "pid_p", "kp"), kv(new, "pid_p", "kp"), kv(old, "pid_p", "kd"), kv(new, "pid_p", "kd"), new.limits.pid_p_i_max
         )
         self.pid_v.retune(
             kv(old, "pid_v", "kp"), kv(new, "pid_v", "kp"), kv(old, "pid_v", "kd"), kv(new, "pid_v", "kd"), new.limits.pid_v_i_max
         )
-        self.pid_yaw.retune(
-            np.array([old.yaw.kp]), np.array([new.yaw.kp]), np.array([old.yaw.kd]), np.array([new.yaw.kd]), new.limits.yaw_i_max
-        )
+        self.pid_yaw.retune([old.yaw.kp], [new.yaw.kp], [old.yaw.kd], [new.yaw.kd], new.limits.yaw_i_max)
         if isinstance(self.thrust_law, DaLaw):
             self.thrust_law.retune(old, new, self._world_q())
         if isinstance(self.thrust_law, MiLaw) and (old.mi != new.mi):
-            self._absorb_q(self.thrust_law.seed(self.force.copy(), self._world_q(), new))
+            self._absorb_q(self.thrust_law.seed(list(self.force), self._world_q(), new))
         if old.filter != new.filter:
             for f in (self.pid_p.deriv, self.pid_v.deriv, self.pid_yaw.deriv):
                 f.avg.configure(int(new.filter.window), new.filter.zeta_m_deg)
@@ -172,23 +172,23 @@ class Controller:
         # PID_v's x/y state lives in the heading frame under DMC and in the world frame under GT.
         if was_heading != self.attitude_law.heading_frame:
             r = rot_z(self._last_yaw) if was_heading else rot_z(self._last_yaw).T
-            self.pid_v.integral[:2] = r @ self.pid_v.integral[:2]
-            self.q[:2] = r @ self.q[:2]
+            self.pid_v.integral[:2] = (r @ np.array(self.pid_v.integral[:2])).tolist()
+            self.q[:2] = (r @ np.array(self.q[:2])).tolist()
         self.thrust_law.reset(self.gains)
         if not isinstance(self.thrust_law, MiLaw):
             # An acceleration-feedback law makes a follow a*. Under MI the velocity integral may
             # hold a* far from the acceleration actually flown (it compensates MI's wrong mass);
             # carrying that over would make the new law accelerate. Start from a* = a instead.
-            shift = self._a_smooth - q_world
+            shift = np.array(self._a_smooth) - np.array(q_world)
             if self.thrust_law.axes == 1:
                 shift[:2] = 0.0
             self._absorb_q(shift)
-            q_world = q_world + shift
+            q_world = (np.array(q_world) + shift).tolist()
         self._absorb_q(self.thrust_law.seed(f_world, q_world, self.gains))
         if isinstance(self.attitude_law, Dmc):
             need = self.attitude_law.q_for(self.roll_sp, self.pitch_sp, self.gains)
             self._shift_pid_v(np.array([need[0] - self.q[0], need[1] - self.q[1], 0.0]))
-        self.force = f_world
+        self.force = f_world.tolist()
 
     def take_over(self, thrust: float, roll: float, pitch: float, yaw: float) -> None:
         """Continue from a thrust (%) and attitude (rad) commanded from outside -- another
@@ -199,103 +199,107 @@ class Controller:
         if isinstance(self.attitude_law, Dmc):
             need = self.attitude_law.q_for(roll, pitch, self.gains)
             self._shift_pid_v(np.array([need[0] - self.q[0], need[1] - self.q[1], 0.0]))
-        self.force = f_world
+        self.force = f_world.tolist()
         self.thrust, self.roll_sp, self.pitch_sp = thrust, roll, pitch
         self._last_yaw = yaw
 
-    def _world_q(self) -> np.ndarray:
-        q = self.q.copy()
+    def _world_q(self) -> list[float]:
+        """a* = q in the world frame (m/s^2): under DMC its x/y turned out of the heading frame."""
+        q0, q1, q2 = self.q
         if self.attitude_law.heading_frame:
-            q[:2] = rot_z(self._last_yaw) @ q[:2]
-        return q
+            c, s = math.cos(self._last_yaw), math.sin(self._last_yaw)
+            return [c * q0 - s * q1, s * q0 + c * q1, q2]
+        return [q0, q1, q2]
 
-    def _absorb_q(self, shift_world: np.ndarray) -> None:
+    def _absorb_q(self, shift_world: np.ndarray | list[float]) -> None:
         shift = np.array(shift_world, dtype=float)
         if self.attitude_law.heading_frame:
             shift[:2] = rot_z(self._last_yaw).T @ shift[:2]
-        self._shift_pid_v(shift)
+        self._shift_pid_v(shift.tolist())
 
-    def _shift_pid_v(self, shift: np.ndarray) -> None:
+    def _shift_pid_v(self, shift: np.ndarray | list[float]) -> None:
         lim = self.gains.limits.pid_v_i_max
-        self.pid_v.integral = np.clip(self.pid_v.integral + shift, -lim, lim)
-        self.q = self.q + shift
+        shift = [float(v) for v in shift]
+        self.pid_v.integral = [min(max(i + d, -lim), lim) for i, d in zip(self.pid_v.integral, shift, strict=True)]
+        self.q = [q + d for q, d in zip(self.q, shift, strict=True)]
 
     # ---- the loop -----------------------------------------------------------------------------
     def update(self, est: Estimate, sp: Setpoint) -> Command:
         """Run every loop that is due at ``est.t`` and return the command in force."""
         g = self.gains
         t = est.t
-        ticked = set()
+        ticked = []
         yaw = est.yaw
         self._last_yaw = yaw
         on_ground = est.on_ground
         flying = not on_ground
-        pos_mode = np.array([m is AxisMode.POSITION for m in sp.modes])
+        lim, gv = g.limits, g.vectors
         dmeas = g.options.d_on_measurement
 
         dt = self.clocks["pos"].poll(t)
         if dt is not None:
-            ticked.add("pos")
-            e_p = np.where(pos_mode, sp.p - est.p, 0.0)
-            gv = g.vectors
+            ticked.append("pos")
+            pos_mode = [m is AxisMode.POSITION for m in sp.modes]
+            p, p_sp = est.p.tolist(), sp.p.tolist()
+            e_p = [p_sp[i] - p[i] if pos_mode[i] else 0.0 for i in range(3)]
             out = self.pid_p.step(
                 e_p,
-                -est.p if dmeas else e_p,
+                [-v for v in p] if dmeas else e_p,
                 dt,
                 gv.kp_p,
                 gv.ki_p,
                 gv.kd_p,
-                g.limits.pid_p_i_max,
+                lim.pid_p_i_max,
                 gv.vel_max,
-                integrate=pos_mode & flying,
+                integrate=[m and flying for m in pos_mode],
             )
-            self.pid_p.integral = np.where(pos_mode, self.pid_p.integral, 0.0)
-            v_sp = np.where(pos_mode, out, 0.0) + sp.v
+            self.pid_p.integral = [v if m else 0.0 for v, m in zip(self.pid_p.integral, pos_mode, strict=True)]
+            v_ff = sp.v.tolist()
+            v_sp = [(out[i] if pos_mode[i] else 0.0) + v_ff[i] for i in range(3)]
             vxy = math.hypot(v_sp[0], v_sp[1])
-            if vxy > g.limits.max_vel_xy:
-                v_sp[:2] *= g.limits.max_vel_xy / vxy
-            v_sp[2] = min(max(v_sp[2], -g.limits.max_vel_z), g.limits.max_vel_z)
+            if vxy > lim.max_vel_xy:
+                k = lim.max_vel_xy / vxy
+                v_sp[0], v_sp[1] = v_sp[0] * k, v_sp[1] * k
+            v_sp[2] = min(max(v_sp[2], -lim.max_vel_z), lim.max_vel_z)
             self.v_sp = v_sp
 
         dt = self.clocks["vel"].poll(t)
         if dt is not None:
-            ticked.add("vel")
-            e_v = self.v_sp - est.v
-            v_meas = est.v.copy()
-            if self.attitude_law.heading_frame:
-                r_t = rot_z(yaw).T
-                e_v[:2] = r_t @ e_v[:2]
-                v_meas[:2] = r_t @ v_meas[:2]
-            gv = g.vectors
-            hold = np.array([self._tilt_hold[0], self._tilt_hold[1], self._thrust_hold])
+            ticked.append("vel")
+            v = est.v.tolist()
+            e_v = [self.v_sp[i] - v[i] for i in range(3)]
+            if self.attitude_law.heading_frame:  # into the heading frame: R_z(yaw)^T
+                c, s = math.cos(yaw), math.sin(yaw)
+                e_v[0], e_v[1] = c * e_v[0] + s * e_v[1], -s * e_v[0] + c * e_v[1]
+                v[0], v[1] = c * v[0] + s * v[1], -s * v[0] + c * v[1]
             self.q = self.pid_v.step(
                 e_v,
-                -v_meas if dmeas else e_v,
+                [-x for x in v] if dmeas else e_v,
                 dt,
                 gv.kp_v,
                 gv.ki_v,
                 gv.kd_v,
-                g.limits.pid_v_i_max,
+                lim.pid_v_i_max,
                 gv.acc_max,
                 integrate=flying,
-                hold=hold,
+                hold=(self._tilt_hold[0], self._tilt_hold[1], self._thrust_hold),
             )
 
         dt = self.clocks["thrust"].poll(t)
         if dt is not None:
-            ticked.add("thrust")
+            ticked.append("thrust")
             self._thrust_tick(est, dt, on_ground)
 
         dt = self.clocks["yaw"].poll(t)
         if dt is not None:
-            ticked.add("yaw")
+            ticked.append("yaw")
             self._yaw_tick(est, sp, dt, flying)
 
         law = self.thrust_law
         diag = Diagnostics(
-            v_sp=self.v_sp.copy(),
-            a_sp=self.q.copy(),
-            e_a=law.last_e.copy(),
+            v_sp=np.array(self.v_sp),
+            a_sp=np.array(self.q),
+            e_a=np.array(law.last_e, dtype=float),
             d_gamma=float(law.last_step[2]),
             gamma=float(self.force[2]),
             ticked=frozenset(ticked),
@@ -313,7 +317,9 @@ class Controller:
         g = self.gains
         lim = g.limits
         q_world = self._world_q()
-        self._a_smooth = self._a_smooth + (est.a - self._a_smooth) * (dt / (A_SMOOTH_TAU + dt))
+        a = est.a.tolist()
+        k = dt / (A_SMOOTH_TAU + dt)
+        self._a_smooth = [s + (ai - s) * k for s, ai in zip(self._a_smooth, a, strict=True)]
         # Spool-up latches on a climb demand and ends only on a descent demand, so a vehicle that
         # is lifting off slowly (v* shrinking as it nears a low set point) is never dropped.
         if not on_ground:
@@ -328,14 +334,14 @@ class Controller:
             self.pid_p.reset()
             self.pid_v.reset()
             self.pid_yaw.reset()
-            self.force = np.array([0.0, 0.0, lim.thrust_min])
+            self.force = [0.0, 0.0, lim.thrust_min]
             self.thrust, self.roll_sp, self.pitch_sp = lim.thrust_min, 0.0, 0.0
             self._thrust_hold, self._tilt_hold = 0, (0.0, 0.0)
-            self.thrust_law.last_e = q_world - est.a
+            self.thrust_law.last_e = [q_world[i] - a[i] for i in range(3)]
             return
         c = max(math.cos(est.roll) * math.cos(est.pitch), 0.5)
         fz_max = lim.thrust_max * c if self.attitude_law.heading_frame else lim.thrust_max
-        self.force = self.thrust_law.tick(q_world, est.a, dt, g, fz_max, spool=on_ground)
+        self.force = [float(f) for f in self.thrust_law.tick(q_world, a, dt, g, fz_max, spool=on_ground)]
         q_att = self.q if self.attitude_law.heading_frame else q_world
         thrust, roll_sp, pitch_sp = self.attitude_law.command(q_att, self.force, est.roll, est.pitch, est.yaw, g)
         if on_ground:
@@ -357,16 +363,16 @@ class Controller:
         else:
             self._yaw_unwrapped += wrap_angle(est.yaw - self._yaw_raw)
         self._yaw_raw = est.yaw
-        e = np.array([wrap_angle(sp.yaw - est.yaw)])
+        e = [wrap_angle(sp.yaw - est.yaw)]
         if g.options.d_on_measurement:
-            d_sig = np.array([-self._yaw_unwrapped])
+            d_sig = [-self._yaw_unwrapped]
         else:
             # The error, made continuous across +-pi the same way.
             self._yaw_err_cont = (
                 e[0] if self._yaw_err_cont is None else self._yaw_err_cont + wrap_angle(e[0] - self._yaw_err_prev)
             )
             self._yaw_err_prev = e[0]
-            d_sig = np.array([self._yaw_err_cont])
+            d_sig = [self._yaw_err_cont]
         out = self.pid_yaw.step(
             e,
             d_sig,

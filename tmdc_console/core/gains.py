@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 GRAVITY = 9.81  # m/s^2, the value every gravity-compensating law (DA, MI) uses
@@ -375,23 +374,24 @@ def _describe(exc: ValidationError, block: str) -> str:
 
 @dataclass(frozen=True)
 class AxisVectors:
-    """Per-axis gains as numpy vectors (x, y, z), built once per Gains for the control loop."""
+    """Per-axis gains as tuples of Python floats (x, y, z), built once per Gains for the control
+    loop (a float tuple indexes and multiplies faster than a 3-element numpy array)."""
 
-    kp_p: np.ndarray
-    ki_p: np.ndarray
-    kd_p: np.ndarray
-    kp_v: np.ndarray
-    ki_v: np.ndarray
-    kd_v: np.ndarray
-    vel_max: np.ndarray
-    acc_max: np.ndarray
-    yaw_kp: np.ndarray
-    yaw_ki: np.ndarray
-    yaw_kd: np.ndarray
-    yaw_rate_max: np.ndarray
-    alpha: np.ndarray
-    beta: np.ndarray
-    lam: np.ndarray
+    kp_p: tuple[float, ...]
+    ki_p: tuple[float, ...]
+    kd_p: tuple[float, ...]
+    kp_v: tuple[float, ...]
+    ki_v: tuple[float, ...]
+    kd_v: tuple[float, ...]
+    vel_max: tuple[float, ...]
+    acc_max: tuple[float, ...]
+    yaw_kp: tuple[float, ...]
+    yaw_ki: tuple[float, ...]
+    yaw_kd: tuple[float, ...]
+    yaw_rate_max: tuple[float, ...]
+    alpha: tuple[float, ...]
+    beta: tuple[float, ...]
+    lam: tuple[float, ...]
 
 
 class Gains(BaseModel):
@@ -469,12 +469,10 @@ class Gains(BaseModel):
     # ---- views ----------------------------------------------------------------------------
     @cached_property
     def vectors(self) -> AxisVectors:
-        """The per-axis gains as arrays (cached: a Gains never changes)."""
+        """The per-axis gains as float tuples (cached: a Gains never changes)."""
 
-        def v(block: BaseModel, name: str) -> np.ndarray:
-            arr = np.array([getattr(block, f"{name}_{a}") for a in "xyz"])
-            arr.flags.writeable = False
-            return arr
+        def v(block: BaseModel, name: str) -> tuple[float, ...]:
+            return tuple(float(getattr(block, f"{name}_{a}")) for a in "xyz")
 
         lim = self.limits
         return AxisVectors(
@@ -484,12 +482,12 @@ class Gains(BaseModel):
             kp_v=v(self.pid_v, "kp"),
             ki_v=v(self.pid_v, "ki"),
             kd_v=v(self.pid_v, "kd"),
-            vel_max=np.array([lim.max_vel_xy, lim.max_vel_xy, lim.max_vel_z]),
-            acc_max=np.array([lim.max_acc_xy, lim.max_acc_xy, lim.max_acc_z]),
-            yaw_kp=np.array([self.yaw.kp]),
-            yaw_ki=np.array([self.yaw.ki]),
-            yaw_kd=np.array([self.yaw.kd]),
-            yaw_rate_max=np.array([lim.max_yaw_rate]),
+            vel_max=(lim.max_vel_xy, lim.max_vel_xy, lim.max_vel_z),
+            acc_max=(lim.max_acc_xy, lim.max_acc_xy, lim.max_acc_z),
+            yaw_kp=(self.yaw.kp,),
+            yaw_ki=(self.yaw.ki,),
+            yaw_kd=(self.yaw.kd,),
+            yaw_rate_max=(lim.max_yaw_rate,),
             alpha=v(self.tmaf, "alpha"),
             beta=v(self.tmaf, "beta"),
             lam=v(self.da, "lambda"),

@@ -13,6 +13,8 @@ paper's law) is there for airframes whose rotor vibration aliases into the IMU.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .filters import BackwardDerivative, LowPass
@@ -26,8 +28,8 @@ REFERENCE_RATE_HZ = 80.0
 class TmafLaw:
     """TMAF on z only (``axes=1``, TMDC) or on x, y, z (``axes=3``, the TMAF + GT variant).
 
-    ``gamma`` is the accumulated thrust vector (% of max thrust, world frame); under one axis
-    its x and y stay zero.
+    ``gamma`` is the accumulated thrust vector (% of max thrust, world frame; a list of three
+    floats); under one axis its x and y stay zero.
     """
 
     name = "tmaf"
@@ -38,23 +40,23 @@ class TmafLaw:
         self.axes = axes
         self.jerk = BackwardDerivative(3, int(gains.filter.window), gains.filter.zeta_m_deg)
         self.lowpass = LowPass(3, gains.tmaf.accel_cutoff_hz)
-        self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
-        self.last_e = np.zeros(3)
-        self.last_step = np.zeros(3)
+        self.gamma = [0.0, 0.0, gains.tmaf.gamma0]
+        self.last_e = [0.0, 0.0, 0.0]
+        self.last_step = [0.0, 0.0, 0.0]
 
     def reset(self, gains: Gains) -> None:
         """Back to flight start: Gamma = Gamma_0 on z, zero on x and y."""
-        self.gamma = np.array([0.0, 0.0, gains.tmaf.gamma0])
+        self.gamma = [0.0, 0.0, gains.tmaf.gamma0]
         self.jerk.reset()
         self.lowpass.reset()
-        self.last_step = np.zeros(3)
+        self.last_step = [0.0, 0.0, 0.0]
 
-    def seed(self, force: np.ndarray, q: np.ndarray, gains: Gains) -> np.ndarray:
+    def seed(self, force: Sequence[float], q: Sequence[float], gains: Gains) -> list[float]:
         """Bumpless start: take over ``force`` (%, world) as the accumulated thrust."""
-        self.gamma = np.array(force, dtype=float) if self.axes == 3 else np.array([0.0, 0.0, force[2]])
-        return np.zeros(3)
+        self.gamma = [float(v) for v in force] if self.axes == 3 else [0.0, 0.0, float(force[2])]
+        return [0.0, 0.0, 0.0]
 
-    def tick(self, q: np.ndarray, a: np.ndarray, dt: float, gains: Gains, fz_max: float, spool: bool) -> np.ndarray:
+    def tick(self, q: Sequence[float], a: Sequence[float], dt: float, gains: Gains, fz_max: float, spool: bool) -> list[float]:
         """One TMAF tick.
 
         q: desired acceleration a* (m/s^2, world). a: measured acceleration, gravity removed
@@ -68,23 +70,24 @@ class TmafLaw:
         # the current acceleration, not from a stale value
         self.lowpass.cutoff_hz = t.accel_cutoff_hz
         a_filtered = self.lowpass(a, dt)
-        if gains.options.tmaf_accel_filter:
-            a = a_filtered
-        e = q - a
-        d_sig = -a if gains.options.d_on_measurement else e
-        de = self.jerk(d_sig, dt)
-        gv = gains.vectors
-        step = gv.alpha * e + gv.beta * de
+        a = a_filtered if gains.options.tmaf_accel_filter else [float(v) for v in a]
+        e = [float(q[i]) - a[i] for i in range(3)]
+        de = self.jerk([-v for v in a] if gains.options.d_on_measurement else e, dt)
+        alpha, beta = gains.vectors.alpha, gains.vectors.beta
+        step = [alpha[i] * e[i] + beta[i] * de[i] for i in range(3)]
         if gains.options.tmaf_rate_compensation:
-            step *= dt * REFERENCE_RATE_HZ
-        step = np.minimum(np.maximum(step, -t.max_step), t.max_step)
+            scale = dt * REFERENCE_RATE_HZ
+            step = [s * scale for s in step]
+        step = [min(max(s, -t.max_step), t.max_step) for s in step]
         if self.axes == 1 or spool:
-            step[:2] = 0.0
-        self.gamma = self.gamma + step
-        self.gamma[2] = min(max(self.gamma[2], lim.thrust_min), fz_max)
+            step[0] = step[1] = 0.0
+        g = [self.gamma[i] + step[i] for i in range(3)]
+        g[2] = min(max(g[2], lim.thrust_min), fz_max)
         if self.axes == 3:
-            fxy = np.hypot(self.gamma[0], self.gamma[1])
+            fxy = float(np.hypot(g[0], g[1]))  # libm's hypot, as numpy computes it
             if fxy > gains.gt.max_fxy:
-                self.gamma[:2] *= gains.gt.max_fxy / fxy
+                k = gains.gt.max_fxy / fxy
+                g[0], g[1] = g[0] * k, g[1] * k
+        self.gamma = g
         self.last_e, self.last_step = e, step
-        return self.gamma.copy()
+        return list(g)

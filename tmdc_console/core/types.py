@@ -20,8 +20,9 @@ Vec3 = np.ndarray  # shape (3,), float
 
 def vec3(x: object = (0.0, 0.0, 0.0)) -> Vec3:
     """A float array of shape (3,), copied, so callers can keep mutating their own."""
-    arr = np.array(x, dtype=float).reshape(3)
-    return arr
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (3,):
+        return x.copy()  # the common case, several times per controller call: no conversion
+    return np.array(x, dtype=float).reshape(3)
 
 
 class AxisMode(StrEnum):

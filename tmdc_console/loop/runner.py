@@ -292,13 +292,18 @@ class SimRun:
 
     def _sample(self, t: float, est: Estimate, sp: Setpoint, cmd: Command) -> None:
         pl = self.plant
-        tr = pl.truth()
+        rec = self.recorder
+        if rec is not None:
+            tr = pl.truth()
+            p, v, rpy = tr.p, tr.v, tr.rpy
+        else:
+            p, v, rpy = pl.truth_pose()
         self._rows.append(
             (
                 t,
-                tr.p,
-                tr.v,
-                tr.rpy,
+                p,
+                v,
+                rpy,
                 sp.p.copy(),
                 sp.yaw,
                 tuple(m is AxisMode.POSITION for m in sp.modes),
@@ -311,7 +316,6 @@ class SimRun:
                 not est.on_ground,
             )
         )
-        rec = self.recorder
         if rec is not None:
             self.stage = "recorder"
             imu = pl.drain_imu()

@@ -284,6 +284,13 @@ class PyBulletPlant(Plant):
         out, d.imu_log = d.imu_log, []
         return out
 
+    def truth_pose(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, float, float]]:
+        """(p m, v m/s, roll/pitch/yaw rad) of :meth:`truth`, as plain tuples: what a run's trace
+        keeps of every call when nothing records the whole truth (no arrays built)."""
+        d = self.dyn
+        x = d.truth_values()
+        return x[0:3], x[3:6], d.rpy()
+
     def truth(self) -> TruthState:
         d = self.dyn
         x = np.array(d.truth_values())  # one array; the fields are read-only views of it

@@ -85,16 +85,18 @@ def run_batch(cases: Sequence[Case | dict[str, Any]]) -> list[dict[str, Any]]:
         while alive:
             still = []
             for i in alive:
+                if remaining[i] > 0:  # between its own controller calls: judged at the next one, as alone
+                    still.append(i)
+                    continue
                 f = flights[i]
-                if remaining[i] == 0:
-                    try:
-                        if started[i]:
-                            f.commanded(f.run.finish_step())
-                        if f.flying:
-                            remaining[i] = f.run.begin_step()
-                            started[i] = True
-                    except Exception as exc:  # noqa: BLE001 - a failure is a result
-                        f.fail(exc)
+                try:
+                    if started[i]:
+                        f.commanded(f.run.finish_step())
+                    if f.flying:
+                        remaining[i] = f.run.begin_step()
+                        started[i] = True
+                except Exception as exc:  # noqa: BLE001 - a failure is a result
+                    f.fail(exc)
                 if f.flying and remaining[i] > 0:
                     still.append(i)
                 else:
