@@ -52,8 +52,11 @@ class Estimate:
     on_ground: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("p", "v", "a", "omega"):
-            object.__setattr__(self, name, vec3(getattr(self, name)))
+        put = object.__setattr__  # frozen; unrolled: one Estimate per controller call
+        put(self, "p", vec3(self.p))
+        put(self, "v", vec3(self.v))
+        put(self, "a", vec3(self.a))
+        put(self, "omega", vec3(self.omega))
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,8 @@ class Setpoint:
     def __post_init__(self) -> None:
         object.__setattr__(self, "p", vec3(self.p))
         object.__setattr__(self, "v", vec3(self.v))
-        modes = tuple(AxisMode(m) for m in self.modes)
+        modes = self.modes if type(self.modes) is tuple and all(type(m) is AxisMode for m in self.modes) else None
+        modes = modes or tuple(AxisMode(m) for m in self.modes)
         if len(modes) != 3:
             raise ValueError(f"Setpoint.modes needs one mode per axis (x, y, z), got {len(modes)}")
         object.__setattr__(self, "modes", modes)

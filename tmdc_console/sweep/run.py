@@ -156,10 +156,8 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
     """One heat map per ``maps`` entry: mean over seeds (crashed runs count in crash_rate only)."""
     if not spec.maps:
         return {}
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure renders to a file on its own: pyplot (and its backend machinery) would add ~0.6 s
+    from matplotlib.figure import Figure
 
     files = {}
     (out / "maps").mkdir(exist_ok=True)
@@ -176,7 +174,8 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
                 for ix, x in enumerate(xs):
                     cell = [r for r in rows if r.get(m.x) == x and r.get(m.y) == y]
                     grid[iy, ix] = _aggregate([r.get(m.metric) for r in cell], [r["crash"] for r in cell], m.metric)
-            fig, ax = plt.subplots(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), constrained_layout=True)
+            fig = Figure(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), layout="constrained")
+            ax = fig.subplots()
             im = ax.imshow(grid, origin="lower", cmap="viridis_r" if m.metric != "crash_rate" else "Reds", aspect="auto")
             ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
             ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
@@ -195,7 +194,6 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
             ax.set_title(f"{spec.name}: {m.metric} [{ctrl}]")
             path = out / "maps" / f"map{i}_{m.metric}_{ctrl}.png"
             fig.savefig(path, dpi=100)
-            plt.close(fig)
             files[f"map{i}_{ctrl}"] = path
     return files
 
@@ -203,22 +201,14 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
 def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | None:
     """The paper's ablation figure: each metric against each parameter's values, one line per
     controller (mean over seeds; a crashed run is marked with an x at the top)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     params = list(spec.parameters)
     metrics = list(spec.metrics)
     if not params or not metrics:
         return None
-    fig, axes = plt.subplots(
-        len(metrics),
-        len(params),
-        figsize=(max(6.4, 3.2 * len(params)), 2.6 * len(metrics)),
-        squeeze=False,
-        constrained_layout=True,
-    )
+    fig = Figure(figsize=(max(6.4, 3.2 * len(params)), 2.6 * len(metrics)), layout="constrained")
+    axes = fig.subplots(len(metrics), len(params), squeeze=False)
     for j, p in enumerate(params):
         rows = [r for r in table if r.get(p) is not None and all(r.get(q) is None for q in params if q != p)]
         xs = sorted({r[p] for r in rows})
@@ -253,5 +243,4 @@ def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | 
     fig.suptitle(f"{spec.name}: one parameter at a time{sep}(mean over seeds {spec.seed_list}; x = a crash)")
     path = out / "ablation.png"
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
