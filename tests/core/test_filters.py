@@ -61,3 +61,16 @@ def test_lowpass_cutoff_attenuates_by_3db():
     y = np.array([float(lp(np.array([math.sin(2 * math.pi * f_c * ti)]), 1 / fs)[0]) for ti in t])
     amp = np.abs(y[len(y) // 2 :]).max()
     assert amp == pytest.approx(1 / math.sqrt(2), rel=0.05)
+
+
+def test_every_window_the_gains_allow_fits_the_filter_and_passes_a_constant():
+    from tmdc_console.core.filters import MAX_WINDOW
+    from tmdc_console.core.gains import spec
+
+    assert spec("filter.window").max == MAX_WINDOW  # the filter's fixed capacity is the gain's range
+    for window in range(1, MAX_WINDOW + 1):
+        f = CosineAverage(3, window)
+        outs = [f((1.5, -2.0, 0.25)) for _ in range(window + 2)]
+        assert all(o == pytest.approx([1.5, -2.0, 0.25]) for o in outs)
+    with pytest.raises(ValueError, match="window"):
+        CosineAverage(3, MAX_WINDOW + 1)

@@ -172,7 +172,9 @@ class Controller:
         # PID_v's x/y state lives in the heading frame under DMC and in the world frame under GT.
         if was_heading != self.attitude_law.heading_frame:
             r = rot_z(self._last_yaw) if was_heading else rot_z(self._last_yaw).T
-            self.pid_v.integral[:2] = (r @ np.array(self.pid_v.integral[:2])).tolist()
+            integral = self.pid_v.integral  # a copy: assigned back whole
+            integral[:2] = (r @ np.array(integral[:2])).tolist()
+            self.pid_v.integral = integral
             self.q[:2] = (r @ np.array(self.q[:2])).tolist()
         self.thrust_law.reset(self.gains)
         if not isinstance(self.thrust_law, MiLaw):
