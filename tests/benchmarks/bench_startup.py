@@ -5,7 +5,7 @@
 Each measurement is a fresh process (warm file cache: one untimed run first), rounds
 interleaved so the machine's other load hits every command alike; medians of wall time and of
 the process's own CPU time (user + sys, which other load does not inflate) are printed side by
-side. "first tick" is process start -> the first call of ``SimRun.step`` in any process of the
+side. "first tick" is process start -> the first call of ``SimRun.begin_step`` in any process of the
 command (a sweep flies in its worker processes), written to a file by a hook this benchmark
 installs in the child; the command is then stopped. ``serve`` is timed to the line with its URL
 and to the first answer of ``GET /api/session``. Targets: help and small commands < 0.5 s,
@@ -30,8 +30,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
-#: run the CLI with a hook: the first SimRun.step (in this process or a forked worker) writes
-#: its wall time to $TMDC_FIRST_TICK and stops the process
+#: run the CLI with a hook: the first SimRun.begin_step (in this process or a forked worker; a
+#: single run's step() and a sweep's batch both begin every tick there) writes its wall time to
+#: $TMDC_FIRST_TICK and stops the process
 HOOKED_CLI = """
 import os, sys, time
 MAIN = os.getpid()
@@ -44,7 +45,7 @@ def step(self, *a, **k):
     with open(os.environ["TMDC_FIRST_TICK"], "a") as f:
         f.write(f"{time.time()} {cpu}\\n")
     os._exit(0)
-r.SimRun.step = step
+r.SimRun.begin_step = step
 from tmdc_console.cli import main
 sys.exit(main(sys.argv[1:]))
 """
