@@ -148,10 +148,10 @@ class BackwardDerivative:
             for i in range(self.avg.dim):
                 self._prev[i] = float(x[i])
 
-    @cython.ccall
-    def step3(self, x0: cython.double, x1: cython.double, x2: cython.double, dt: cython.double) -> cython.bint:
-        """One sample of a 3-vector; False (zero derivative) for the first one. The result is
-        in ``self.avg``'s output (see :meth:`__call__`)."""
+    @cython.cfunc
+    def _step(self, x0: cython.double, x1: cython.double, x2: cython.double, dt: cython.double) -> cython.bint:
+        """One sample (unused components 0); False (zero derivative) for the first one, else
+        the average is in ``self.avg._out``."""
         if not self._has_prev:
             self._prev[0], self._prev[1], self._prev[2] = x0, x1, x2
             self._has_prev = True
@@ -165,7 +165,7 @@ class BackwardDerivative:
 
     def __call__(self, x: Sequence[float], dt: float) -> list[float]:
         d: cython.int = self.avg.dim
-        if not self.step3(x[0], x[1] if d > 1 else 0.0, x[2] if d > 2 else 0.0, dt):
+        if not self._step(x[0], x[1] if d > 1 else 0.0, x[2] if d > 2 else 0.0, dt):
             return [0.0] * d
         return [self.avg._out[i] for i in range(d)]
 

@@ -9,25 +9,17 @@ import cython
 from .filters import BackwardDerivative
 
 
-def sign(x: float) -> float:
-    """-1.0, 0.0 or +1.0 as numpy's sign gives it (NaN stays NaN)."""
-    return _sign(x)
-
-
-def clip(x: float, lo: float, hi: float) -> float:
-    """min(max(x, lo), hi) with NaN passed through, as numpy's clip does."""
-    return _clip(x, lo, hi)
-
-
 @cython.cfunc
 @cython.inline
 def _sign(x: cython.double) -> cython.double:
+    """-1.0, 0.0 or +1.0 as numpy's sign gives it (NaN stays NaN)."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)
 
 
 @cython.cfunc
 @cython.inline
 def _clip(x: cython.double, lo: cython.double, hi: cython.double) -> cython.double:
+    """min(max(x, lo), hi) with NaN passed through, as numpy's clip does."""
     if lo > x:  # max(x, lo) as Python picks it
         x = lo
     if hi < x:  # then min(., hi)
