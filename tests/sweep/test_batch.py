@@ -7,13 +7,16 @@ shared solver state, would show in the numbers. It must not: the rows are compar
 
 from __future__ import annotations
 
+import os
+import signal
+
 import pytest
 
-from tmdc_console.bench.cases import Case, run_case
+from tmdc_console.bench.cases import Case, CaseFlight, run_case
 from tmdc_console.bench.runner import run_cases
 from tmdc_console.plants.pybullet_plant import PyBulletPlant, PyBulletWorld, Workspace
 from tmdc_console.plants.quiet_pybullet import pb
-from tmdc_console.sweep.batch import batch_key, make_batches, run_batch
+from tmdc_console.sweep.batch import ListSource, batch_key, fly_stream, grouped, run_batch
 from tmdc_console.vehicle import load_vehicle
 
 pytestmark = pytest.mark.slow
@@ -59,14 +62,50 @@ def test_a_batch_gives_each_case_its_single_vehicle_row() -> None:
     assert all(r["cpu_s"] > 0 for r in together[:5])
 
 
-def test_the_pool_with_batches_gives_the_rows_of_the_pool_without() -> None:
+def test_vehicles_joining_a_world_in_flight_fly_their_single_vehicle_rows() -> None:
+    # two slots for six cases: each case joins while another is mid-flight (or crashing)
+    alone = [run_case(c) for c in CASES]
+    rows: dict[int, dict] = {}
+    fly_stream(ListSource(enumerate(CASES)), rows.__setitem__, 2)
+    assert sorted(rows) == list(range(len(CASES)))
+    for i, a in enumerate(alone):
+        same(a, rows[i])
+        assert rows[i]["case"] == CASES[i].to_dict()
+
+
+def test_the_pool_with_worlds_gives_the_rows_of_the_pool_without() -> None:
     cases = CASES[:4]
     assert len({batch_key(c) for c in cases}) == 1
-    assert make_batches(cases, [3, 2, 1, 0], 3) == [[3, 2, 1], [0]]
+    other = Case(scenario() | {"workspace": {"kind": "constrained"}}, "tmdc", 7)
+    assert batch_key(other) != batch_key(cases[0])
+    assert grouped([*cases, other, cases[0]], [0, 4, 1, 5]) == [0, 1, 5, 4]  # one world per key
+    cases = [*cases, other]
     for a, b in zip(
         run_cases(cases, workers=2, progress=False), run_cases(cases, workers=2, progress=False, batch=3), strict=True
     ):
         same(a, b)
+
+
+def test_a_worker_that_dies_loses_no_case_and_names_the_one_that_kills(tmp_path, monkeypatch) -> None:
+    # the workers are forked from this process, so they inherit the patched flight: seed 1
+    # kills its worker once (as the OOM killer might), seed 66 every time it flies
+    once = tmp_path / "killed-once"
+    real = CaseFlight.commanded
+
+    def commanded(self, cmd) -> None:  # noqa: ANN001
+        if self.run.plant.time > 1.5 and (self.case.seed == 66 or (self.case.seed == 1 and not once.exists())):
+            once.touch()
+            os.kill(os.getpid(), signal.SIGKILL)
+        real(self, cmd)
+
+    monkeypatch.setattr(CaseFlight, "commanded", commanded)
+    cases = [*CASES[:4], Case(scenario(), "tmdc", 66)]
+    rows = run_cases(cases, workers=2, progress=False, batch=2)
+    assert once.exists()
+    assert [r["case"] for r in rows] == [c.to_dict() for c in cases]
+    for c, row in zip(CASES[:4], rows, strict=False):
+        same(run_case(c), row)  # the ones killed with their world mates flew again, alone
+    assert not rows[4]["ok"] and rows[4]["error"].startswith("WorkerDied") and "signal 9" in rows[4]["error"]
 
 
 def test_vehicles_in_one_world_never_touch() -> None:

@@ -102,6 +102,14 @@ def resolve_gains(profile: str | None, overrides: Mapping[str, Any] | None = Non
 
 
 # ---- the run ----------------------------------------------------------------------------------
+def error_row(case: Case, error: str) -> dict[str, Any]:
+    """The row of a case that could not be flown; ``error`` says why."""
+    return {
+        "case": case.to_dict(), "ok": False, "error": error, "metrics": None, "extra": None, "trace": None,
+        "cpu_s": 0.0, "wall_s": 0.0,
+    }  # fmt: skip
+
+
 class CaseFlight:
     """One case being flown: its run, the commanded tilt it keeps, and its result row.
 

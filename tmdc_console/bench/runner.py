@@ -13,18 +13,24 @@ the same signature: ``runner(cases, workers) -> rows``.
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
 import os
+import signal
 import sys
+from collections import deque
 from collections.abc import Callable, Sequence
+from multiprocessing.connection import Connection
 from typing import Any
 
 from ..loop.runner import expected_duration
-from .cases import Case, resolve_scenario, run_case
+from .cases import Case, error_row, resolve_scenario
 
 Runner = Callable[[Sequence[Case], int], list[dict[str, Any]]]
 
 
 def _init_worker(niceness: int) -> None:
+    # Ctrl-C reaches the whole process group: the parent stops the workers, they say nothing
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if niceness:
         try:
             os.nice(niceness)
@@ -32,18 +38,166 @@ def _init_worker(niceness: int) -> None:
             pass
 
 
-def _work(item: tuple[list[int], list[dict[str, Any]]]) -> tuple[list[int], list[dict[str, Any]]]:
-    idx, cases = item
-    return idx, _fly(cases)
+class _PipeSource:
+    """A worker's cases, sent by the parent one at a time (see :class:`_Worker`)."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+        self.ended = False
+
+    def take(self, wait: bool) -> tuple[int, Case] | None:
+        if self.ended or (not wait and not self.conn.poll()):
+            return None
+        try:
+            msg = self.conn.recv()
+        except EOFError:  # the parent is gone: finish what flies, take nothing more
+            msg = ("end",)
+        if msg[0] == "end":
+            self.ended = True
+            return None
+        return msg[1], Case.from_dict(msg[2])
 
 
-def _fly(cases: Sequence[Case | dict[str, Any]]) -> list[dict[str, Any]]:
-    """One case alone, or several together in one PyBullet world (a batch)."""
-    if len(cases) == 1:
-        return [run_case(cases[0])]
-    from ..sweep.batch import run_batch
+def _serve(conn: Connection, niceness: int, size: int) -> None:
+    """A worker process: fly what the parent sends, send each row back as its run ends."""
+    from ..sweep.batch import fly_stream
 
-    return run_batch(cases)
+    _init_worker(niceness)
+    fly_stream(_PipeSource(conn), lambda i, row: conn.send((i, row)), size)
+    conn.close()
+
+
+class _Worker:
+    """One worker process and the cases sent to it that have no row yet. A ``solo`` worker
+    flies one case at a time, alone: the cases a dead worker left."""
+
+    def __init__(self, ctx: Any, niceness: int, size: int, solo: bool = False) -> None:
+        self.solo = solo
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_serve, args=(child, niceness, 1 if solo else size), daemon=True)
+        self.proc.start()
+        child.close()
+        self.inflight: list[int] = []
+        self.ended = False  # told that no more cases will come
+
+    def send(self, i: int, case: Case) -> None:
+        self.conn.send(("case", i, case.to_dict()))
+        self.inflight.append(i)
+
+    def end(self) -> None:
+        self.conn.send(("end",))
+        self.ended = True
+
+    def stop(self) -> None:
+        if self.proc.is_alive():
+            self.proc.terminate()
+        self.proc.join(5)
+        self.conn.close()
+
+
+def _died(proc: Any) -> str:
+    code = proc.exitcode
+    how = f"signal {-code}" if code is not None and code < 0 else f"exit status {code}"
+    return f"WorkerDied: the process flying this case alone died ({how}); so did the one that flew it first"
+
+
+def _fly_pool(
+    cs: Sequence[Case],
+    order: Sequence[int],
+    workers: int,
+    size: int,
+    niceness: int,
+    done: Callable[[int, dict[str, Any]], None],
+    on_idle: Callable[[], None] | None,
+) -> None:
+    """Fly ``cs`` on ``workers`` processes, each with a world of ``size`` vehicles.
+
+    Cases go out in ``order``, one at a time, as rows come back: each worker holds its world's
+    ``size`` cases and one more waiting in its pipe, so a freed slot fills at once and the
+    workers finish together. A worker that dies (killed, out of memory, a crash in PyBullet)
+    is replaced, and each case it was flying is flown again, alone, in a solo worker: a case
+    whose solo worker dies too gets an error row, and the others their rows. The parent never
+    waits on a dead worker.
+    """
+    # fork: workers inherit the imported project, and a caller's script needs no
+    # `if __name__ == "__main__"` guard; each worker opens its own PyBullet clients
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    pending = deque(order)
+    retry: deque[int] = deque()  # left by a dead worker: each flies again, alone
+    n_workers = min(workers, len(cs))
+    pool = [_Worker(ctx, niceness, size) for _ in range(n_workers)]
+    idle_told = False
+
+    def feed() -> None:
+        sent = True
+        while pending and sent:  # round robin, so a short list still spreads over every worker
+            sent = False
+            for w in pool:
+                if pending and not w.solo and not w.ended and len(w.inflight) <= size:
+                    i = pending.popleft()
+                    w.send(i, cs[i])
+                    sent = True
+        if retry and not any(w.solo and not w.ended for w in pool):
+            pool.append(_Worker(ctx, niceness, size, solo=True))
+        for w in pool:
+            if w.solo and not w.ended and not w.inflight:  # one at a time: a death names its case
+                if retry:
+                    i = retry.popleft()
+                    w.send(i, cs[i])
+                else:
+                    w.end()
+            elif not w.solo and not pending and not w.ended:
+                w.end()
+
+    def retire(w: _Worker) -> None:
+        while True:  # rows it sent before it went are still in the pipe
+            try:
+                if not w.conn.poll():
+                    break
+                i, row = w.conn.recv()
+            except (EOFError, OSError):
+                break
+            w.inflight.remove(i)
+            done(i, row)
+        w.stop()
+        pool.remove(w)
+        for i in w.inflight:
+            if w.solo:
+                done(i, error_row(cs[i], _died(w.proc)))
+            else:
+                retry.append(i)
+        if pending and not w.solo:
+            pool.append(_Worker(ctx, niceness, size))
+
+    try:
+        feed()
+        while pool:
+            ready = mp_connection.wait([w.conn for w in pool] + [w.proc.sentinel for w in pool])
+            for r in ready:
+                w = next((w for w in pool if r is w.conn or r == w.proc.sentinel), None)
+                if w is None:
+                    continue  # retired a moment ago
+                if r is w.conn:
+                    try:
+                        i, row = w.conn.recv()
+                    except (EOFError, OSError):  # it is exiting (or died): its sentinel follows
+                        w.proc.join(5)
+                        retire(w)
+                        continue
+                    w.inflight.remove(i)
+                    done(i, row)
+                else:
+                    retire(w)
+            feed()
+            busy = sum(1 for w in pool if w.inflight)
+            if not busy and not pending and not retry:
+                break
+            if on_idle is not None and not idle_told and not pending and busy < n_workers:
+                idle_told = True
+                on_idle()
+    finally:
+        for w in pool:
+            w.stop()
 
 
 def _order(cases: Sequence[Case]) -> list[int]:
@@ -67,6 +221,7 @@ def run_cases(
     niceness: int = 0,
     on_row: Callable[[int, dict[str, Any]], None] | None = None,
     batch: int = 1,
+    on_idle: Callable[[], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Fly every case; returns one result row per case, in the order given.
 
@@ -74,24 +229,18 @@ def run_cases(
     nice value. progress: a tqdm bar on stderr. on_row(index, row) is called as rows arrive.
     batch: fly up to this many cases that share a vehicle and workspace together in one
     PyBullet world (:mod:`tmdc_console.sweep.batch`; the same rows, less PyBullet per step).
+    on_idle(): called once, in this process, when the last cases fly and a worker's core is
+    free (a sweep warms its plotting there).
     """
+    from ..sweep.batch import ListSource, fly_stream, grouped
+
     cs = [c if isinstance(c, Case) else Case.from_dict(c) for c in cases]
     rows: list[dict[str, Any] | None] = [None] * len(cs)
     order = _order(cs)
     if batch > 1:
-        from ..sweep.batch import make_batches
-
-        groups = make_batches(cs, order, batch)
-    else:
-        groups = [[i] for i in order]
+        order = grouped(cs, order)
     crashes = 0
     bar = None
-    pool = None
-    if workers > 1 and len(groups) > 1:
-        # fork: workers inherit the imported project, and a caller's script needs no
-        # `if __name__ == "__main__"` guard; each worker opens its own PyBullet client
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        pool = ctx.Pool(min(workers, len(groups)), initializer=_init_worker, initargs=(niceness,))
     if progress:
         from tqdm import tqdm
 
@@ -109,20 +258,11 @@ def run_cases(
             bar.set_postfix_str(f"{cs[i].scenario_name}[{cs[i].controller}] crashes/errors={crashes}", refresh=False)
 
     try:
-        if pool is None:  # in this process (its niceness is the caller's business)
-            for g in groups:
-                for i, row in zip(g, _fly([cs[i] for i in g]), strict=True):
-                    done(i, row)
-        else:
-            items = [(g, [cs[i].to_dict() for i in g]) for g in groups]
-            for g, got in pool.imap_unordered(_work, items, chunksize=1):
-                for i, row in zip(g, got, strict=True):
-                    done(i, row)
-            pool.close()
-            pool.join()
+        if workers > 1 and len(cs) > 1:
+            _fly_pool(cs, order, workers, batch, niceness, done, on_idle)
+        else:  # in this process (its niceness is the caller's business)
+            fly_stream(ListSource((i, cs[i]) for i in order), done, batch)
     finally:
-        if pool is not None:
-            pool.terminate()
         if bar is not None:
             bar.close()
     return [r for r in rows if r is not None]

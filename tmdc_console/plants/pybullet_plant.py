@@ -320,6 +320,7 @@ class PyBulletPlant(Plant):
                     pb.removeConstraint(p.constraint, physicsClientId=self.client)
             for b in [self.body, *self._dropped, *(p.body for p in self.payloads.values())]:
                 pb.removeBody(b, physicsClientId=self.client)
+            self.world.release_slot(self.slot)
         self.client = None
 
     # ---- scenario hooks -------------------------------------------------------------------
@@ -498,7 +499,7 @@ class PyBulletWorld:
         self.spec, self.workspace = spec, workspace
         self.dt = 1.0 / spec.physics_hz
         self.client = connect_direct()
-        self._slots = 0
+        self._slots: set[int] = set()  # taken; a vehicle that leaves frees its slot for the next
         c = self.client
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
@@ -523,10 +524,16 @@ class PyBulletWorld:
                 self.obstacles[body] = f"{side} wall"
 
     def take_slot(self) -> int:
-        if self._slots >= self.MAX_SLOTS:
-            raise ValueError(f"a world holds at most {self.MAX_SLOTS} vehicles")
-        self._slots += 1
-        return self._slots - 1
+        """The lowest free slot (each slot is a collision group)."""
+        free = next((s for s in range(self.MAX_SLOTS) if s not in self._slots), None)
+        if free is None:
+            raise ValueError(f"a world holds at most {self.MAX_SLOTS} vehicles at once")
+        self._slots.add(free)
+        return free
+
+    def release_slot(self, slot: int) -> None:
+        """A vehicle (and its payloads) left the world: its collision group is free again."""
+        self._slots.discard(slot)
 
     def filter(self, body: int, slot: int) -> None:
         """Put ``body`` (a vehicle or its payload) in the collision group of vehicle ``slot``:

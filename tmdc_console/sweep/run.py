@@ -29,11 +29,23 @@ Runner = Callable[..., list[dict[str, Any]]]
 def local_runner(
     cases: Sequence[Case], workers: int, progress: bool = True, desc: str = "sweep", on_row=None
 ) -> list[dict[str, Any]]:  # noqa: ANN001
-    """Local processes; cases that share a vehicle and workspace fly in batches, several
-    vehicles per PyBullet world (:mod:`.batch`: the same rows as one by one)."""
-    from .batch import batch_size
+    """Local processes; cases that share a vehicle and workspace fly several vehicles per
+    PyBullet world, each world kept full (:mod:`.batch`: the same rows as one by one). While
+    the last cases fly, the core a finished worker leaves warms the plotting for the maps."""
+    from .batch import world_size
 
-    return run_cases(cases, workers=workers, progress=progress, desc=desc, on_row=on_row, batch=batch_size(len(cases), workers))
+    return run_cases(
+        cases, workers=workers, progress=progress, desc=desc, on_row=on_row,
+        batch=world_size(len(cases), workers), on_idle=_warm_plotting,
+    )  # fmt: skip
+
+
+def _warm_plotting() -> None:
+    """Import matplotlib's Figure in a background thread (half a second of CPU, on a free core)."""
+    import importlib
+    import threading
+
+    threading.Thread(target=importlib.import_module, args=("matplotlib.figure",), daemon=True).start()
 
 
 def _load_done(path: Path) -> dict[str, dict[str, Any]]:
