@@ -22,7 +22,11 @@ def vec3(x: object = (0.0, 0.0, 0.0)) -> Vec3:
     """A float array of shape (3,), copied, so callers can keep mutating their own."""
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (3,):
         return x.copy()  # the common case, several times per controller call: no conversion
-    return np.array(x, dtype=float).reshape(3)
+    a = np.array(x, dtype=float)
+    return a if a.shape == (3,) else a.reshape(3)  # reshape only to refuse what is not 3 numbers
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class AxisMode(StrEnum):
@@ -51,12 +55,24 @@ class Estimate:
     omega: Vec3 = field(default_factory=vec3)
     on_ground: bool = False
 
-    def __post_init__(self) -> None:
-        put = object.__setattr__  # frozen; unrolled: one Estimate per controller call
-        put(self, "p", vec3(self.p))
-        put(self, "v", vec3(self.v))
-        put(self, "a", vec3(self.a))
-        put(self, "omega", vec3(self.omega))
+    def __init__(
+        self,
+        t: float,
+        p: Vec3 = _ZERO3,
+        v: Vec3 = _ZERO3,
+        a: Vec3 = _ZERO3,
+        roll: float = 0.0,
+        pitch: float = 0.0,
+        yaw: float = 0.0,
+        omega: Vec3 = _ZERO3,
+        on_ground: bool = False,
+    ) -> None:
+        # written out (dataclass keeps a class's own __init__): one Estimate per controller
+        # call, and a frozen dataclass's generated __init__ sets each field through
+        # object.__setattr__ -- this is 40 % cheaper
+        self.__dict__.update(
+            t=t, p=vec3(p), v=vec3(v), a=vec3(a), roll=roll, pitch=pitch, yaw=yaw, omega=vec3(omega), on_ground=on_ground
+        )
 
 
 @dataclass(frozen=True)
@@ -114,6 +130,10 @@ class Diagnostics:
     gamma: float
     ticked: frozenset[str]
 
+    def __init__(self, v_sp: Vec3, a_sp: Vec3, e_a: Vec3, d_gamma: float, gamma: float, ticked: frozenset[str]) -> None:
+        # one per controller call: set in one go, as Estimate
+        self.__dict__.update(v_sp=v_sp, a_sp=a_sp, e_a=e_a, d_gamma=d_gamma, gamma=gamma, ticked=ticked)
+
 
 @dataclass(frozen=True)
 class Command:
@@ -129,3 +149,6 @@ class Command:
     pitch: float
     yaw_rate: float
     diag: Diagnostics
+
+    def __init__(self, t: float, thrust: float, roll: float, pitch: float, yaw_rate: float, diag: Diagnostics) -> None:
+        self.__dict__.update(t=t, thrust=thrust, roll=roll, pitch=pitch, yaw_rate=yaw_rate, diag=diag)

@@ -35,6 +35,25 @@ class TruthState:
     mass: float = 0.0
     contact: str = ""
 
+    def __init__(
+        self,
+        t: float,
+        p: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        quat: np.ndarray,
+        omega: np.ndarray,
+        rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        rotor_thrust: np.ndarray | None = None,
+        mass: float = 0.0,
+        contact: str = "",
+    ) -> None:
+        # written out, as Estimate's: one per controller call while recording
+        rotor_thrust = np.zeros(4) if rotor_thrust is None else rotor_thrust
+        self.__dict__.update(
+            t=t, p=p, v=v, a=a, quat=quat, omega=omega, rpy=rpy, rotor_thrust=rotor_thrust, mass=mass, contact=contact
+        )
+
 
 @dataclass
 class Crash:
