@@ -79,9 +79,15 @@ class Run:
         self.gains.append((2.0, "da", self.gains[-1][2]))
 
     def record(
-        self, path: Path, stop_after: int | None = None, exc: type[BaseException] = RuntimeError, **kwargs: object
+        self,
+        path: Path,
+        stop_after: int | None = None,
+        exc: type[BaseException] = RuntimeError,
+        combined: bool = False,
+        **kwargs: object,
     ) -> Recorder:
-        """Write the run; with ``stop_after``, raise ``exc`` in the loop after that many steps."""
+        """Write the run; with ``stop_after``, raise ``exc`` in the loop after that many steps.
+        combined: each step's truth, estimate, set point and command in one Recorder.call."""
         with Recorder(path, RUN_INFO, **kwargs) as rec:
             gains = list(self.gains)
             events = list(EVENTS)
@@ -93,6 +99,10 @@ class Run:
                     rec.gains(tg, g, preset)
                 while events and events[0][0] <= t:
                     rec.event(*events.pop(0))
+                if combined:
+                    rec.call(self.truth[i], self.estimate[i], self.setpoint[i], self.command[i], self.preset[i])
+                    rec.imu(t, *self.imu[i])
+                    continue
                 rec.truth(self.truth[i])
                 rec.estimate(self.estimate[i])
                 rec.imu(t, *self.imu[i])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -181,6 +182,31 @@ def test_zstd_chunks_and_uncompressed_both_read(run: Run, tmp_path: Path) -> Non
     a, b = load_recording(tmp_path / "plain"), load_recording(tmp_path / "zstd")
     assert a.topics == b.topics and a.topics["/truth/odom"] == 40
     np.testing.assert_array_equal(a.truth["p"], b.truth["p"])
+
+
+def _messages(path: Path) -> dict[str, list[tuple[int, int, bytes]]]:
+    from mcap.reader import make_reader
+
+    out: dict[str, list[tuple[int, int, bytes]]] = {}
+    with (path / f"{path.name}.mcap").open("rb") as f:
+        for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(ch.topic, []).append((m.log_time, m.publish_time, bytes(m.data)))
+    return out
+
+
+def test_one_call_per_step_writes_the_messages_of_the_four_calls(run: Run, tmp_path: Path) -> None:
+    """Recorder.call (what a simulated run uses: one buffer per controller call) writes, byte
+    for byte, the messages truth/estimate/setpoint/command write -- through contact changes,
+    ticked loops and a preset switch -- and falls back to them when the stamps differ."""
+    run.record(tmp_path / "four")
+    run.record(tmp_path / "one", combined=True)
+    four, one = _messages(tmp_path / "four"), _messages(tmp_path / "one")
+    assert four == one and len(four["/tmdc/diagnostics"]) == run.steps
+    with Recorder(tmp_path / "late", RUN_INFO) as rec:
+        late = dataclasses.replace(run.estimate[3], t=run.estimate[3].t + 0.001)
+        rec.call(run.truth[3], late, run.setpoint[3], run.command[3], "tmdc")
+    got = _messages(tmp_path / "late")
+    assert got["/estimate/odom"][0][0] == round(late.t * 1e9) and got["/truth/odom"][0][0] == round(run.truth[3].t * 1e9)
 
 
 def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[Path, Recorder], monkeypatch) -> None:  # noqa: ANN001

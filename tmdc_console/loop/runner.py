@@ -298,6 +298,8 @@ class SimRun:
             p, v, rpy = tr.p, tr.v, tr.rpy
         else:
             p, v, rpy = pl.truth_pose()
+        mx, my, mz = sp.modes
+        pos = AxisMode.POSITION
         self._rows.append(
             (
                 t,
@@ -306,7 +308,7 @@ class SimRun:
                 rpy,
                 sp.p.copy(),
                 sp.yaw,
-                tuple(m is AxisMode.POSITION for m in sp.modes),
+                (mx is pos, my is pos, mz is pos),
                 cmd.thrust,
                 cmd.diag.gamma,
                 cmd.diag.d_gamma,
@@ -320,10 +322,7 @@ class SimRun:
             self.stage = "recorder"
             imu = pl.drain_imu()
             try:
-                rec.truth(tr)
-                rec.estimate(est)
-                rec.setpoint(t, sp)
-                rec.command(cmd, self.preset)
+                rec.call(tr, est, sp, cmd, self.preset)
                 for t_imu, acc, gyro in imu:
                     rec.imu(t_imu, acc, gyro)
             except Exception as exc:

@@ -22,13 +22,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 import enum
+import functools
 import json
 import math
 import struct
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
+from types import CodeType, TracebackType
 from typing import Any
 
 import numpy as np
@@ -155,6 +156,21 @@ class _Layout:
         self.paths = [path for path, _, _ in flat]
         if [off for _, off in self.leaves] != sorted(off for _, off in self.leaves):
             raise ValueError(f"{self.msgtype}: patch groups must come in message order")
+        self._probe_cdr: bytes | None = None
+
+    @property
+    def probe(self) -> tuple:
+        """Distinct numbers for the layout's values, to check a template against :meth:`slow`."""
+        return tuple(
+            (k % 2 == 1) if char == "?" else (k % 100 + 1) if char in "bBhHiIqQ" else k + 0.25
+            for k, (char, _) in enumerate(self.leaves, 1)
+        )
+
+    def probe_cdr(self) -> bytes:
+        """:meth:`slow` of :attr:`probe`, made once."""
+        if self._probe_cdr is None:
+            self._probe_cdr = self.slow(*self.probe)
+        return self._probe_cdr
 
     def slow(self, *values: Any) -> bytes:
         """The CDR bytes for ``values`` made by rosbags itself (the reference)."""
@@ -162,6 +178,13 @@ class _Layout:
         for path, value in zip(self.paths, values, strict=True):
             _set(msg, path, value)
         return bytes(self._ts.serialize_cdr(msg, self.msgtype))
+
+
+@functools.lru_cache(maxsize=256)
+def _compiled(source: str) -> CodeType:
+    """Generated code, compiled once: groups that differ only in their constants (a preset's
+    name, the loops that ticked) share the text, and compiling is most of a group's set-up."""
+    return compile(source, "<recording layout>", "exec")
 
 
 class _Group:
@@ -218,8 +241,10 @@ class _Group:
         stamped_args = ", ".join(stamp_of.get(a, a) for a in args)
         space: dict[str, Any] = {"_pack": struct.Struct(fmt).pack, **consts}
         exec(  # noqa: S102 - our own generated code: one call of one struct
-            f"def pack({params}):\n    return _pack({', '.join(args)})\n"
-            f"def stamped(ns, sec, nsec, {', '.join(plain)}):\n    return _pack({stamped_args})\n",
+            _compiled(
+                f"def pack({params}):\n    return _pack({', '.join(args)})\n"
+                f"def stamped(ns, sec, nsec, {', '.join(plain)}):\n    return _pack({stamped_args})\n"
+            ),
             space,
         )
         self._fast = space["pack"]
@@ -228,9 +253,17 @@ class _Group:
         self.records = RecordSet(records)
         self._layouts = [lay for _, lay in parts]
         self.pack = self._fast
+        # The self-check: the template's bytes for distinct numbers against rosbags' -- each
+        # record's CDR and header. A layout's probe numbers are its own wherever it sits, so its
+        # rosbags bytes are made once (a combined call's group reuses those of its parts).
         probe = self._probe()
-        fast = self._fast(*probe)
-        if any(self._cdr(fast, i) != self._slow_record(probe, i) for i in range(len(parts))) or bytes(fast) != self._slow(*probe):
+        fast = bytes(self._fast(*probe))
+        made = []
+        for i, (cid, _) in enumerate(records):
+            v = self._split(probe, i)
+            cdr = self._slow_record(probe, i)
+            made.append(MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, v[0], v[1]) + cdr)
+        if fast != b"".join(made):
             warnings.warn(
                 f"recording: fast CDR layout of {self._layouts[0].msgtype} disagrees with rosbags; using rosbags", stacklevel=2
             )
@@ -254,12 +287,8 @@ class _Group:
 
     def _probe(self) -> list:
         values: list = []
-        k = 0
-        for lay in self._layouts:
-            values += [10**9 + k, 10**9 + k + 1]
-            for char, _ in lay.leaves:
-                k += 1
-                values.append((k % 2 == 1) if char == "?" else (k % 100 + 1) if char in "bBhHiIqQ" else k + 0.25)
+        for r, lay in enumerate(self._layouts):
+            values += [10**9 + 2 * r, 10**9 + 2 * r + 1, *lay.probe]
         return values
 
     def _split(self, values: Sequence[Any], i: int) -> Sequence[Any]:
@@ -273,8 +302,10 @@ class _Group:
         return bytes(buf[start + 31 : end])
 
     def _slow_record(self, values: Sequence[Any], i: int) -> bytes:
-        v = self._split(values, i)
-        return self._layouts[i].slow(*v[2:])
+        """Record ``i``'s CDR bytes for ``values`` (the probe's) by rosbags."""
+        v = tuple(self._split(values, i)[2:])
+        lay = self._layouts[i]
+        return lay.probe_cdr() if v == lay.probe else lay.slow(*v)
 
     def _slow(self, *values: Any) -> bytes:
         out = bytearray()
@@ -329,6 +360,34 @@ def specific_force_body(a_world: Any, quat: Any) -> np.ndarray:
 
 
 # ---- the recorder -------------------------------------------------------------------------------
+# The numbers of each kind of message after its stamp, in layout order (see Recorder._setup_layouts).
+def _truth_values(s: TruthState) -> tuple:
+    qw, qx, qy, qz = _xyz(s.quat)
+    return (*_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega), *_xyz(s.a), *_xyz(s.rotor_thrust), float(s.mass))
+
+
+def _estimate_values(e: Estimate) -> tuple:
+    qw, qx, qy, qz = euler_to_quat_wxyz(e.roll, e.pitch, e.yaw)
+    return (*_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground))
+
+
+def _setpoint_values(sp: Setpoint) -> tuple:
+    half = 0.5 * sp.yaw
+    mx, my, mz = sp.modes
+    return (
+        *_xyz(sp.p), 0.0, 0.0, math.sin(half), math.cos(half), *_xyz(sp.v),
+        _MODE_CODE[mx], _MODE_CODE[my], _MODE_CODE[mz], float(sp.yaw),
+    )  # fmt: skip
+
+
+def _command_values(cmd: Command) -> tuple:
+    d = cmd.diag
+    return (
+        float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate),
+        *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma),
+    )  # fmt: skip
+
+
 class Recorder:
     """Record one run into a new bag folder ``path`` (``<path>/<name>.mcap`` + ``metadata.yaml``).
 
@@ -384,8 +443,10 @@ class Recorder:
             self._setup_layouts()
             # the layouts keyed by a string build on first use: build the usual ones now, so their
             # types' serializers are generated here rather than in the loop
-            self._keyed(self._g_truth, (4, ""), lambda: self._truth_group(4, ""))
-            self._keyed(self._g_cmd, ("tmdc", frozenset({"thrust"})), lambda: self._cmd_group("tmdc", frozenset({"thrust"})))
+            self._keyed(self._g_truth, (4, ""), lambda: _Group(self._truth_parts(4, "")))
+            self._keyed(
+                self._g_cmd, ("tmdc", frozenset({"thrust"})), lambda: _Group(self._cmd_parts("tmdc", frozenset({"thrust"})))
+            )
         except BaseException:
             out.abandon()
             raise
@@ -421,20 +482,25 @@ class Recorder:
         self._l_odom = lay(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
         self._l_accel = lay(accel, ("accel.linear",))
         extra = lay(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
-        self._g_est = _Group(
-            [(c["/estimate/odom"], self._l_odom), (c["/estimate/accel"], self._l_accel), (c["/estimate/extra"], extra)]
-        )
+        self._est_parts = [
+            (c["/estimate/odom"], self._l_odom),
+            (c["/estimate/accel"], self._l_accel),
+            (c["/estimate/extra"], extra),
+        ]
+        self._g_est = _Group(self._est_parts)
         self._g_imu = _Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
-        self._g_sp = _Group(
-            [
-                (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
-                (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
-                (c["/setpoint/modes"], lay(modes, ("x", "y", "z", "yaw"))),
-            ]
-        )
+        self._sp_parts = [
+            (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
+            (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
+            (c["/setpoint/modes"], lay(modes, ("x", "y", "z", "yaw"))),
+        ]
+        self._g_sp = _Group(self._sp_parts)
         # Layouts that depend on a string or a length: built on first use, cached by that key.
         self._g_truth: dict[tuple[int, str], _Group] = {}
         self._g_cmd: dict[tuple[str, frozenset], _Group] = {}
+        self._g_call: dict[tuple[int, str, str, frozenset], _Group] = {}
+        self._l_rotors: dict[tuple[int, str], _Layout] = {}  # their parts, shared by both kinds
+        self._l_cmd: dict[tuple[str, frozenset], list[tuple[int, _Layout]]] = {}
 
     def _hdr(self, ns: int, frame: str) -> Any:
         return self._Header(self._Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
@@ -485,31 +551,25 @@ class Recorder:
     def truth(self, s: TruthState) -> None:
         """Ground truth -> /truth/odom, /truth/accel, /truth/rotors (see TOPICS for frames)."""
         ns = self._stamp(s.t)
-        sec, nsec = divmod(ns, 1_000_000_000)
-        thrust = _xyz(s.rotor_thrust)
-        key = (len(thrust), s.contact)
-        group = self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: self._truth_group(*key))
-        qw, qx, qy, qz = _xyz(s.quat)
-        buf = group.stamped(
-            ns, sec, nsec, *_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega), *_xyz(s.a), *thrust, float(s.mass)
-        )  # fmt: skip
-        self._append(ns, group.records, buf)
+        key = (len(s.rotor_thrust), s.contact)
+        group = self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: _Group(self._truth_parts(*key)))
+        self._append(ns, group.records, group.stamped(ns, *divmod(ns, 1_000_000_000), *_truth_values(s)))
 
-    def _truth_group(self, n: int, contact: str) -> _Group:
+    def _truth_parts(self, n: int, contact: str) -> list[tuple[int, _Layout]]:
         c = self._conns
-        msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
-        rotors = _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
-        return _Group([(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)])
+        rotors = self._l_rotors.get((n, contact))
+        if rotors is None:
+            msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
+            rotors = self._keyed(
+                self._l_rotors, (n, contact), lambda: _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
+            )
+        return [(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)]
 
     def estimate(self, e: Estimate) -> None:
         """State estimate -> /estimate/odom (quaternion from roll/pitch/yaw ZYX), /estimate/accel, /estimate/extra."""
         ns = self._stamp(e.t)
-        sec, nsec = divmod(ns, 1_000_000_000)
-        qw, qx, qy, qz = euler_to_quat_wxyz(e.roll, e.pitch, e.yaw)
-        buf = self._g_est.stamped(
-            ns, sec, nsec, *_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground)
-        )  # fmt: skip
-        self._append(ns, self._g_est.records, buf)
+        g = self._g_est
+        self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_estimate_values(e)))
 
     def imu(self, t: float, accel_body: Any, gyro_body: Any) -> None:
         """IMU sample -> /imu. accel_body: specific force incl. gravity, as an accelerometer reads
@@ -522,41 +582,54 @@ class Recorder:
     def setpoint(self, t: float, sp: Setpoint) -> None:
         """Set point -> /setpoint/pose (p*, yaw*), /setpoint/twist (v*), /setpoint/modes."""
         ns = self._stamp(t)
-        sec, nsec = divmod(ns, 1_000_000_000)
-        half = 0.5 * sp.yaw
-        mx, my, mz = (_MODE_CODE[m] for m in sp.modes)
         g = self._g_sp
-        buf = g.stamped(
-            ns, sec, nsec, *_xyz(sp.p), 0.0, 0.0, math.sin(half), math.cos(half), *_xyz(sp.v), mx, my, mz, float(sp.yaw)
-        )  # fmt: skip
-        self._append(ns, g.records, buf)
+        self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_setpoint_values(sp)))
 
     def command(self, cmd: Command, preset: str) -> None:
         """Controller output -> /tmdc/command and its internals -> /tmdc/diagnostics (stamp cmd.t)."""
         ns = self._stamp(cmd.t)
-        sec, nsec = divmod(ns, 1_000_000_000)
-        d = cmd.diag
-        key = (preset, d.ticked)
-        g = self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: self._cmd_group(*key))
-        buf = g.stamped(
-            ns, sec, nsec, float(cmd.thrust), float(cmd.roll), float(cmd.pitch), float(cmd.yaw_rate),
-            *_xyz(d.v_sp), *_xyz(d.a_sp), *_xyz(d.e_a), float(d.d_gamma), float(d.gamma),
-        )  # fmt: skip
-        self._append(ns, g.records, buf)
+        key = (preset, cmd.diag.ticked)
+        g = self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: _Group(self._cmd_parts(*key)))
+        self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_command_values(cmd)))
 
-    def _cmd_group(self, preset: str, ticked: frozenset[str]) -> _Group:
-        T, c, z = self._ts.types, self._conns, np.zeros
-        cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
-        diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
-        return _Group(
-            [
+    def _cmd_parts(self, preset: str, ticked: frozenset[str]) -> list[tuple[int, _Layout]]:
+        parts = self._l_cmd.get((preset, ticked))
+        if parts is None:
+            T, c, z = self._ts.types, self._conns, np.zeros
+            cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
+            diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
+            parts = [
                 (c["/tmdc/command"], _Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
                 (
                     c["/tmdc/diagnostics"],
                     _Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma"))),
                 ),
             ]
-        )
+            self._keyed(self._l_cmd, (preset, ticked), lambda: parts)
+        return parts
+
+    def call(self, s: TruthState, e: Estimate, sp: Setpoint, cmd: Command, preset: str) -> None:
+        """One controller call of a simulated run: :meth:`truth`, :meth:`estimate`,
+        :meth:`setpoint` (stamped ``s.t``) and :meth:`command` -- the same messages in the same
+        order -- packed into one buffer, at about half the cost of the four calls.
+        The estimate and the command must carry the truth's time (else: the four calls)."""
+        if not (e.t == s.t == cmd.t):
+            self.truth(s)
+            self.estimate(e)
+            self.setpoint(s.t, sp)
+            self.command(cmd, preset)
+            return
+        ns = self._stamp(s.t)
+        key = (len(s.rotor_thrust), s.contact, preset, cmd.diag.ticked)
+        g = self._g_call.get(key) or self._keyed(self._g_call, key, lambda: self._call_group(*key))
+        buf = g.stamped(
+            ns, *divmod(ns, 1_000_000_000),
+            *_truth_values(s), *_estimate_values(e), *_setpoint_values(sp), *_command_values(cmd),
+        )  # fmt: skip
+        self._append(ns, g.records, buf)
+
+    def _call_group(self, n: int, contact: str, preset: str, ticked: frozenset[str]) -> _Group:
+        return _Group([*self._truth_parts(n, contact), *self._est_parts, *self._sp_parts, *self._cmd_parts(preset, ticked)])
 
     def event(self, t: float, kind: str, params: dict[str, Any] | None = None) -> None:
         """An event -> /tmdc/events (params as JSON; numpy values etc. converted)."""
