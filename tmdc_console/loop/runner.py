@@ -294,7 +294,7 @@ class SimRun:
         pl = self.plant
         rec = self.recorder
         if rec is not None:
-            tr = pl.truth()
+            tr = pl.truth(arrays=False)
             p, v, rpy = tr.p, tr.v, tr.rpy
         else:
             p, v, rpy = pl.truth_pose()

@@ -21,7 +21,8 @@ class TruthState:
     p: body-origin position (m, world). v: velocity (m/s, world). a: linear acceleration
     without gravity (m/s^2, world). quat: attitude (w, x, y, z). omega: body rates (rad/s, FLU).
     rotor_thrust: per-rotor thrust (N). mass: total mass incl. payloads (kg). contact: touching
-    the ground, a wall or the ceiling.
+    the ground, a wall or the ceiling. The vectors are numpy arrays, or tuples of floats where
+    a plant is asked for them (``PyBulletPlant.truth(arrays=False)``).
     """
 
     t: float

@@ -291,10 +291,15 @@ class PyBulletPlant(Plant):
         x = d.truth_values()
         return x[0:3], x[3:6], d.rpy()
 
-    def truth(self) -> TruthState:
+    def truth(self, arrays: bool = True) -> TruthState:
+        """The ground truth now. arrays False: its vectors as tuples of floats (the same
+        numbers; what a simulated run's recorder and trace take, without building arrays)."""
         d = self.dyn
-        x = np.array(d.truth_values())  # one array; the fields are read-only views of it
-        x.flags.writeable = False
+        if arrays:
+            x = np.array(d.truth_values())  # one array; the fields are read-only views of it
+            x.flags.writeable = False
+        else:
+            x = d.truth_values()
         return TruthState(
             t=d.t,
             p=x[0:3],

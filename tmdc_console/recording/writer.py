@@ -324,9 +324,11 @@ def _ns(t: float) -> int:
     return int(t * 1e9 + 0.5)
 
 
-def _xyz(v: Any) -> list:
-    """Components of a 3-vector (or quaternion) as Python floats, cheaply for numpy arrays."""
-    return v.tolist() if type(v) is np.ndarray else [float(x) for x in v]
+def _xyz(v: Any) -> list | tuple:
+    """Components of a 3-vector (or quaternion) as numbers struct packs as doubles: a tuple as
+    it is (the simulator's truth and IMU samples), an array's as Python floats."""
+    t = type(v)
+    return v if t is tuple else v.tolist() if t is np.ndarray else [float(x) for x in v]
 
 
 def _jsonable(obj: Any) -> Any:
@@ -357,6 +359,15 @@ def specific_force_body(a_world: Any, quat: Any) -> np.ndarray:
     """
     f = np.asarray(a_world, dtype=float) + (0.0, 0.0, GRAVITY)
     return quat_to_matrix(quat).T @ f
+
+
+def _joined(*groups: _Group) -> RecordSet:
+    """Where the records of ``groups``' buffers sit once the buffers are joined in this order."""
+    out, base = [], 0
+    for g in groups:
+        out += [(cid, base + off) for cid, off in g.records.records]
+        base += len(g.template)
+    return RecordSet(out)
 
 
 # ---- the recorder -------------------------------------------------------------------------------
@@ -482,25 +493,21 @@ class Recorder:
         self._l_odom = lay(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
         self._l_accel = lay(accel, ("accel.linear",))
         extra = lay(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
-        self._est_parts = [
-            (c["/estimate/odom"], self._l_odom),
-            (c["/estimate/accel"], self._l_accel),
-            (c["/estimate/extra"], extra),
-        ]
-        self._g_est = _Group(self._est_parts)
+        self._g_est = _Group(
+            [(c["/estimate/odom"], self._l_odom), (c["/estimate/accel"], self._l_accel), (c["/estimate/extra"], extra)]
+        )
         self._g_imu = _Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
-        self._sp_parts = [
-            (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
-            (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
-            (c["/setpoint/modes"], lay(modes, ("x", "y", "z", "yaw"))),
-        ]
-        self._g_sp = _Group(self._sp_parts)
+        self._g_sp = _Group(
+            [
+                (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
+                (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
+                (c["/setpoint/modes"], lay(modes, ("x", "y", "z", "yaw"))),
+            ]
+        )
         # Layouts that depend on a string or a length: built on first use, cached by that key.
         self._g_truth: dict[tuple[int, str], _Group] = {}
         self._g_cmd: dict[tuple[str, frozenset], _Group] = {}
-        self._g_call: dict[tuple[int, str, str, frozenset], _Group] = {}
-        self._l_rotors: dict[tuple[int, str], _Layout] = {}  # their parts, shared by both kinds
-        self._l_cmd: dict[tuple[str, frozenset], list[tuple[int, _Layout]]] = {}
+        self._rs_call: dict[tuple[_Group, _Group], RecordSet] = {}  # Recorder.call's records, per pair
 
     def _hdr(self, ns: int, frame: str) -> Any:
         return self._Header(self._Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
@@ -557,12 +564,8 @@ class Recorder:
 
     def _truth_parts(self, n: int, contact: str) -> list[tuple[int, _Layout]]:
         c = self._conns
-        rotors = self._l_rotors.get((n, contact))
-        if rotors is None:
-            msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
-            rotors = self._keyed(
-                self._l_rotors, (n, contact), lambda: _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
-            )
+        msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
+        rotors = _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
         return [(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)]
 
     def estimate(self, e: Estimate) -> None:
@@ -593,25 +596,18 @@ class Recorder:
         self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_command_values(cmd)))
 
     def _cmd_parts(self, preset: str, ticked: frozenset[str]) -> list[tuple[int, _Layout]]:
-        parts = self._l_cmd.get((preset, ticked))
-        if parts is None:
-            T, c, z = self._ts.types, self._conns, np.zeros
-            cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
-            diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
-            parts = [
-                (c["/tmdc/command"], _Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
-                (
-                    c["/tmdc/diagnostics"],
-                    _Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma"))),
-                ),
-            ]
-            self._keyed(self._l_cmd, (preset, ticked), lambda: parts)
-        return parts
+        T, c, z = self._ts.types, self._conns, np.zeros
+        cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
+        diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
+        return [
+            (c["/tmdc/command"], _Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
+            (c["/tmdc/diagnostics"], _Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma")))),
+        ]
 
     def call(self, s: TruthState, e: Estimate, sp: Setpoint, cmd: Command, preset: str) -> None:
         """One controller call of a simulated run: :meth:`truth`, :meth:`estimate`,
         :meth:`setpoint` (stamped ``s.t``) and :meth:`command` -- the same messages in the same
-        order -- packed into one buffer, at about half the cost of the four calls.
+        order -- added to the chunk as one buffer, at about three quarters of the four calls' cost.
         The estimate and the command must carry the truth's time (else: the four calls)."""
         if not (e.t == s.t == cmd.t):
             self.truth(s)
@@ -620,16 +616,21 @@ class Recorder:
             self.command(cmd, preset)
             return
         ns = self._stamp(s.t)
-        key = (len(s.rotor_thrust), s.contact, preset, cmd.diag.ticked)
-        g = self._g_call.get(key) or self._keyed(self._g_call, key, lambda: self._call_group(*key))
-        buf = g.stamped(
-            ns, *divmod(ns, 1_000_000_000),
-            *_truth_values(s), *_estimate_values(e), *_setpoint_values(sp), *_command_values(cmd),
-        )  # fmt: skip
-        self._append(ns, g.records, buf)
-
-    def _call_group(self, n: int, contact: str, preset: str, ticked: frozenset[str]) -> _Group:
-        return _Group([*self._truth_parts(n, contact), *self._est_parts, *self._sp_parts, *self._cmd_parts(preset, ticked)])
+        sec, nsec = divmod(ns, 1_000_000_000)
+        tk, ck = (len(s.rotor_thrust), s.contact), (preset, cmd.diag.ticked)
+        tg = self._g_truth.get(tk) or self._keyed(self._g_truth, tk, lambda: _Group(self._truth_parts(*tk)))
+        cg = self._g_cmd.get(ck) or self._keyed(self._g_cmd, ck, lambda: _Group(self._cmd_parts(*ck)))
+        eg, sg = self._g_est, self._g_sp
+        rs = self._rs_call.get((tg, cg)) or self._keyed(self._rs_call, (tg, cg), lambda: _joined(tg, eg, sg, cg))
+        buf = b"".join(
+            (
+                tg.stamped(ns, sec, nsec, *_truth_values(s)),
+                eg.stamped(ns, sec, nsec, *_estimate_values(e)),
+                sg.stamped(ns, sec, nsec, *_setpoint_values(sp)),
+                cg.stamped(ns, sec, nsec, *_command_values(cmd)),
+            )
+        )
+        self._append(ns, rs, buf)
 
     def event(self, t: float, kind: str, params: dict[str, Any] | None = None) -> None:
         """An event -> /tmdc/events (params as JSON; numpy values etc. converted)."""
