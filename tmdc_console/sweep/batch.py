@@ -89,6 +89,7 @@ class _Slot:
     started: bool = False
     cpu_s: float = 0.0
     left: bool = False
+    dyn: Any = None  # its plant's VehicleDynamics (what lockstep steps)
 
 
 def _open_world(case: Case) -> Any:
@@ -117,7 +118,18 @@ def fly_stream(source: CaseSource, emit: Emit, size: int) -> None:
     slots: list[_Slot] = []
     clock = time.process_time()
 
+    def settle() -> None:
+        """The CPU time since the world's vehicles last changed, split evenly among them (read
+        only when one joins or leaves: the clock is a system call)."""
+        nonlocal clock
+        now = time.process_time()
+        flying = [s for s in slots if not s.left]
+        for s in flying:
+            s.cpu_s += (now - clock) / len(flying)
+        clock = now
+
     def leave(s: _Slot) -> None:
+        settle()
         s.left = True
         row = s.flight.finish()  # its vehicle leaves the world now
         row["cpu_s"] = s.cpu_s
@@ -149,7 +161,10 @@ def fly_stream(source: CaseSource, emit: Emit, size: int) -> None:
                         emit(i, run_case(case))
                         clock = time.process_time()
                         continue
-                slots.append(_Slot(i, CaseFlight(case, world=world), time.perf_counter()))
+                settle()
+                slot = _Slot(i, CaseFlight(case, world=world), time.perf_counter())
+                slot.dyn = slot.flight.run.plant.dyn if slot.flight.run is not None else None
+                slots.append(slot)
             if not slots:
                 if held is None and source.ended:
                     break
@@ -172,15 +187,11 @@ def fly_stream(source: CaseSource, emit: Emit, size: int) -> None:
                     still.append(s)
                 else:
                     leave(s)
-            if still:
-                taken = lockstep([s.flight.run.plant.dyn for s in still], world.client, [s.remaining for s in still])
-                for s in still:
-                    s.remaining = 0 if s.flight.run.plant.crash is not None else s.remaining - taken
-            now = time.process_time()
-            for s in slots:  # this round's CPU, shared by the vehicles in it
-                s.cpu_s += (now - clock) / len(slots)
-            clock = now
             slots = still
+            if still:
+                taken = lockstep([s.dyn for s in still], world.client, [s.remaining for s in still])
+                for s in still:
+                    s.remaining = 0 if s.dyn.crash is not None else s.remaining - taken
     finally:
         gone = RuntimeError("the batch stopped")
         for s in slots:  # an exception outside any one case: report it on each
