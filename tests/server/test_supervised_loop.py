@@ -28,7 +28,7 @@ STAGES = {
     "controller": (lambda s: s.run.controller, "update"),
     "plant": (lambda s: s.run.plant, "advance"),
     "scenario": (lambda s: s.run.plan, "setpoint"),
-    "recorder": (lambda s: s.run.recorder, "truth"),
+    "recorder": (lambda s: s.run.recorder, "call"),  # what a simulated run records each call with
     "telemetry": (lambda s: s.telemetry, "append"),
 }
 
