@@ -13,13 +13,12 @@ the same signature: ``runner(cases, workers) -> rows``.
 from __future__ import annotations
 
 import multiprocessing as mp
-import multiprocessing.connection as mp_connection
 import os
 import signal
 import sys
 from collections import deque
 from collections.abc import Callable, Sequence
-from multiprocessing.connection import Connection
+from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from ..loop.runner import expected_duration
@@ -149,16 +148,19 @@ def _fly_pool(
             elif not w.solo and not pending and not w.ended:
                 w.end()
 
+    def receive(w: _Worker) -> bool:
+        """Take one row from ``w``'s pipe; False if the pipe is closed (the worker is gone)."""
+        try:
+            i, row = w.conn.recv()
+        except (EOFError, OSError):
+            return False
+        w.inflight.remove(i)
+        done(i, row)
+        return True
+
     def retire(w: _Worker) -> None:
-        while True:  # rows it sent before it went are still in the pipe
-            try:
-                if not w.conn.poll():
-                    break
-                i, row = w.conn.recv()
-            except (EOFError, OSError):
-                break
-            w.inflight.remove(i)
-            done(i, row)
+        while w.conn.poll() and receive(w):  # rows it sent before it went are still in the pipe
+            pass
         w.stop()
         pool.remove(w)
         for i in w.inflight:
@@ -172,21 +174,13 @@ def _fly_pool(
     try:
         feed()
         while pool:
-            ready = mp_connection.wait([w.conn for w in pool] + [w.proc.sentinel for w in pool])
+            ready = wait([w.conn for w in pool] + [w.proc.sentinel for w in pool])
             for r in ready:
                 w = next((w for w in pool if r is w.conn or r == w.proc.sentinel), None)
                 if w is None:
                     continue  # retired a moment ago
-                if r is w.conn:
-                    try:
-                        i, row = w.conn.recv()
-                    except (EOFError, OSError):  # it is exiting (or died): its sentinel follows
-                        w.proc.join(5)
-                        retire(w)
-                        continue
-                    w.inflight.remove(i)
-                    done(i, row)
-                else:
+                if r is not w.conn or not receive(w):  # it died, or is exiting
+                    w.proc.join(5)
                     retire(w)
             feed()
             busy = sum(1 for w in pool if w.inflight)

@@ -295,12 +295,6 @@ class _Group:
         start = sum(2 + len(lay.leaves) for lay in self._layouts[:i])
         return values[start : start + 2 + len(self._layouts[i].leaves)]
 
-    def _cdr(self, buf: bytes, i: int) -> bytes:
-        recs = self.records.records
-        start = recs[i][1]
-        end = recs[i + 1][1] if i + 1 < len(recs) else len(buf)
-        return bytes(buf[start + 31 : end])
-
     def _slow_record(self, values: Sequence[Any], i: int) -> bytes:
         """Record ``i``'s CDR bytes for ``values`` (the probe's) by rosbags."""
         v = tuple(self._split(values, i)[2:])
