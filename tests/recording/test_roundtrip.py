@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import struct
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import zstandard
+from mcap.opcode import Opcode
+from mcap.records import Chunk, MessageIndex
+from mcap.stream_reader import StreamReader
 
 from tmdc_console.core.frames import euler_to_quat
 from tmdc_console.recording import TOPICS, Recorder, RecorderError, load_recording, specific_force_body, topics_markdown
@@ -207,6 +212,38 @@ def test_one_call_per_step_writes_the_messages_of_the_four_calls(run: Run, tmp_p
         rec.call(run.truth[3], late, run.setpoint[3], run.command[3], "tmdc")
     got = _messages(tmp_path / "late")
     assert got["/estimate/odom"][0][0] == round(late.t * 1e9) and got["/truth/odom"][0][0] == round(run.truth[3].t * 1e9)
+
+
+def test_message_indexes_are_those_of_the_chunk_records(run: Run, tmp_path: Path) -> None:
+    """Each chunk's message indexes, as written, list every message record of the chunk once,
+    per channel in file order with its log time -- also for channels that several kinds of
+    buffer feed (Recorder.call's joined records and the single calls), over several chunks."""
+    run.record(tmp_path / "one", combined=True, chunk_bytes=16 * 1024, flush_s=1e9)
+    run.record(tmp_path / "four", chunk_bytes=16 * 1024, flush_s=1e9)
+    for name in ("one", "four"):
+        chunks, n = 0, 0
+        with (tmp_path / name / f"{name}.mcap").open("rb") as f:
+            records = list(StreamReader(f, skip_magic=False, emit_chunks=True).records)
+        for k, rec in enumerate(records):
+            if not isinstance(rec, Chunk):
+                continue
+            data = zstandard.ZstdDecompressor().decompress(rec.data, max_output_size=rec.uncompressed_size)
+            want: dict[int, list[tuple[int, int]]] = {}
+            pos = 0
+            while pos < len(data):
+                op, length = struct.unpack_from("<BQ", data, pos)
+                if op == Opcode.MESSAGE:
+                    cid, _, log_time = struct.unpack_from("<HIQ", data, pos + 9)
+                    want.setdefault(cid, []).append((log_time, pos))
+                pos += 9 + length
+            got = {}
+            for r in records[k + 1 :]:
+                if not isinstance(r, MessageIndex):
+                    break
+                got[r.channel_id] = list(r.records)
+            assert got == want
+            chunks, n = chunks + 1, n + sum(map(len, want.values()))
+        assert chunks > 3 and n > 10 * run.steps
 
 
 def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[Path, Recorder], monkeypatch) -> None:  # noqa: ANN001

@@ -26,11 +26,13 @@ import os
 import struct
 import time
 import zlib
+from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
 
+import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.opcode import Opcode
@@ -70,10 +72,9 @@ def _build(*records: Any) -> bytes:
     return rb.end()
 
 
-def _message_index(channel_id: int, entries: Sequence[tuple[int, int]]) -> bytes:
+def _message_index(channel_id: int, entries: np.ndarray | Sequence[tuple[int, int]]) -> bytes:
     """A message index record: (log time ns, offset in the chunk's records) per message."""
-    flat = [v for entry in entries for v in entry]
-    body = struct.pack(f"<{len(flat)}Q", *flat)
+    body = np.asarray(entries, dtype="<u8").tobytes()
     return _MINDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
 
 
@@ -102,14 +103,16 @@ class McapContents:
 
 class RecordSet:
     """Where the messages of one kind of buffer sit: (channel id, offset in the buffer) per
-    message record. The writer keeps the (stamp ns, offset in the chunk) of each buffer of this
-    kind added to the open chunk in ``marks``, and builds the message indexes from them."""
+    message record. The writer keeps the stamp (ns) and the offset in the chunk of each buffer
+    of this kind added to the open chunk (``stamps``, ``offsets``: C arrays, one append each)
+    and builds the message indexes from them with numpy when the chunk closes."""
 
-    __slots__ = ("marks", "records")
+    __slots__ = ("offsets", "records", "stamps")
 
     def __init__(self, records: Sequence[tuple[int, int]]) -> None:
         self.records = tuple(records)
-        self.marks: list[tuple[int, int]] = []
+        self.stamps = array("Q")
+        self.offsets = array("Q")
 
 
 class ChunkedMcap:
@@ -179,10 +182,11 @@ class ChunkedMcap:
     def append(self, ns: int, records: RecordSet, buf: bytes | bytearray) -> None:
         """Add message records (``buf``, built by the caller) stamped ``ns``; ``records`` says
         where in ``buf`` each message record starts and on which channel."""
-        marks = records.marks
-        if not marks:
+        stamps = records.stamps
+        if not stamps:
             self._active.append(records)
-        marks.append((ns, self._size))
+        stamps.append(ns)
+        records.offsets.append(self._size)
         self._bufs.append(buf)
         self._size += len(buf)
         if self._t0 is None or ns < self._t0:
@@ -208,24 +212,9 @@ class ChunkedMcap:
         if not self._bufs:
             return
         data = b"".join(self._bufs)
-        index: dict[int, list[tuple[int, int]]] = {}
-        counts = self._counts
         t0, t1 = self._t0, self._t1
         assert t0 is not None
-        merged = set()
-        for rs in self._active:
-            marks = rs.marks
-            for cid, rel in rs.records:
-                entries = index.get(cid)
-                if entries is None:
-                    index[cid] = [(ns, off + rel) for ns, off in marks]
-                else:
-                    entries += [(ns, off + rel) for ns, off in marks]
-                    merged.add(cid)
-                counts[cid] += len(marks)
-            rs.marks = []
-        for cid in merged:  # a channel fed by several kinds of buffer: in file order
-            index[cid].sort(key=lambda e: e[1])
+        index = _chunk_index(self._active, self._counts)
         self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
         self._start_ns = t0 if self._start_ns is None else min(self._start_ns, t0)
         self._end_ns = t1 if self._end_ns is None else max(self._end_ns, t1)
@@ -243,7 +232,7 @@ class ChunkedMcap:
         n = dict(self._counts)
         for rs in self._active:
             for cid, _ in rs.records:
-                n[cid] += len(rs.marks)
+                n[cid] += len(rs.stamps)
         return n
 
     @property
@@ -285,8 +274,32 @@ class ChunkedMcap:
             self._fh = None
 
 
+def _chunk_index(active: Sequence[RecordSet], counts: dict[int, int]) -> dict[int, np.ndarray]:
+    """The open chunk's message index entries per channel id -- (stamp ns, offset) rows in file
+    order -- from the marks of the record sets ``active`` in it, which it clears; adds each
+    channel's messages to ``counts``. All in numpy: a chunk holds ~1,300 messages."""
+    cids, stamps, offsets = [], [], []
+    for rs in active:
+        s, o = np.frombuffer(rs.stamps, np.uint64), np.frombuffer(rs.offsets, np.uint64)
+        rec = np.array(rs.records, np.uint64).reshape(-1, 2)
+        cids.append(np.repeat(rec[:, 0], len(s)))
+        stamps.append(np.tile(s, len(rec)))
+        offsets.append((rec[:, 1:] + o).ravel())  # record k of mark j at offsets[j] + rel[k]
+        rs.stamps, rs.offsets = array("Q"), array("Q")
+    cid, stamp, offset = np.concatenate(cids), np.concatenate(stamps), np.concatenate(offsets)
+    # a channel fed by several kinds of buffer (Recorder.call's and its own) gets its entries in file order
+    order = np.lexsort((offset, cid))
+    cid, rows = cid[order], np.column_stack((stamp[order], offset[order]))
+    ids, starts, n = np.unique(cid, return_index=True, return_counts=True)
+    index = {}
+    for c, a, k in zip(ids.tolist(), starts.tolist(), n.tolist(), strict=True):
+        index[c] = rows[a : a + k]
+        counts[c] += k
+    return index
+
+
 def _chunk_blob(
-    offset: int, data: bytes, index: dict[int, list[tuple[int, int]]], t0: int, t1: int, compress: Any, compression: str
+    offset: int, data: bytes, index: dict[int, np.ndarray], t0: int, t1: int, compress: Any, compression: str
 ) -> tuple[bytes, ChunkIndex]:
     """A chunk record (at file ``offset``) and its message indexes, and its chunk index."""
     packed = compress(data) if compress is not None else data
