@@ -160,7 +160,8 @@ class CaseFlight:
                 if row["error"] is None:
                     if run.plan.phases and run.plan.phases[-1].end is None:
                         run.plan.phases[-1].end = run.plant.time
-                    result = RunResult(run.metrics(), run.trace(), run.plan)
+                    trace = run.trace()
+                    result = RunResult(run.metrics(trace), trace, run.plan)
                     metrics = result.metrics.as_dict()
                     row["metrics"] = _jsonable(metrics)
                     row["extra"] = trace_extras(result.trace, metrics, np.array(self.roll), np.array(self.pitch))

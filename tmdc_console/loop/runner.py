@@ -336,11 +336,11 @@ class SimRun:
         rows = self._rows
         return rows.trace() if isinstance(rows, TraceWindow) else Trace.from_rows(rows)
 
-    def metrics(self) -> Metrics:
+    def metrics(self, trace: Trace | None = None) -> Metrics:
+        """The run's metrics, from ``trace`` if the caller has already built it."""
         lim = self.controller.gains.limits
-        return compute_metrics(
-            self.trace(), self.plan.phases, self.plan.fired, self.plant.crash, (lim.thrust_min, lim.thrust_max)
-        )
+        trace = self.trace() if trace is None else trace
+        return compute_metrics(trace, self.plan.phases, self.plan.fired, self.plant.crash, (lim.thrust_min, lim.thrust_max))
 
     def run(self, progress: Callable[[float, float], None] | None = None, max_time: float = 600.0) -> RunResult:
         """Fly until the plan is done, the scenario's duration passes, or a crash.
@@ -358,7 +358,8 @@ class SimRun:
             progress(self.plant.time, expected)
         if self.plan.phases and self.plan.phases[-1].end is None:
             self.plan.phases[-1].end = self.plant.time
-        return RunResult(self.metrics(), self.trace(), self.plan)
+        trace = self.trace()
+        return RunResult(self.metrics(trace), trace, self.plan)
 
     def expected_duration(self) -> float:
         """A guess of the run length (s) for progress bars: the phases' nominal durations."""
