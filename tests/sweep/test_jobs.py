@@ -12,6 +12,7 @@ import yaml
 
 from tests.server.clients import local_client
 from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.sweep.batch import MAX_BATCH
 
 from .conftest import sweep_spec, tune_panel
 
@@ -81,20 +82,25 @@ def test_a_sweep_runs_in_the_background_and_its_map_reaches_the_tune_tab(console
 
 
 def test_a_cancelled_sweep_keeps_its_cases_and_resumes(console, short_scenario, tmp_path):
+    # more cases than one world holds (MAX_BATCH): when the first row comes, cases are still
+    # waiting to join, so the cancel lands mid-sweep however close a world's runs end
+    n = 3 * 6
     path = spec_file(
-        tmp_path, short_scenario, "resume", parameters={"tmaf.alpha_z": {"values": [0.3, 0.5, 0.7, 0.9, 1.1, 1.3]}}, maps=[]
-    )
+        tmp_path, short_scenario, "resume", parameters={"tmaf.alpha_z": {"values": [0.3, 0.5, 0.7, 0.9, 1.1, 1.3]}},
+        seeds=[0, 1, 2], maps=[],
+    )  # fmt: skip
+    assert n > MAX_BATCH
     job = console.post("/api/sweeps/jobs", json={"spec": path}).json()
     wait_for(lambda: job_state(console, job["id"])["done"] >= 1)
     st = console.delete(f"/api/sweeps/jobs/{job['id']}").json()
-    assert st["state"] == "cancelled" and st["done"] < 6
+    assert st["state"] == "cancelled" and st["done"] < n
     out = tmp_path / "logs" / "sweeps" / "resume"
     kept = [json.loads(line)["key"] for line in (out / "cases.jsonl").read_text().splitlines() if line.strip()]
     again = console.post("/api/sweeps/jobs", json={"spec": path}).json()
     st = wait_for(lambda: (lambda s: s if s["state"] != "running" else None)(job_state(console, again["id"])))
-    assert st["state"] == "finished" and st["done"] == 6
+    assert st["state"] == "finished" and st["done"] == n
     flown = [json.loads(line)["key"] for line in (out / "cases.jsonl").read_text().splitlines() if line.strip()]
-    assert len(flown) == 6 and flown[: len(kept)] == kept  # the kept cases were not flown again
+    assert len(flown) == n and flown[: len(kept)] == kept  # the kept cases were not flown again
 
 
 def test_bad_specs_and_unknown_jobs_are_refused(console, tmp_path):
