@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import zstandard
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.records import Chunk, MessageIndex
 from mcap.stream_reader import StreamReader
 
@@ -190,8 +191,6 @@ def test_zstd_chunks_and_uncompressed_both_read(run: Run, tmp_path: Path) -> Non
 
 
 def _messages(path: Path) -> dict[str, list[tuple[int, int, bytes]]]:
-    from mcap.reader import make_reader
-
     out: dict[str, list[tuple[int, int, bytes]]] = {}
     with (path / f"{path.name}.mcap").open("rb") as f:
         for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
@@ -212,6 +211,20 @@ def test_one_call_per_step_writes_the_messages_of_the_four_calls(run: Run, tmp_p
         rec.call(run.truth[3], late, run.setpoint[3], run.command[3], "tmdc")
     got = _messages(tmp_path / "late")
     assert got["/estimate/odom"][0][0] == round(late.t * 1e9) and got["/truth/odom"][0][0] == round(run.truth[3].t * 1e9)
+
+
+def test_kept_calls_are_written_in_order_with_everything_else(run: Run, tmp_path: Path) -> None:
+    """Recorder.call and Recorder.imu are kept and written a few dozen at a time; events and
+    gains written meanwhile still come after the calls before them: the file's messages are in
+    time order, and each kept call is on disk by close (or a flush request, or 0.1 s later)."""
+    rec = run.record(tmp_path / "one", combined=True)
+    times = []
+    with (tmp_path / "one" / "one.mcap").open("rb") as f:
+        for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
+            times.append((m.log_time, ch.topic))
+    assert [t for t, _ in times] == sorted(t for t, _ in times)
+    assert {topic for _, topic in times} >= {"/tmdc/events", "/tmdc/gains", "/imu", "/truth/odom"}
+    assert rec.counts["/imu"] == rec.counts["/tmdc/command"] == run.steps
 
 
 def test_message_indexes_are_those_of_the_chunk_records(run: Run, tmp_path: Path) -> None:

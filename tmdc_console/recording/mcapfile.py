@@ -6,7 +6,8 @@ chunk being filled (half a second of wall time, or ``chunk_bytes`` of messages):
 - magic, header, then every schema and channel, flushed before the first message;
 - chunks (zstd) each followed by its message indexes, written with one ``write`` and flushed
   as the chunk closes -- at ``chunk_bytes`` of messages or ``flush_s`` of wall time, whichever
-  comes first, and on :meth:`ChunkedMcap.request_flush` (a download of the live recording);
+  comes first, and on :meth:`ChunkedMcap.close_chunk` (the recorder's answer to a download of
+  the live recording);
 - on close, a metadata record, the data end, the summary (schemas, channels, statistics,
   chunk and metadata indexes), summary offsets, footer and magic.
 
@@ -116,8 +117,7 @@ class RecordSet:
 
 
 class ChunkedMcap:
-    """Write one MCAP file in small, flushed chunks (see the module doc). Not thread-safe,
-    except :meth:`request_flush`, which any thread may call."""
+    """Write one MCAP file in small, flushed chunks (see the module doc). Not thread-safe."""
 
     def __init__(
         self,
@@ -200,11 +200,6 @@ class ChunkedMcap:
             self._countdown = _CLOCK_EVERY
             if time.monotonic() >= self._deadline:
                 self.close_chunk()
-
-    def request_flush(self) -> None:
-        """Close the open chunk at the next message (safe from any thread)."""
-        self._deadline = 0.0
-        self._countdown = 0
 
     def close_chunk(self) -> None:
         """Compress the open chunk and write it with its message indexes, then flush."""

@@ -6,7 +6,9 @@ nanoseconds, rounded, both as the bag time stamp and in the message header. Fram
 
 Crash-safe: the MCAP is written in small chunks flushed as they close (half a second, see
 :mod:`.mcapfile`), schemas and channels first, so a killed process loses at most the last
-chunk, and ``tmdc-console logs recover`` (or the console at its next start) closes the file.
+chunk and the calls kept for it (:meth:`Recorder.call` and :meth:`Recorder.imu` are written a
+few dozen at a time, at most 0.1 s of wall time later), and ``tmdc-console logs recover`` (or
+the console at its next start) closes the file.
 
 Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Building a
 nav_msgs/Odometry with rosbags' classes and ``serialize_cdr`` costs ~8 us; most of our
@@ -26,6 +28,7 @@ import functools
 import json
 import math
 import struct
+import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -69,6 +72,12 @@ _PRIM = {
 }
 _MODE_CODE = {mode: i for i, mode in enumerate(AXIS_MODE_CODES)}
 _CACHE_MAX = 256  # keyed layouts (preset, ticked loops, rotor count + contact) kept per topic
+# call() and imu() are kept and written this many at a time (or once the first kept has waited
+# _KEEP_S of wall time): one by one, between physics steps that evict the recorder's code from
+# the CPU's caches, each cost about twice as much (a simulated run's recording: 6-7 -> 3-4 us
+# per physics step). Every other write, a flush request and close write what is kept first.
+_KEEP_MAX = 32
+_KEEP_S = 0.1
 
 
 _TYPESTORE: Typestore | None = None
@@ -429,7 +438,11 @@ class Recorder:
             chunk_bytes=chunk_bytes,
             flush_s=flush_s,
         )
-        self._append = out.append
+        self._add = out.append  # what kept calls write with; everything else goes through _append
+        self._append = self._appended
+        self._kept: list[tuple[Any, tuple]] = []
+        self._kept_at = 0.0
+        self._flush_asked = False
         self._singles: dict[int, RecordSet] = {}
         self._stamp = self._first_stamp  # swapped for _ns once run_info is written
         try:
@@ -512,6 +525,36 @@ class Recorder:
         group = cache[key] = make()
         return group
 
+    def _appended(self, ns: int, records: RecordSet, buf: bytes) -> None:
+        """Add a buffer to the MCAP after what is kept (the file keeps the calls' order)."""
+        if self._kept:
+            self._write_kept()
+        self._add(ns, records, buf)
+        if self._flush_asked:
+            self._flush()
+
+    def _keep(self, op: Any, args: tuple) -> None:
+        kept = self._kept
+        if not kept:
+            self._kept_at = time.monotonic()
+        kept.append((op, args))
+        if len(kept) >= _KEEP_MAX or self._flush_asked or time.monotonic() - self._kept_at >= _KEEP_S:
+            self._write_kept()
+            if self._flush_asked:
+                self._flush()
+
+    def _write_kept(self) -> None:
+        """Write the kept calls, in order. If one fails, the rest are dropped (the recording is
+        in an unknown state; the caller stops it) and the error propagates."""
+        kept, self._kept = self._kept, []
+        for op, args in kept:
+            op(*args)
+
+    def _flush(self) -> None:
+        """A flush was asked for: close the open chunk, which now ends with the latest write."""
+        self._flush_asked = False
+        self._out.close_chunk()
+
     def _first_stamp(self, t: float) -> int:
         ns = _ns(t)
         self._write_run_info(ns)
@@ -533,13 +576,15 @@ class Recorder:
     @property
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic."""
+        if self._kept:
+            self._write_kept()
         n = self._out.counts
         return {name: n[cid] for name, cid in self._conns.items()}
 
     def request_flush(self) -> None:
         """Have the next write close the open chunk, so the file on disk holds everything up to
         now (any thread may call this: a download of the live recording)."""
-        self._out.request_flush()
+        self._flush_asked = True
 
     @property
     def chunks_written(self) -> int:
@@ -570,11 +615,14 @@ class Recorder:
 
     def imu(self, t: float, accel_body: Any, gyro_body: Any) -> None:
         """IMU sample -> /imu. accel_body: specific force incl. gravity, as an accelerometer reads
-        it (m/s^2, body FLU; +9.81 z at rest, see :func:`specific_force_body`). gyro_body: rad/s."""
-        ns = self._stamp(t)
+        it (m/s^2, body FLU; +9.81 z at rest, see :func:`specific_force_body`). gyro_body: rad/s.
+        Kept and written with the next few (the vectors must not change meanwhile)."""
+        self._keep(self._imu_at, (self._stamp(t), accel_body, gyro_body))
+
+    def _imu_at(self, ns: int, accel_body: Any, gyro_body: Any) -> None:
         sec, nsec = divmod(ns, 1_000_000_000)
         g = self._g_imu
-        self._append(ns, g.records, g.stamped(ns, sec, nsec, *_xyz(gyro_body), *_xyz(accel_body)))
+        self._add(ns, g.records, g.stamped(ns, sec, nsec, *_xyz(gyro_body), *_xyz(accel_body)))
 
     def setpoint(self, t: float, sp: Setpoint) -> None:
         """Set point -> /setpoint/pose (p*, yaw*), /setpoint/twist (v*), /setpoint/modes."""
@@ -609,7 +657,9 @@ class Recorder:
             self.setpoint(s.t, sp)
             self.command(cmd, preset)
             return
-        ns = self._stamp(s.t)
+        self._keep(self._call_at, (self._stamp(s.t), s, e, sp, cmd, preset))
+
+    def _call_at(self, ns: int, s: TruthState, e: Estimate, sp: Setpoint, cmd: Command, preset: str) -> None:
         sec, nsec = divmod(ns, 1_000_000_000)
         tk, ck = (len(s.rotor_thrust), s.contact), (preset, cmd.diag.ticked)
         tg = self._g_truth.get(tk) or self._keyed(self._g_truth, tk, lambda: _Group(self._truth_parts(*tk)))
@@ -624,7 +674,7 @@ class Recorder:
                 cg.stamped(ns, sec, nsec, *_command_values(cmd)),
             )
         )
-        self._append(ns, rs, buf)
+        self._add(ns, rs, buf)
 
     def event(self, t: float, kind: str, params: dict[str, Any] | None = None) -> None:
         """An event -> /tmdc/events (params as JSON; numpy values etc. converted)."""
@@ -659,10 +709,12 @@ class Recorder:
         if self._out.closed:
             return
         try:
+            self._write_kept()
             if self._stamp is not _ns:
                 self._write_run_info(0)  # nothing was recorded: still say what the run was
         finally:
-            self._append = self._stamp = self._closed
+            self._kept = []
+            self._append = self._add = self._stamp = self._closed
             out = self._out
             out.close_chunk()
             topics = {name: (TOPICS[name].msgtype, self._hashes[name]) for name in self._conns}
