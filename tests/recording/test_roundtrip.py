@@ -214,7 +214,7 @@ def test_one_call_per_step_writes_the_messages_of_the_four_calls(run: Run, tmp_p
 
 
 def test_kept_calls_are_written_in_order_with_everything_else(run: Run, tmp_path: Path) -> None:
-    """Recorder.call and Recorder.imu are kept and written a few dozen at a time; events and
+    """Recorder.call and Recorder.imu are kept and written up to 128 at a time; events and
     gains written meanwhile still come after the calls before them: the file's messages are in
     time order, and each kept call is on disk by close (or a flush request, or 0.1 s later)."""
     rec = run.record(tmp_path / "one", combined=True)

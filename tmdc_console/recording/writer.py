@@ -6,8 +6,8 @@ nanoseconds, rounded, both as the bag time stamp and in the message header. Fram
 
 Crash-safe: the MCAP is written in small chunks flushed as they close (half a second, see
 :mod:`.mcapfile`), schemas and channels first, so a killed process loses at most the last
-chunk and the calls kept for it (:meth:`Recorder.call` and :meth:`Recorder.imu` are written a
-few dozen at a time, at most 0.1 s of wall time later), and ``tmdc-console logs recover`` (or
+chunk and the calls kept for it (:meth:`Recorder.call` and :meth:`Recorder.imu` are written up
+to 128 at a time, at most 0.1 s of wall time later), and ``tmdc-console logs recover`` (or
 the console at its next start) closes the file.
 
 Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Building a
@@ -74,9 +74,11 @@ _MODE_CODE = {mode: i for i, mode in enumerate(AXIS_MODE_CODES)}
 _CACHE_MAX = 256  # keyed layouts (preset, ticked loops, rotor count + contact) kept per topic
 # call() and imu() are kept and written this many at a time (or once the first kept has waited
 # _KEEP_S of wall time): one by one, between physics steps that evict the recorder's code from
-# the CPU's caches, each cost about twice as much (a simulated run's recording: 6-7 -> 3-4 us
-# per physics step). Every other write, a flush request and close write what is kept first.
-_KEEP_MAX = 32
+# the CPU's caches, each costs about twice as much. A simulated run's recording, paired against
+# the same run unrecorded (tests/benchmarks/bench_sim_speed.py): 5.6-5.9 us per physics step
+# written one by one, 4.6-7.7 at 32, 3.0-4.4 at 128 (64 controller calls and their IMU samples).
+# Every other write, a flush request and close write what is kept first.
+_KEEP_MAX = 128
 _KEEP_S = 0.1
 
 
