@@ -95,6 +95,7 @@ def spec_throughput(args: argparse.Namespace) -> None:
                         print(f"{label}, {workers} workers failed: {proc.stderr[-2000:]}", file=sys.stderr)
                         continue
                     res = json.loads(res_file.read_text())
+                res["round"] = r
                 results.setdefault((label, workers), []).append(res)
                 print(f"round {r + 1}: {label}, {workers} worker(s): {res['wall_s']:.1f} s wall", file=sys.stderr)
     print(f"\nsweep {args.spec}, fresh, {args.rounds} round(s), medians\n")
@@ -109,8 +110,16 @@ def spec_throughput(args: argparse.Namespace) -> None:
     if args.before:
         for workers in (1, 2):
             a, b = med.get(("this tree", workers)), med.get(("before", workers))
+            ours, theirs = results.get(("this tree", workers), []), results.get(("before", workers), [])
             if a and b:
-                print(f"speed-up over --before, {workers} worker(s): {a / b:.2f}x")
+                # each round's ratio: the two trees flew it minutes apart, so it carries that hour's load
+                by_round = {y["round"]: y["sim_s"] / y["wall_s"] for y in theirs}
+                rounds = [x["sim_s"] / x["wall_s"] / by_round[x["round"]] for x in ours if x["round"] in by_round]
+                per = ", ".join(f"{r:.2f}x" for r in rounds)
+                print(
+                    f"speed-up over --before, {workers} worker(s): {a / b:.2f}x (ratio of the medians); "
+                    f"by round {per}, median {float(np.median(rounds)):.2f}x"
+                )
 
 
 def main() -> None:
