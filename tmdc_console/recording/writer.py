@@ -599,9 +599,12 @@ class Recorder:
     def truth(self, s: TruthState) -> None:
         """Ground truth -> /truth/odom, /truth/accel, /truth/rotors (see TOPICS for frames)."""
         ns = self._stamp(s.t)
-        key = (len(s.rotor_thrust), s.contact)
-        group = self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: _Group(self._truth_parts(*key)))
+        group = self._truth_group(s)
         self._append(ns, group.records, group.stamped(ns, *divmod(ns, 1_000_000_000), *_truth_values(s)))
+
+    def _truth_group(self, s: TruthState) -> _Group:
+        key = (len(s.rotor_thrust), s.contact)
+        return self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: _Group(self._truth_parts(*key)))
 
     def _truth_parts(self, n: int, contact: str) -> list[tuple[int, _Layout]]:
         c = self._conns
@@ -635,9 +638,12 @@ class Recorder:
     def command(self, cmd: Command, preset: str) -> None:
         """Controller output -> /tmdc/command and its internals -> /tmdc/diagnostics (stamp cmd.t)."""
         ns = self._stamp(cmd.t)
-        key = (preset, cmd.diag.ticked)
-        g = self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: _Group(self._cmd_parts(*key)))
+        g = self._cmd_group(cmd, preset)
         self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_command_values(cmd)))
+
+    def _cmd_group(self, cmd: Command, preset: str) -> _Group:
+        key = (preset, cmd.diag.ticked)
+        return self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: _Group(self._cmd_parts(*key)))
 
     def _cmd_parts(self, preset: str, ticked: frozenset[str]) -> list[tuple[int, _Layout]]:
         T, c, z = self._ts.types, self._conns, np.zeros
@@ -663,9 +669,7 @@ class Recorder:
 
     def _call_at(self, ns: int, s: TruthState, e: Estimate, sp: Setpoint, cmd: Command, preset: str) -> None:
         sec, nsec = divmod(ns, 1_000_000_000)
-        tk, ck = (len(s.rotor_thrust), s.contact), (preset, cmd.diag.ticked)
-        tg = self._g_truth.get(tk) or self._keyed(self._g_truth, tk, lambda: _Group(self._truth_parts(*tk)))
-        cg = self._g_cmd.get(ck) or self._keyed(self._g_cmd, ck, lambda: _Group(self._cmd_parts(*ck)))
+        tg, cg = self._truth_group(s), self._cmd_group(cmd, preset)
         eg, sg = self._g_est, self._g_sp
         rs = self._rs_call.get((tg, cg)) or self._keyed(self._rs_call, (tg, cg), lambda: _joined(tg, eg, sg, cg))
         buf = b"".join(
