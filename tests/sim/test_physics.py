@@ -99,3 +99,40 @@ def test_battery_states_scale_the_delivered_thrust(spec):
     assert out["aged"] / out["full"] == pytest.approx(0.75, abs=0.01)
     np.testing.assert_array_less([out["aged"]], [out["half"]])
     plant.close()
+
+
+def _static_contact(plant) -> bool:
+    """PyBullet holds a contact point between the vehicle and the ground or an obstacle."""
+    from tmdc_console.plants.quiet_pybullet import pb
+
+    static = {plant.ground, *plant.obstacles}
+    return any(c[2] in static for c in pb.getContactPoints(bodyA=plant.body, physicsClientId=plant.client))
+
+
+@pytest.mark.parametrize("kind", ["open", "constrained"])
+def test_the_contact_check_skips_pybullet_only_where_it_has_no_contact_to_give(spec, kind):
+    """The check asks PyBullet for contact points only near the ground or an obstacle: at every
+    physics step of a lift-off, a climb into the ceiling and (constrained) a drift into a wall,
+    whenever it would not ask, PyBullet has no point to give -- and it still sees each touch."""
+    plant = PyBulletPlant(load_vehicle("paper_quad_bare") if kind == "constrained" else spec, Workspace(kind=kind), seed=0)
+    if kind == "open":
+        plant.reset()  # on the skids
+    else:  # in the air, drifting into the wall 10 cm away (friction would stop it on the skids)
+        from tmdc_console.plants.quiet_pybullet import pb
+
+        plant.reset(start=(0.0, 0.0, 0.5))
+        pb.resetBaseVelocity(plant.body, [0, 0.15, 0], [0, 0, 0], physicsClientId=plant.client)
+    plant.open_loop_motors = [1.3 * f for f in hover_split(plant)]  # lifts off, climbs at 0.3 g
+    skipped = touched = 0
+    while plant.crash is None and plant.time < 3.0:
+        plant.advance(plant.time + plant.dt)
+        contact = _static_contact(plant)
+        touched += contact
+        if not plant.dyn.touch_possible():
+            skipped += 1
+            assert not contact, f"a contact point at t = {plant.time:.3f} s, p = {plant.p}, where the check skips"
+    assert touched > 0  # on the skids at the start, on the wall at the end
+    if kind == "open":  # the walls stand 10 cm from the vehicle: there, every check asks
+        assert skipped > 0.3 * plant.time / plant.dt  # most of the climb asks nothing
+    assert plant.crash is not None and ("ceiling" in plant.crash.reason if kind == "open" else "wall" in plant.crash.reason)
+    plant.close()

@@ -278,6 +278,12 @@ def euler_zyx_matrix(roll: float, pitch: float, yaw: float) -> tuple:
     )
 
 
+def _pack6(rows: list) -> list:
+    """Up to four rows of six floats, one after the other, padded to 24."""
+    flat = [float(x) for row in rows[:4] for x in row]
+    return flat + [0.0] * (24 - len(flat))
+
+
 @cython.cclass
 class VehicleDynamics:
     """The per-step state of one vehicle body in a PyBullet world, and its stepping.
@@ -315,6 +321,12 @@ class VehicleDynamics:
     # what the companion computer last received from the IMU (held between samples)
     t_imu = cython.declare(cython.double, visibility="public")
     _pb: object
+    # PyBullet's functions, looked up once (each step calls them several times per vehicle)
+    _apply_force: object
+    _apply_torque: object
+    _get_pose: object
+    _get_velocity: object
+    _get_contacts: object
     _crash_cls: object
     _client: cython.int
     _body: cython.int
@@ -333,6 +345,11 @@ class VehicleDynamics:
     _drag_lin: cython.double[3]
     _drag_rotor: cython.double
     _bounds: cython.double[3]
+    # the collision boxes (m, body frame about the CoG): centre x, y, z, then half extents
+    _n_boxes: cython.int  # -1: more than 4, and the contact check always asks PyBullet
+    _boxes: cython.double[24]
+    _n_static: cython.int  # obstacles with a box in _static (-1: more than 4, as above)
+    _static: cython.double[24]  # their AABBs (m, world): x, y, z low, then x, y, z high, each
     _rotor_r: cython.double[12]
     _spin: cython.double[4]
     _cog: cython.double[3]
@@ -376,6 +393,9 @@ class VehicleDynamics:
 
         spec = plant.spec
         self._pb = pb
+        self._apply_force, self._apply_torque = pb.applyExternalForce, pb.applyExternalTorque
+        self._get_pose, self._get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
+        self._get_contacts = pb.getContactPoints
         self._crash_cls = crash_cls
         self._client = plant.client
         self._body = plant.body
@@ -399,6 +419,12 @@ class VehicleDynamics:
         self._drag_lin = [float(x) for x in spec.drag.linear]
         self._drag_rotor = spec.drag.rotor
         self._bounds = [float(x) for x in plant.workspace.bounds]
+        shapes = plant.collision_boxes
+        self._n_boxes = len(shapes) if len(shapes) <= 4 else -1
+        self._boxes = _pack6([(*centre, *half) for centre, half in shapes])
+        boxes = [pb.getAABB(b, -1, physicsClientId=self._client) for b in self._obstacles]
+        self._n_static = len(boxes) if len(boxes) <= 4 else -1
+        self._static = _pack6([(*lo, *hi) for lo, hi in boxes])
         self._cog = [float(x) for x in spec.cog]
         self._rotor_r = [float(r[i] - spec.cog[i]) for r in spec.rotor_positions for i in range(3)]  # lever arms about the CoG
         self._spin = [float(x) for x in spec.rotor_spin]
@@ -445,9 +471,8 @@ class VehicleDynamics:
     # ---- state, as Python sees it ---------------------------------------------------------
     def read_state(self) -> None:
         """Read the body's pose and velocity from PyBullet (after a step, or after a reset)."""
-        pb = self._pb
-        pos, q = pb.getBasePositionAndOrientation(self._body, self._client)
-        v, w = pb.getBaseVelocity(self._body, self._client)
+        pos, q = self._get_pose(self._body, self._client)
+        v, w = self._get_velocity(self._body, self._client)
         self._set_state(pos, q, v, w)
 
     @cython.cfunc
@@ -672,9 +697,8 @@ class VehicleDynamics:
         tx: cython.double = r[0] * tau_x + r[1] * tau_y + r[2] * tau_z
         ty: cython.double = r[3] * tau_x + r[4] * tau_y + r[5] * tau_z
         tz: cython.double = r[6] * tau_x + r[7] * tau_y + r[8] * tau_z
-        pb = self._pb
-        pb.applyExternalForce(self._body, -1, (fx, fy, fz), self._pos_obj, self._world_frame, self._client)
-        pb.applyExternalTorque(self._body, -1, (tx, ty, tz), self._world_frame, self._client)
+        self._apply_force(self._body, -1, (fx, fy, fz), self._pos_obj, self._world_frame, self._client)
+        self._apply_torque(self._body, -1, (tx, ty, tz), self._world_frame, self._client)
 
     @cython.ccall
     def post_step(self) -> cython.void:
@@ -682,9 +706,8 @@ class VehicleDynamics:
         k: cython.long = self.step_count
         self.step_count = k + 1
         self.t = self.step_count * self._dt
-        pb = self._pb
-        pos, q = pb.getBasePositionAndOrientation(self._body, self._client)
-        v, w = pb.getBaseVelocity(self._body, self._client)
+        pos, q = self._get_pose(self._body, self._client)
+        v, w = self._get_velocity(self._body, self._client)
         # one multiply-compare per step: x * 0 is 0 for every finite x, NaN for NaN and +-inf
         if (pos[0] + pos[1] + pos[2] + v[0] + v[1] + v[2] + w[0] + w[1] + w[2]) * 0.0 != 0.0:
             pos, q, v, w = self._diverged(pos, v, w)
@@ -767,13 +790,63 @@ class VehicleDynamics:
             self.ekf.update(item[1], item[2])
 
     @cython.cfunc
+    def _touch_possible(self) -> cython.bint:
+        """False only when the vehicle is too far from the ground and from every obstacle for
+        PyBullet to hold a contact point between them: the gap between the box around its
+        collision boxes (as they are turned now) and each of theirs exceeds a margin. PyBullet
+        keeps a point up to its contact breaking threshold (0.02 m) and finds points before a
+        step moves the bodies, hence the margin: 0.05 m plus two steps of travel."""
+        i: cython.int
+        j: cython.int
+        k: cython.int
+        if self._n_static < 0 or self._n_boxes < 0:
+            return True
+        p = self._pos
+        v = self._v
+        r = self._r
+        lo: cython.double[3] = [1e300, 1e300, 1e300]
+        hi: cython.double[3] = [-1e300, -1e300, -1e300]
+        for i in range(self._n_boxes):
+            for k in range(3):
+                c: cython.double = p[k]
+                e: cython.double = 0.0
+                for j in range(3):
+                    c += r[3 * k + j] * self._boxes[6 * i + j]
+                    e += abs(r[3 * k + j]) * self._boxes[6 * i + 3 + j]
+                if c - e < lo[k]:
+                    lo[k] = c - e
+                if c + e > hi[k]:
+                    hi[k] = c + e
+        near: cython.double = 0.05 + 2.0 * self._dt * (abs(v[0]) + abs(v[1]) + abs(v[2]))
+        if lo[2] - self._ground_z <= near:
+            return True
+        for i in range(self._n_static):
+            gap: cython.double = -1e300  # the largest per-axis gap between the boxes: <= their distance
+            for k in range(3):
+                below: cython.double = self._static[6 * i + k] - hi[k]
+                above: cython.double = lo[k] - self._static[6 * i + 3 + k]
+                if below > gap:
+                    gap = below
+                if above > gap:
+                    gap = above
+            if gap <= near:
+                return True
+        return False
+
+    def touch_possible(self) -> bool:
+        """Whether the contact check asks PyBullet for contact points now (see
+        :meth:`_touch_possible`); when it does not, PyBullet has none to give."""
+        return self._touch_possible()
+
+    @cython.cfunc
     def _check_contacts(self) -> cython.void:
         o: cython.double[3] = [0.0, 0.0, 0.0]
         self.contact = ""
         touching: set = set()
-        for c in self._pb.getContactPoints(bodyA=self._body, physicsClientId=self._client):
-            touching.add(c[1])
-            touching.add(c[2])
+        if self._touch_possible():  # far from the ground and every obstacle, PyBullet has none
+            for c in self._get_contacts(self._body, -1, -2, -2, self._client):
+                touching.add(c[1])
+                touching.add(c[2])
         if self._ground in touching:
             self.contact = "ground"
             if self._v[2] < -0.5 and self.crash is None:

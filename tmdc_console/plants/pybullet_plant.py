@@ -127,6 +127,8 @@ class PyBulletPlant(Plant):
             physicsClientId=c,
         )
         self._cog = cog
+        #: the collision boxes as (centre about the CoG, half extents), m, body frame
+        self.collision_boxes = [(tuple(np.array(s[2]) - cog), tuple(s[1])) for s in shapes]
         self.world.filter(self.body, self.slot)
 
     def reset(self, seed: int | None = None, start: tuple[float, float, float] | None = None) -> None:
