@@ -31,6 +31,34 @@ def test_a_grid_sweep_writes_a_table_and_a_map_and_the_values_respond(short_scen
     assert len(json.loads((tmp_path / "s" / "results.json").read_text())["rows"]) == 4
 
 
+def test_maps_drawn_at_once_in_forked_processes_are_those_drawn_one_by_one(short_scenario, tmp_path, monkeypatch):
+    """Three maps: the second and third are drawn in forked processes. When those fail, this
+    process draws them itself: the same files, byte for byte, and nothing is missing."""
+    import os
+
+    from tmdc_console.sweep import run
+
+    maps = [{"x": "tmaf.alpha_z", "y": "rates.scale", "metric": m} for m in ("push_peak_z", "hover_rmse_z", "crash_rate")]
+    spec = sweep_from_mapping(sweep_spec(short_scenario, maps=maps))
+    first = run_sweep(spec, tmp_path / "m", workers=2, progress=False)["files"]
+    drawn = {k: first[k].read_bytes() for k in ("map0_tmdc", "map1_tmdc", "map2_tmdc")}
+    parent, draw, here = os.getpid(), run._draw_map, []
+
+    def fails_when_forked(path, *args):  # noqa: ANN001, ANN002
+        if os.getpid() != parent:
+            os._exit(3)
+        here.append(path.name)
+        draw(path, *args)
+
+    monkeypatch.setattr(run, "_draw_map", fails_when_forked)
+    for k in drawn:
+        first[k].unlink()
+    again = run_sweep(spec, tmp_path / "m", workers=2, progress=False)  # resumed: nothing flies
+    assert again["ran"] == 0
+    assert sorted(here) == sorted(first[k].name for k in drawn)  # all three drawn here in the end
+    assert {k: again["files"][k].read_bytes() for k in drawn} == drawn
+
+
 def test_an_interrupted_sweep_resumes_without_rerunning_finished_cases(short_scenario, tmp_path):
     spec = sweep_from_mapping(sweep_spec(short_scenario))
     flown: list[str] = []

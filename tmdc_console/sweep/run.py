@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -165,17 +166,19 @@ def _aggregate(values: list[float | None], crashes: list[bool], metric: str) -> 
 
 
 def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[str, Path]:
-    """One heat map per ``maps`` entry: mean over seeds (crashed runs count in crash_rate only)."""
+    """One heat map per ``maps`` entry and controller: mean over seeds (crashed runs count in
+    crash_rate only). With several maps and a fork-capable OS, all but the first are drawn at
+    once in forked processes (a map is 0.2-0.4 s of CPU, after the last case); a map whose
+    process fails is drawn here instead, so an error still says what went wrong."""
     if not spec.maps:
         return {}
     # a Figure renders to a file on its own: pyplot (and its backend machinery) would add ~0.6 s
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # noqa: F401 - imported before forking, the children share it
 
-    files = {}
     (out / "maps").mkdir(exist_ok=True)
+    jobs = []  # (file key, path, title, metric, x name, y name, xs, ys, grid)
     for i, m in enumerate(spec.maps):
-        ctrls = [m.controller] if m.controller else spec.controllers
-        for ctrl in ctrls:
+        for ctrl in [m.controller] if m.controller else spec.controllers:
             rows = [r for r in table if r["controller"] == ctrl]
             xs = sorted({r[m.x] for r in rows if r.get(m.x) is not None})
             ys = sorted({r[m.y] for r in rows if r.get(m.y) is not None})
@@ -186,28 +189,45 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
                 for ix, x in enumerate(xs):
                     cell = [r for r in rows if r.get(m.x) == x and r.get(m.y) == y]
                     grid[iy, ix] = _aggregate([r.get(m.metric) for r in cell], [r["crash"] for r in cell], m.metric)
-            fig = Figure(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), layout="constrained")
-            ax = fig.subplots()
-            im = ax.imshow(grid, origin="lower", cmap="viridis_r" if m.metric != "crash_rate" else "Reds", aspect="auto")
-            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
-            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
-            ax.set_xlabel(m.x)
-            ax.set_ylabel(m.y)
-            for iy in range(len(ys)):
-                for ix in range(len(xs)):
-                    v = grid[iy, ix]
-                    # dark text on light cells, light on dark (by the cell colour's luminance)
-                    r, g, b, _ = im.cmap(im.norm(v)) if math.isfinite(v) else (1, 1, 1, 1)
-                    ink = "k" if 0.3 * r + 0.59 * g + 0.11 * b > 0.5 else "w"
-                    ax.text(
-                        ix, iy, "crash" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", color=ink, fontsize=8
-                    )
-            fig.colorbar(im, ax=ax, label=m.metric)
-            ax.set_title(f"{spec.name}: {m.metric} [{ctrl}]")
             path = out / "maps" / f"map{i}_{m.metric}_{ctrl}.png"
-            fig.savefig(path, dpi=100)
-            files[f"map{i}_{ctrl}"] = path
-    return files
+            jobs.append((f"map{i}_{ctrl}", path, f"{spec.name}: {m.metric} [{ctrl}]", m.metric, m.x, m.y, xs, ys, grid))
+    forked = []
+    if len(jobs) > 1 and "fork" in mp.get_all_start_methods():
+        ctx = mp.get_context("fork")
+        for job in jobs[1:]:
+            proc = ctx.Process(target=_draw_map, args=job[1:], daemon=True)
+            proc.start()
+            forked.append((proc, job))
+    for job in jobs[: 1 if forked else len(jobs)]:
+        _draw_map(*job[1:])
+    for proc, job in forked:
+        proc.join()
+        if proc.exitcode != 0:
+            _draw_map(*job[1:])
+    return {job[0]: job[1] for job in jobs}
+
+
+def _draw_map(path: Path, title: str, metric: str, x_name: str, y_name: str, xs: list, ys: list, grid: np.ndarray) -> None:
+    """One heat map of ``grid`` (rows ys, columns xs), each cell labelled with its value."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), layout="constrained")
+    ax = fig.subplots()
+    im = ax.imshow(grid, origin="lower", cmap="viridis_r" if metric != "crash_rate" else "Reds", aspect="auto")
+    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+    ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(y_name)
+    for iy in range(len(ys)):
+        for ix in range(len(xs)):
+            v = grid[iy, ix]
+            # dark text on light cells, light on dark (by the cell colour's luminance)
+            r, g, b, _ = im.cmap(im.norm(v)) if math.isfinite(v) else (1, 1, 1, 1)
+            ink = "k" if 0.3 * r + 0.59 * g + 0.11 * b > 0.5 else "w"
+            ax.text(ix, iy, "crash" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", color=ink, fontsize=8)
+    fig.colorbar(im, ax=ax, label=metric)
+    ax.set_title(title)
+    fig.savefig(path, dpi=100)
 
 
 def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | None:
