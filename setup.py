@@ -1,4 +1,4 @@
-"""Builds the simulator's per-step modules as C extensions (Cython, pure Python mode).
+"""Builds the simulator's per-step modules and the recorder as C extensions (Cython, pure Python mode).
 
 The modules listed in ``tmdc_console/compiled.py`` are plain Python; ``pip install`` (also
 ``pip install -e .``) compiles them with Cython next to their sources, and Python then imports
@@ -23,6 +23,8 @@ MODULES = [
     "tmdc_console/core/schedule.py",
     "tmdc_console/core/attitude.py",
     "tmdc_console/core/controller.py",
+    "tmdc_console/recording/writer.py",
+    "tmdc_console/recording/mcapfile.py",
 ]
 
 

@@ -1,4 +1,4 @@
-"""The simulator's per-step modules, compiled or not: one source, two ways to run it.
+"""The simulator's per-step modules and the recorder, compiled or not: one source, two ways to run it.
 
 The modules in :data:`MODULES` are plain Python written in Cython's "pure Python" mode: the
 same file runs as Python, or -- built by ``pip install`` (see ``setup.py``) -- as a C extension
@@ -31,6 +31,8 @@ MODULES = (
     "tmdc_console.core.schedule",
     "tmdc_console.core.attitude",
     "tmdc_console.core.controller",
+    "tmdc_console.recording.writer",
+    "tmdc_console.recording.mcapfile",
 )
 
 _ROOT = Path(__file__).resolve().parent.parent

@@ -1,8 +1,10 @@
-"""The compiled per-step path and its Python source fly the same flights, bit for bit.
+"""The compiled per-step path and its Python source fly the same flights, bit for bit, and
+record the same file, byte for byte.
 
-``pip install`` compiles tmdc_console's per-step modules (see tmdc_console/compiled.py); the
-rest of the suite flies the compiled ones. Here the same scenario, and the physics tests,
-fly on the Python sources too (``TMDC_PURE_PYTHON=1``, in a child process).
+``pip install`` compiles tmdc_console's per-step modules and the recorder (see
+tmdc_console/compiled.py); the rest of the suite flies the compiled ones. Here the same
+scenario, and the physics and recording tests, run on the Python sources too
+(``TMDC_PURE_PYTHON=1``, in a child process).
 """
 
 from __future__ import annotations
@@ -22,21 +24,27 @@ from tmdc_console.plants.dynamics import euler_zyx_matrix
 
 REPO = Path(__file__).resolve().parents[2]
 FLIGHT = r"""
-import json, sys
+import hashlib, json, sys, tempfile
+from pathlib import Path
 import numpy as np
 from tmdc_console import compiled
 from tmdc_console.loop.runner import SimRun
+from tmdc_console.recording import Recorder
 from tmdc_console.scenarios import scenario_from_mapping
 from tmdc_console.vehicle import load_vehicle
 sc = scenario_from_mapping({"name": "eq", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 3.0}}],
     "events": [{"at": {"phase": "hover", "after": 1.0}, "push": {"force": [2, 0, -15], "duration": 0.3}},
                {"at": {"phase": "hover", "after": 0.5}, "gusts": {"rms": 1.0}},
                {"at": {"phase": "hover", "after": 0.2}, "sensor": {"vibration": 2.0}}]}, "eq")
-run = SimRun(sc, load_vehicle("paper_quad"), "tmdc", seed=3)
+# recorded: chunks close on size alone (no wall-clock deadline), so the file's bytes are the flight's
+rec = Recorder(Path(tempfile.mkdtemp()) / "rec", {"flight": "eq"}, flush_s=1e9, chunk_bytes=64 * 1024)
+run = SimRun(sc, load_vehicle("paper_quad"), "tmdc", seed=3, recorder=rec)
 res = run.run()
+run.close()
 tr = res.trace
 out = {"compiled": compiled.status(), "t": tr.t.tolist(), "p": tr.p.tolist(), "thrust": tr.thrust.tolist(),
-       "est": tr.p_est.tolist(), "ekf": run.plant.ekf.x.tolist(), "motor": run.plant.motor}
+       "est": tr.p_est.tolist(), "ekf": run.plant.ekf.x.tolist(), "motor": run.plant.motor,
+       "mcap": hashlib.sha256(rec.mcap_path.read_bytes()).hexdigest(), "chunks": rec.chunks_written}
 # the other thrust and attitude laws, and a switch between them in flight (the bumpless transfer)
 short = scenario_from_mapping({"name": "eq2", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 1.5}}],
     "events": [{"at": {"phase": "hover", "after": 0.5}, "push": {"force": [3, -2, -10], "duration": 0.2}}]}, "eq2")
@@ -71,13 +79,16 @@ def test_compiled_and_python_sources_fly_the_same_flight_bit_for_bit(tmp_path: P
     assert len(c["t"]) > 300
     for key in ("t", "p", "thrust", "est", "ekf", "motor", "tmaf-gt", "mi"):
         assert c[key] == py[key], key  # exact: the C code does the Python source's float operations
+    assert c["chunks"] > 3
+    assert c["mcap"] == py["mcap"]  # the compiled recorder writes the same file, byte for byte
 
 
 @pytest.mark.slow
-def test_the_physics_tests_pass_on_the_python_sources() -> None:
+def test_the_physics_and_recording_tests_pass_on_the_python_sources() -> None:
     env = dict(os.environ, PYTHONPATH=str(REPO), TMDC_PURE_PYTHON="1")
+    tests = ["tests/sim/test_physics.py", "tests/recording/test_roundtrip.py", "tests/recording/test_interrupted.py"]
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/sim/test_physics.py"],
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *tests],
         env=env,
         cwd=REPO,
         capture_output=True,

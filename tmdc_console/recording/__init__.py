@@ -7,6 +7,9 @@ and their frames are listed in :data:`TOPICS`.
 from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
+from ..compiled import honour_environment
+
+honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
 
 if TYPE_CHECKING:
     from .reader import Recording, RecordingError, load_recording

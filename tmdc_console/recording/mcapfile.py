@@ -1,3 +1,5 @@
+# cython: boundscheck=True, wraparound=True, annotation_typing=False
+# (compiled as the Python it is: negative indices and annotations keep their Python meaning)
 """Crash-safe MCAP files: small chunks flushed as they close, and recovery of unfinished files.
 
 A recording's MCAP is laid out so that a killed process leaves a file that loses at most the

@@ -1,3 +1,5 @@
+# cython: boundscheck=True, wraparound=True, annotation_typing=False
+# (compiled as the Python it is: negative indices and annotations keep their Python meaning)
 """Write a run as a ROS 2 bag (rosbag2 folder, MCAP storage); see :data:`.schema.TOPICS`.
 
 Every method takes plant time ``t`` in seconds (float, >= 0) and stores it as integer
