@@ -844,7 +844,7 @@ class VehicleDynamics:
         self.contact = ""
         touching: set = set()
         if self._touch_possible():  # far from the ground and every obstacle, PyBullet has none
-            for c in self._get_contacts(self._body, -1, -2, -2, self._client):
+            for c in self._get_contacts(bodyA=self._body, physicsClientId=self._client):
                 touching.add(c[1])
                 touching.add(c[2])
         if self._ground in touching:
