@@ -198,6 +198,58 @@ def test_pages_cannot_be_framed_by_another_site(console):
     assert r.headers["x-frame-options"] == "SAMEORIGIN" and "frame-ancestors 'self'" in r.headers["content-security-policy"]
 
 
+@pytest.mark.parametrize(
+    "query",
+    [
+        "websocket=ws://evil.example:9/",
+        "%77ebsocket=ws://evil.example:9/",  # the browser decodes the key: so must the check
+        "websocket=ws%3A%2F%2Fevil.example%3A9%2F",
+        "showStats=&websocket=ws://evil.example:9/",
+        "playbackPath=http://evil.example/x.viser",
+        "playbackPath=/api/recordings/x",
+        "websocket=ws://127.0.0.1:1/&websocket=ws://evil.example:9/",
+        "anything=else",
+    ],
+)
+def test_the_viser_page_is_never_served_with_a_query_that_could_point_it_elsewhere(console, query):
+    r = console.get(f"/viser/?{query}", follow_redirects=False)
+    assert r.status_code == 303, (query, r.status_code)
+    loc = r.headers["location"]
+    assert loc in ("/viser/", "/viser/?showStats="), (query, loc)
+    assert console.get(loc, follow_redirects=False).status_code == 200
+
+
+def test_the_viser_page_runs_no_inline_script_and_loads_its_own_files(console):
+    page = console.get("/viser/")
+    assert page.status_code == 200
+    scripts = re.findall(r"<script([^>]*)>(.*?)</script>", page.text, re.S)
+    assert scripts and all("src=" in attrs and not body.strip() for attrs, body in scripts), scripts
+    assert re.search(r"<[^>]+\son[a-z]+\s*=", page.text, re.I) is None  # no inline handler either
+    for asset in re.findall(r'"(/viser/assets/[^"]+)"', page.text):
+        r = console.get(asset)
+        assert r.status_code == 200 and len(r.content) > 1000 and "immutable" in r.headers["cache-control"], asset
+    assert console.get("/viser/assets/../../etc/passwd").status_code == 404
+    assert console.get("/viser/assets/nothing.js").status_code == 404
+
+
+def test_pages_run_only_the_consoles_files_and_data_is_sandboxed(console):
+    for path in ("/", "/viser/", "/docs", "/redoc", "/web/console.js"):
+        r = console.get(path)
+        csp = r.headers["content-security-policy"]
+        directives = dict(d.strip().split(" ", 1) for d in csp.split(";"))
+        assert directives["script-src"] == "'self' 'wasm-unsafe-eval'", (path, csp)  # no inline code, no eval
+        assert directives["connect-src"].split()[0] == "'self'" and "*" not in directives["connect-src"], csp
+        assert directives["frame-ancestors"] == "'self'" and directives["object-src"] == "'none'", csp
+        assert r.headers["referrer-policy"] == "no-referrer"
+        if r.headers["content-type"].startswith("text/html"):
+            assert not re.findall(r"<script(?![^>]*\ssrc=)[^>]*>", r.text), (path, "inline script")
+    for path in ("/api/session", "/openapi.json", "/api/recordings", "/api/no/such/route"):
+        r = console.get(path)
+        assert "sandbox" in r.headers["content-security-policy"] and "default-src 'none'" in r.headers["content-security-policy"]
+    refused = console.get("/api/session", headers={"Host": "evil.example"})
+    assert refused.status_code == 403 and "sandbox" in refused.headers["content-security-policy"]
+
+
 def test_allowed_hosts_and_origins_widen_the_checks(tmp_path):
     cfg = ConsoleConfig(
         logs_dir=tmp_path,

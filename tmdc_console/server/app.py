@@ -8,6 +8,7 @@ import contextlib
 import io
 import logging
 import math
+import threading
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,14 +19,14 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
-from fastapi_offline import FastAPIOffline
 
 from .. import __version__
 from ..core import Gains
 from ..profiles import user_profiles_dir
 from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
-from . import viser_proxy
+from . import viser_page, viser_proxy
+from .docs_pages import mount_docs
 from .guard import GuardPolicy, RequestGuard
 from .routes import flight, gains, link, logs, references, scenario, session, sweeps, telemetry
 from .session import Session
@@ -92,6 +93,8 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         app.state.token = cfg.token
         server = ui = None
         if cfg.ui:
+            # unpack viser's page off the start-up path (about 0.1 s): the URL is printed sooner
+            threading.Thread(target=viser_page.viser_page, name="viser-page", daemon=True).start()
             server, app.state.viser_secret = viser_proxy.start_internal_server()
             app.state.viser = server
             app.state.viser_port = server.get_port()
@@ -114,12 +117,15 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
                     server.stop()
 
     # /docs and /redoc from assets shipped in a wheel, not a CDN: labs and airfields are often offline
-    app = FastAPIOffline(
+    app = FastAPI(
+        docs_url=None,
+        redoc_url=None,
         title="TMDC Console",
         version=__version__,
         summary="Tune, dry-run and review the TMDC quadrotor controller: everything the browser UI does.",
         lifespan=lifespan,
     )
+    mount_docs(app)
     for r in (
         session.router,
         gains.router,

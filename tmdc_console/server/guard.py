@@ -19,8 +19,10 @@ In order, before any route runs:
 4. **Body size**: request bodies over ``max_body`` bytes (1 MiB; the API takes small JSON) get a
    413 before the app reads them, whether announced by Content-Length or streamed.
 
-Every HTTP response also says ``X-Frame-Options: SAMEORIGIN`` (and the CSP equivalent), so a
-foreign page cannot frame the console and steer a user's clicks onto KILL or ARM.
+Every HTTP response, refusals included, carries the security headers of :mod:`.headers`: a
+Content-Security-Policy (pages run only the console's own script files and connect only to the
+console; API responses and downloads are sandboxed), no framing by another site (clickjacking
+onto KILL or ARM) and no Referer.
 """
 
 from __future__ import annotations
@@ -35,16 +37,13 @@ from urllib.parse import parse_qs, quote, urlencode, urlsplit
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from .headers import security_headers
+
 COOKIE = "tmdc_token"
 MAX_BODY = 1 << 20  # bytes
 LOOPBACK_NAMES = frozenset({"localhost"})
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
-FRAME_HEADERS = [
-    (b"x-frame-options", b"SAMEORIGIN"),
-    (b"content-security-policy", b"frame-ancestors 'self'"),
-    (b"x-content-type-options", b"nosniff"),
-]
 
 
 def is_loopback(host: str) -> bool:
@@ -231,7 +230,11 @@ class RequestGuard:
                 {
                     "type": "http.response.start",
                     "status": 303,
-                    "headers": [(b"location", location.encode()), (b"set-cookie", cookie.encode()), *FRAME_HEADERS],
+                    "headers": [
+                        (b"location", location.encode()),
+                        (b"set-cookie", cookie.encode()),
+                        *security_headers(scope["path"]),
+                    ],
                 }
             )
             await send({"type": "http.response.body", "body": b""})
@@ -242,12 +245,14 @@ class RequestGuard:
             await _refuse(scope, send, r.status, r.detail)
             return
 
-        async def send_with_frame_headers(message: Message) -> None:
+        extra = security_headers(scope["path"])
+
+        async def send_with_security_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
-                message = {**message, "headers": [*message.get("headers", []), *FRAME_HEADERS]}
+                message = {**message, "headers": [*message.get("headers", []), *extra]}
             await send(message)
 
-        await self.app(scope, receive, send_with_frame_headers)
+        await self.app(scope, receive, send_with_security_headers)
 
     async def _bounded_body(self, headers: dict[str, str], receive: Receive) -> Receive:
         """Read the whole body (at most ``max_body`` bytes) and hand the app a replay of it."""
@@ -285,7 +290,11 @@ class RequestGuard:
 
 async def _refuse(scope: Scope, send: Send, status: int, detail: str) -> None:
     body = json.dumps({"detail": detail}).encode()
-    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()), *FRAME_HEADERS]
+    headers = [
+        (b"content-type", b"application/json"),
+        (b"content-length", str(len(body)).encode()),
+        *security_headers(scope.get("path", "")),
+    ]
     if scope["type"] == "websocket":
         if "websocket.http.response" in scope.get("extensions", {}):  # ASGI's denial response: status and reason
             await send({"type": "websocket.http.response.start", "status": status, "headers": headers})

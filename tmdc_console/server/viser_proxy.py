@@ -1,9 +1,16 @@
 """One origin: the viser client page and its websocket, served through the FastAPI app.
 
 viser runs its own HTTP + websocket server in a thread and cannot be mounted as ASGI, so the
-page (one self-contained index.html in the viser package) is served from disk and the
-websocket is relayed both ways, forwarding viser's ``viser-v<version>`` subprotocol. The
-client derives its websocket URL from the page URL: page /viser/ -> ws /viser.
+page is served by the app -- unpacked into files by :mod:`.viser_page`, so that no inline script
+runs on it -- and the websocket is relayed both ways, forwarding viser's ``viser-v<version>``
+subprotocol. The client derives its websocket URL from the page URL: page /viser/ -> ws /viser.
+
+The stock client also takes its websocket server from the page's own query
+(``?websocket=ws://elsewhere/``) and plays recordings from ``?playbackPath=``: a link to
+``/viser/?websocket=...`` would make the console's own origin run whatever GUI another server
+sends. The page is therefore only ever served without a query but for a few display options
+(:data:`DISPLAY_QUERY`); any other query is stripped by a redirect before the page loads, and the
+page's Content-Security-Policy (``connect-src 'self'``) refuses a connection elsewhere anyway.
 
 The internal viser server listens on a random 127.0.0.1 port that any local process (or a page
 scanning ports) could reach, past the Host, Origin and token checks in front of the relay. So
@@ -20,14 +27,17 @@ import contextlib
 import io
 import logging
 import secrets
-from pathlib import Path
+from urllib.parse import parse_qsl, urlencode
 
 import viser
 import websockets
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
-from fastapi.responses import FileResponse, RedirectResponse
+from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi.responses import RedirectResponse, Response
 
-VISER_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
+from .viser_page import viser_page
+
+#: query keys the stock client reads that only change how the page looks (never where it connects)
+DISPLAY_QUERY = frozenset({"darkMode", "showStats", "fixedDpr", "hideViserLogo", "logCamera"})
 #: the header that carries the per-start secret from the relay to the internal viser server
 SECRET_HEADER = "X-TMDC-Relay"
 
@@ -65,9 +75,26 @@ def viser_no_slash() -> RedirectResponse:
     return RedirectResponse("/viser/")  # the page must end in / so its websocket is /viser
 
 
-@router.get("/viser/")
-def viser_page() -> FileResponse:
-    return FileResponse(VISER_PAGE, headers={"Cache-Control": "no-cache"})
+@router.get("/viser/", response_model=None)
+def page(request: Request) -> Response:
+    raw = request.url.query
+    if raw:
+        # decoded as the browser's URLSearchParams does (percent-escapes, '+'), so that
+        # "?%77ebsocket=" is seen as the "websocket" it is
+        pairs = parse_qsl(raw, keep_blank_values=True)
+        kept = [(k, v) for k, v in pairs if k in DISPLAY_QUERY]
+        if len(kept) != len(pairs) or urlencode(kept) != raw:
+            return RedirectResponse("/viser/" + (f"?{urlencode(kept)}" if kept else ""), status_code=303)
+    return Response(viser_page().html, media_type="text/html; charset=utf-8", headers={"Cache-Control": "no-cache"})
+
+
+@router.get("/viser/assets/{name}")
+def asset(name: str) -> Response:
+    """The unpacked client's files; content-addressed names, so they are cached for good."""
+    found = viser_page().assets.get(name)
+    if found is None:
+        raise HTTPException(status_code=404, detail="no such viser asset")
+    return Response(found.body, media_type=found.media_type, headers={"Cache-Control": "public, max-age=31536000, immutable"})
 
 
 @router.websocket("/viser")

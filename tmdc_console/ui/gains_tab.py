@@ -19,6 +19,7 @@ from typing import Any
 from ..core import Gains, block_names, spec, specs
 from ..core.gains import GainSpec
 from ..server.session import Session
+from .markup import code, md, text
 
 #: blocks in the order the paper tunes them, then the rest
 TUNING_ORDER = ("tmaf", "pid_v", "pid_p", "yaw")
@@ -108,7 +109,7 @@ class GainsTab:
         self.diff_md = gui.add_markdown("")
         for block in order:
             items = [sp for sp in specs() if sp.block == block]
-            self.headers[block] = gui.add_markdown(f"**{titles[block]}**")
+            self.headers[block] = gui.add_markdown(md(f"**{text(titles[block])}**"))
             if any(sp.name.startswith(SCALED) for sp in items if sp.kind == "gain"):
                 factor = gui.add_number(
                     "× multiplier",
@@ -209,15 +210,15 @@ class GainsTab:
             lines.append(f"{len(pv['from_paper'])} gains differ from the paper's table.")
         if pv["changes"]:
             lines.append("Against the gains in force it would change:")
-            lines += [f"- `{k}`: {_v(a)} → **{_v(b)}**" for k, (a, b) in pv["changes"].items()]
+            lines += [f"- {code(k)}: {text(_v(a))} → **{text(_v(b))}**" for k, (a, b) in pv["changes"].items()]
         else:
             lines.append("It changes none of the gains in force.")
         if pv["preset"] and pv["preset"] != pv["preset_in_force"]:
-            lines.append(f"It also switches the controller: **{pv['preset_in_force']} → {pv['preset']}**.")
+            lines.append(f"It also switches the controller: **{text(pv['preset_in_force'])} → {text(pv['preset'])}**.")
         if pv["note"]:
-            lines.append(f"\n*{pv['note']}*")
+            lines.append(f"\n*{text(pv['note'])}*")
         with client.gui.add_modal(f"Load profile {name}?") as modal:
-            client.gui.add_markdown("\n".join(lines))
+            client.gui.add_markdown(md("\n".join(lines)))
             ok = client.gui.add_button("Load (one undo step)", color="blue")
             cancel = client.gui.add_button("Cancel")
 
@@ -251,8 +252,8 @@ class GainsTab:
         if not diff:
             self.diff_md.content = "*All gains at the paper's defaults.*"
             return
-        lines = [f"- `{k}`: {_v(a)} → **{_v(b)}**" for k, (a, b) in diff.items()]
-        self.diff_md.content = "**Changed from default:**\n" + "\n".join(lines)
+        lines = [f"- {code(k)}: {text(_v(a))} → **{text(_v(b))}**" for k, (a, b) in diff.items()]
+        self.diff_md.content = md("**Changed from default:**\n" + "\n".join(lines))
 
 
 def _v(x: Any) -> str:

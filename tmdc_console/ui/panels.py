@@ -23,6 +23,7 @@ import math
 import threading
 import time
 from typing import Any
+from urllib.parse import quote
 
 import viser
 
@@ -32,6 +33,7 @@ from ..server.session import ALIGNS, SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
 from .gains_tab import GainsTab
+from .markup import code, md, text
 from .plots import LivePlots
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
 from .sweeps_panel import SweepsPanel
@@ -478,7 +480,8 @@ class TabView:
         for st in steps[-8:][::-1]:
             unit = " rad" if st.axis == "yaw" else " m"
             changed = (
-                ", ".join(f"{k}={v:g}" if not isinstance(v, bool) else f"{k}={v}" for k, v in st.gains_changed.items()) or "paper"
+                ", ".join(text(f"{k}={v:g}" if not isinstance(v, bool) else f"{k}={v}") for k, v in st.gains_changed.items())
+                or "paper"
             )
             if st.done:
                 lines.append(
@@ -486,7 +489,7 @@ class TabView:
                 )
             else:
                 lines.append(f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | measuring... | | | {changed} |")
-        self.steps_md.content = "\n".join(lines)
+        self.steps_md.content = md("\n".join(lines))
 
     # ---- logs and A/B references ----------------------------------------------------------------------
     def _build_logs(self) -> None:
@@ -538,9 +541,12 @@ class TabView:
             self.ref_pick.options = names
         if self.ref_pick.value != active:
             self.ref_pick.value = active
-        lines = [f"A now: **{ref.label}**" if ref is not None else "A now: **none**"]
-        lines += [f"- `{k['name']}`: {k['meta'].get('preset', '?')}, kept {k['meta'].get('kept', '?')}" for k in kept[:8]]
-        self.ref_md.content = "\n".join(lines)
+        lines = [f"A now: **{text(ref.label)}**" if ref is not None else "A now: **none**"]
+        lines += [
+            f"- {code(k['name'])}: {text(k['meta'].get('preset', '?'))}, kept {text(k['meta'].get('kept', '?'))}"
+            for k in kept[:8]
+        ]
+        self.ref_md.content = md("\n".join(lines))
 
     def _refresh_logs(self) -> None:
         from ..server.recordings import list_recordings
@@ -550,8 +556,9 @@ class TabView:
         lines = ["**Recordings** (ROS 2 MCAP: opens in Foxglove, PlotJuggler, rosbags)"]
         for r in recs:
             mark = " *(recording now)*" if cur is not None and r["path"] == str(cur.parent) else ""
-            lines.append(f"- [{r['name']}](/api/recordings/{r['name']}/download) — {r['size_mb']:.1f} MB{mark}")
-        self.logs_md.content = "\n".join(lines)
+            href = f"/api/recordings/{quote(r['name'], safe='')}/download"
+            lines.append(f"- [{text(r['name'])}]({href}) — {r['size_mb']:.1f} MB{mark}")
+        self.logs_md.content = md("\n".join(lines))
 
     # ---- the MAVLink link ---------------------------------------------------------------------------
     def _build_link(self) -> None:
@@ -617,7 +624,7 @@ class TabView:
         if client is None:
             return
         with client.gui.add_modal(title) as modal:
-            client.gui.add_markdown(body)
+            client.gui.add_markdown(md(body))
             ok = client.gui.add_button(yes, color="red")
             cancel = client.gui.add_button("Cancel")
 
@@ -637,29 +644,31 @@ class TabView:
             return
         live = not st["dry_run"] and st["state"] in ("arming", "armed")
         if st["state"] in ("failsafe", "killed"):
-            banner = f"**{st['state'].upper()}** — nothing streams until Reconnect. {((st.get('last_failsafe') or {}).get('reason') or '')}"
+            banner = f"**{text(st['state'].upper())}** — nothing streams until Reconnect. {text((st.get('last_failsafe') or {}).get('reason') or '')}"
         elif live:
-            banner = f"**LIVE — {st['state'].upper()}**: commands are being SENT to the vehicle on {st['url']}"
+            banner = f"**LIVE — {text(st['state'].upper())}**: commands are being SENT to the vehicle on {code(st['url'])}"
         elif st["dry_run"]:
-            banner = f"**DRY RUN** on {st['url']} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
+            banner = f"**DRY RUN** on {code(st['url'])} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
         else:
-            banner = f"**Dry run OFF**, not armed ({st['state']}) on {st['url']}: arming will send set points"
-        self.link_banner.content = banner
-        self.plant_md.content = banner
+            banner = f"**Dry run OFF**, not armed ({text(st['state'])}) on {code(st['url'])}: arming will send set points"
+        self.link_banner.content = md(banner)
+        self.plant_md.content = md(banner)
         lat = st.get("latency_ms") or {}
         fs = st.get("last_failsafe") or {}
-        top_in = ", ".join(f"{k} {v:.0f}" for k, v in sorted((st.get("rates_in") or {}).items(), key=lambda kv: -kv[1])[:5])
-        self.link_md.content = "\n".join(
-            [
-                f"- state **{st['state']}**, link {'ok' if st.get('link_ok') else 'DOWN'}, signing {'on' if st.get('signing') else 'off'}",
-                f"- vehicle: {'seen' if st.get('vehicle_seen') else 'not seen'}, mode **{st.get('vehicle_mode') or '–'}**, {'ARMED' if st.get('vehicle_armed') else 'disarmed'}, landed state {st.get('landed_state')}",
-                f"- in (Hz): {top_in or '–'}",
-                f"- out: set points {st.get('setpoint_rate', 0):.0f} Hz, sent {st.get('setpoints_sent', 0)}, would send {st.get('would_send', 0)}, held {st.get('held', 0)}, clipped {st.get('clipped', 0)}",
-                f"- round trip {_fmt(st.get('rtt_ms'), ' ms', 2)}; state-to-set-point latency median {_fmt(lat.get('median'), ' ms', 2)}, p99 {_fmt(lat.get('p99'), ' ms', 2)}",
-                f"- dropped {st.get('dropped', 0)}, rejected {st.get('rejected') or {}}",
-                f"- last failsafe: {fs.get('kind', 'none')} {('— ' + fs['reason']) if fs.get('reason') else ''}",
-                f"- last error: {st.get('last_error') or '–'}; vehicle says: {st.get('statustext') or '–'}",
-            ]
+        top_in = ", ".join(f"{text(k)} {v:.0f}" for k, v in sorted((st.get("rates_in") or {}).items(), key=lambda kv: -kv[1])[:5])
+        self.link_md.content = md(
+            "\n".join(
+                [
+                    f"- state **{text(st['state'])}**, link {'ok' if st.get('link_ok') else 'DOWN'}, signing {'on' if st.get('signing') else 'off'}",
+                    f"- vehicle: {'seen' if st.get('vehicle_seen') else 'not seen'}, mode **{text(st.get('vehicle_mode') or '–')}**, {'ARMED' if st.get('vehicle_armed') else 'disarmed'}, landed state {text(st.get('landed_state'))}",
+                    f"- in (Hz): {top_in or '–'}",
+                    f"- out: set points {st.get('setpoint_rate', 0):.0f} Hz, sent {st.get('setpoints_sent', 0)}, would send {st.get('would_send', 0)}, held {st.get('held', 0)}, clipped {st.get('clipped', 0)}",
+                    f"- round trip {_fmt(st.get('rtt_ms'), ' ms', 2)}; state-to-set-point latency median {_fmt(lat.get('median'), ' ms', 2)}, p99 {_fmt(lat.get('p99'), ' ms', 2)}",
+                    f"- dropped {st.get('dropped', 0)}, rejected {text(st.get('rejected') or {})}",
+                    f"- last failsafe: {text(fs.get('kind', 'none'))} {text('— ' + fs['reason']) if fs.get('reason') else ''}",
+                    f"- last error: {text(st.get('last_error') or '–')}; vehicle says: {text(st.get('statustext') or '–')}",
+                ]
+            )
         )
 
     # ---- plots panel --------------------------------------------------------------------------------
@@ -711,9 +720,9 @@ class TabView:
 
     def _refresh_status(self) -> None:
         st = self.session.status
-        flag = f" — **CRASH: {st['crash']}** (Reset to fly again)" if st.get("crash") else ""
+        flag = f" — **CRASH: {text(st['crash'])}** (Reset to fly again)" if st.get("crash") else ""
         if st.get("alert"):
-            flag += f"\n\n⚠ **{st['alert']}**"
+            flag += f"\n\n⚠ **{text(st['alert'])}**"
         pause = " ⏸ paused" if st.get("paused") else ""
         ft = st.get("flight_t")
         clock = (
@@ -721,10 +730,11 @@ class TabView:
             if ft is not None
             else f"**not armed** · sim clock {st.get('t', 0):.1f} s"
         )
-        self.status_md.content = (
-            f"{clock} (x{st.get('speed', 1):g}){pause} · **{st.get('flight', '')}** · `{st.get('preset', '')}` · "
-            f"{st.get('vehicle', '')} · {st.get('scenario', '')}\n\n"
-            f"z = {st.get('z', 0):.3f} m · thrust {st.get('thrust', 0):.1f} % · payloads: {', '.join(st.get('payloads') or []) or 'none'}{flag}"
+        payloads = ", ".join(text(p) for p in st.get("payloads") or []) or "none"
+        self.status_md.content = md(
+            f"{clock} (x{st.get('speed', 1):g}){pause} · **{text(st.get('flight', ''))}** · {code(st.get('preset', ''))} · "
+            f"{text(st.get('vehicle', ''))} · {text(st.get('scenario', ''))}\n\n"
+            f"z = {st.get('z', 0):.3f} m · thrust {st.get('thrust', 0):.1f} % · payloads: {payloads}{flag}"
         )
 
     def _refresh_metrics(self) -> None:
@@ -747,14 +757,14 @@ class TabView:
                 rec = _fmt(e.get("recovery_z_s"), " s") if e.get("recovery_z_s") is not None else ("…" if e["open"] else "no")
                 state = "open" if e["open"] else e["closed_by"]
                 lines.append(
-                    f"| {t:.1f} s | {e['label']} | {_fmt(e.get('peak_z'), ' m', 3)} | {rec} | {_fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
+                    f"| {t:.1f} s | {text(e['label'])} | {_fmt(e.get('peak_z'), ' m', 3)} | {rec} | {_fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
                 )
-        self.metrics_md.content = "\n".join(lines)
+        self.metrics_md.content = md("\n".join(lines))
         evs = self.session.timeline.events[-8:]
-        self.events_md.content = (
+        self.events_md.content = md(
             (
                 "**Events** (flight time):\n"
-                + "\n".join(f"- {e.t - (self.session.armed_at or 0.0):.1f} s {e.label}" for e in evs[::-1])
+                + "\n".join(f"- {e.t - (self.session.armed_at or 0.0):.1f} s {text(e.label)}" for e in evs[::-1])
             )
             if evs
             else ""
@@ -767,14 +777,14 @@ class TabView:
             self.ab_md.content = "*A/B: no reference (Logs tab: keep this flight, or pick a kept one).*"
             self.ab_table_md.content = ""
             return
-        self.ab_md.content = (
-            f"**A** (dashed) {ab['A']}  \n**B** {ab['B']}  \nlined up {ab['aligned']} (A shifted {ab['shift_s']:+.1f} s)"
+        self.ab_md.content = md(
+            f"**A** (dashed) {text(ab['A'])}  \n**B** {text(ab['B'])}  \nlined up {text(ab['aligned'])} (A shifted {ab['shift_s']:+.1f} s)"
         )
         lines = ["\n**A and B side by side**\n", "| | A | B |", "|---|---|---|"]
         for r in ab["rows"]:
             unit_digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
-            lines.append(f"| {r['metric']} | {_fmt(r['A'], '', unit_digits)} | {_fmt(r['B'], '', unit_digits)} |")
-        self.ab_table_md.content = "\n".join(lines)
+            lines.append(f"| {text(r['metric'])} | {_fmt(r['A'], '', unit_digits)} | {_fmt(r['B'], '', unit_digits)} |")
+        self.ab_table_md.content = md("\n".join(lines))
 
 
 __all__ = ["VIEWS", "ConsoleUI", "TabView"]

@@ -18,6 +18,7 @@ from ..server.session import Session
 from ..sweep.jobs import JobBusy, JobRunner, SpecInfo, shipped_specs
 from ..sweep.results import ResultSet, image_label, list_results
 from ..sweep.spec import SweepError
+from .markup import code, md, text
 
 log = logging.getLogger(__name__)
 
@@ -32,12 +33,12 @@ def _clock(seconds: float) -> str:
 def job_line(job: dict[str, Any]) -> str:
     """One line of a job's state: runs done of planned, elapsed, and a remaining-time guess."""
     done, total, el = job["done"], max(job["total"], 1), job["elapsed_s"]
-    what = f"**{job['kind']} `{job['name']}`**"
+    what = f"**{job['kind']} {code(job['name'])}**"
     if job["state"] == "running":
         left = f", ~{_clock(el / done * (total - done))} left" if done else ""
         return f"{what}: {done}/{total} runs ({job['stage']}), {_clock(el)} elapsed{left}"
     if job["state"] == "failed":
-        return f"{what} failed after {_clock(el)}: {job['error']}"
+        return f"{what} failed after {_clock(el)}: {text(job['error'])}"
     if job["state"] == "cancelled":
         keep = " (finished cases kept: Run resumes)" if job["kind"] == "sweep" else ""
         return f"{what} cancelled at {done}/{total} runs{keep}"
@@ -63,9 +64,11 @@ class SweepsPanel:
         self._results: dict[str, tuple[ResultSet, Any]] = {}
         self._watching: int | None = None  # the job whose end selects its first figure
         gui.add_markdown(
-            "Robustness maps, ablations and tuning runs: run a shipped spec here (in the background, "
-            "at low priority: the flight keeps its pace), or from the shell with `tmdc-console sweep` / `autotune` "
-            f"(results in `{session.logs_dir}/sweeps`, `{session.logs_dir}/autotune`)."
+            md(
+                "Robustness maps, ablations and tuning runs: run a shipped spec here (in the background, "
+                "at low priority: the flight keeps its pace), or from the shell with `tmdc-console sweep` / `autotune` "
+                f"(results in {code(session.logs_dir / 'sweeps')}, {code(session.logs_dir / 'autotune')})."
+            )
         )
         if jobs is not None:
             self._specs = {f"{s.kind} {s.name} ({s.runs} runs)": s for s in shipped_specs()}
@@ -90,7 +93,7 @@ class SweepsPanel:
     # ---- jobs -------------------------------------------------------------------------------------
     def _describe(self) -> None:
         s = self._specs.get(self.spec_pick.value)
-        self.spec_md.content = f"*{s.description}* — `{s.path.name}`" if s and s.description else ""
+        self.spec_md.content = md(f"*{text(s.description)}* — {code(s.path.name)}") if s and s.description else ""
 
     def _notify(self, ev: Any, title: str, body: str, color: str) -> None:
         client = getattr(ev, "client", None)
@@ -123,7 +126,7 @@ class SweepsPanel:
             return
         job = self.jobs.jobs[-1]
         d = job.to_dict()
-        self.job_md.content = job_line(d)
+        self.job_md.content = md(job_line(d))
         running = d["state"] == "running"
         self.progress.visible = running or d["state"] == "finished"
         self.progress.value = 100.0 * d["done"] / max(d["total"], 1) if running else 100.0
@@ -140,7 +143,9 @@ class SweepsPanel:
     def refresh_results(self) -> None:
         sets = list_results(self.session.logs_dir)
         self._results = {image_label(rs, img): (rs, img) for rs in sets for img in rs.images}
-        self.results_md.content = "\n".join(f"- **{rs.kind} `{rs.name}`** — {rs.summary}" for rs in sets[:8]) or "*None yet.*"
+        self.results_md.content = (
+            md("\n".join(f"- **{text(rs.kind)} {code(rs.name)}** — {text(rs.summary)}" for rs in sets[:8])) or "*None yet.*"
+        )
         options = tuple(self._results) or (NO_RESULTS,)
         if tuple(self.result_pick.options) != options:
             keep = self.result_pick.value
