@@ -20,7 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from .chunkguard import compressed_storage, guard_mcap, guard_ros1
 from .errors import LogError
+from .inflate import InflateError
 from .mapping import NO_HEADER, Assignment, Mapping, assign_roles
 from .model import TopicStat
 from .rawdecode import CHECKS, Group, Layout, Node, Unsupported, Want, read_u32
@@ -91,6 +93,12 @@ def check_bag_path(path: Path) -> None:
                 path,
                 f"ROS 2 bag folder without metadata.yaml (never closed, or not a bag; holds: {inside});"
                 f" `tmdc-console logs recover {path}` closes a killed recording",
+            )
+        if (mode := compressed_storage(path)) is not None:
+            raise LogError(
+                path,
+                f"ROS 2 bag with compressed storage (compression_mode: {mode}) is not imported: its decompression"
+                " cannot be bounded; `ros2 bag convert` it to an uncompressed bag (MCAP's own zstd/lz4 chunks are fine)",
             )
         for f in sorted(path.glob("*.mcap")):
             _check_mcap(f, path)
@@ -441,6 +449,8 @@ def read_bag(
         if exc.path is None:
             raise LogError(path, exc.problem) from None
         raise
+    except InflateError as exc:
+        raise LogError(path, f"refused: {exc}") from None
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:  # rosbags raises many types for bad files (AnyReaderError, KeyError, UnicodeDecodeError, ...)
@@ -468,7 +478,9 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
         if (note := recovered_note(path)) is not None:
             notes.append(f"recovered: {note}")
     ros1 = fmt == "ros1"
+    guard_mcap()
     with AnyReader([path], default_typestore=fallback_typestore(ros1)) as reader:
+        guard_ros1(reader)  # every chunk's declared size checked, its decompression capped by it
         topics = {c.topic: c.msgtype for c in reader.connections}
         counts: dict[str, int] = {}
         for c in reader.connections:
@@ -538,7 +550,7 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
                         continue
                     feed = feeders[conn.id] = _feeder(ex, conn.msgtype)
                 feed(raw, log_ns)
-        except LogError:
+        except (LogError, InflateError):
             raise
         except (KeyboardInterrupt, MemoryError):
             raise

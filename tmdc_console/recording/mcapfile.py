@@ -53,6 +53,8 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from ..logio.inflate import InflateError, inflate
+
 MAGIC = b"\x89MCAP0\r\n"
 #: a message record before its data: opcode, record length, channel id, sequence, log time, publish time
 MESSAGE_HEADER = struct.Struct("<BQHIQQ")
@@ -408,18 +410,17 @@ class _ChunkHead:
 
 def _index_chunk(fh: BinaryIO, chunk: _ChunkHead) -> dict[int, list[tuple[int, int]]]:
     """Message indexes of a chunk, from its records."""
+    size = fh.seek(0, io.SEEK_END)
+    if chunk.data_at + chunk.compressed_size > size:
+        raise McapScanError("a chunk's compressed data runs past the end of the file")
     fh.seek(chunk.data_at)
     raw = fh.read(chunk.compressed_size)
-    if chunk.compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=chunk.uncompressed_size)
-    elif chunk.compression == "":
-        data = raw
-    else:
-        import lz4.frame
-
-        data = lz4.frame.decompress(raw)
-    if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc):
-        raise McapScanError("a chunk's data does not match its size or checksum")
+    try:  # the declared size checked first, the decompression stopped past it
+        data = inflate(raw, chunk.compression, chunk.uncompressed_size)
+    except InflateError as exc:
+        raise McapScanError(f"a chunk was refused: {exc}") from None
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise McapScanError("a chunk's data does not match its checksum")
     index: dict[int, list[tuple[int, int]]] = {}
     pos = 0
     while pos < len(data):

@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 from rosbags.highlevel import AnyReader
 
+from ..logio.chunkguard import compressed_storage, guard_mcap
+from ..logio.inflate import InflateError
 from .schema import AXIS_MODE_CODES, TOPICS
 
 Arrays = dict[str, Any]  # name -> np.ndarray (or list[str] for text fields)
@@ -82,6 +84,10 @@ def _check_path(path: Path) -> None:
                 "folder has no metadata.yaml: not a bag folder, or the recorder was never closed (killed?"
                 f" `tmdc-console logs recover {path}` closes it)",
             )
+        if (mode := compressed_storage(path)) is not None:
+            raise _fail(
+                path, f"compressed bag storage (compression_mode: {mode}) is not read: its decompression cannot be bounded"
+            )
         for mcap in sorted(path.glob("*.mcap")):
             _check_mcap(mcap, path)
     elif path.suffix not in _SUFFIXES:
@@ -110,6 +116,7 @@ def _check_mcap(mcap: Path, path: Path) -> None:
 
 def _read_raw(path: Path) -> tuple[dict[str, int], dict[str, tuple[list[int], list[Any]]]]:
     """Topic counts of the whole bag, and (stamps ns, decoded messages) of the project's topics."""
+    guard_mcap()  # every chunk's declared size checked, its decompression capped by it
     try:
         with AnyReader([path]) as reader:
             counts: dict[str, int] = {}
@@ -126,6 +133,8 @@ def _read_raw(path: Path) -> tuple[dict[str, int], dict[str, tuple[list[int], li
                 msgs.append(reader.deserialize(raw, conn.msgtype))
     except RecordingError:
         raise
+    except InflateError as exc:
+        raise _fail(path, f"refused: {exc}") from None
     except Exception as exc:  # rosbags raises many types for bad files (see notes); never leak them
         hint = next((h for k, h in _HINTS.items() if k in str(exc)), "cannot be read as a ROS 2 bag")
         raise _fail(path, f"{hint} ({type(exc).__name__}: {exc})") from None
