@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 class LogError(ValueError):
@@ -12,3 +13,6 @@ class LogError(ValueError):
         self.path = None if path is None else Path(path)
         self.problem = " ".join(str(problem).split())  # one line, whatever the library said
         super().__init__(f"{self.path}: {self.problem}" if self.path is not None else self.problem)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # it crosses from an import's child process
+        return (type(self), (self.path, self.problem))

@@ -127,15 +127,18 @@ def recovered_note(folder: Path) -> str | None:
     return read_custom_data(folder).get("recovered")
 
 
+def unfinished_recordings(logs_dir: Path) -> list[Path]:
+    """The recordings (``RUN/recording/`` folders) under ``logs_dir`` without a metadata.yaml."""
+    if not logs_dir.is_dir():
+        return []
+    return [rec for rec in sorted(logs_dir.glob("*/recording")) if rec.is_dir() and not (rec / "metadata.yaml").exists()]
+
+
 def recover_unfinished(logs_dir: Path) -> list[Recovered]:
     """Recover every unfinished recording under ``logs_dir`` (``RUN/recording/``) that no
-    running recorder holds; the console calls this at start. Unreadable ones are skipped."""
+    running recorder holds. Unreadable ones are skipped."""
     out = []
-    if not logs_dir.is_dir():
-        return out
-    for rec in sorted(logs_dir.glob("*/recording")):
-        if not rec.is_dir() or (rec / "metadata.yaml").exists():
-            continue
+    for rec in unfinished_recordings(logs_dir):
         try:
             out.append(recover(rec))
         except RecoveryError:

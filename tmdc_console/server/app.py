@@ -22,6 +22,7 @@ from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
 from ..core import Gains
+from ..isolated import ChildLimits
 from ..profiles import user_profiles_dir
 from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
@@ -66,6 +67,8 @@ class ConsoleConfig:
     allowed_origins: tuple[str, ...] = ()
     ui: bool = True
     link: str | None = None  # fly a MAVLink vehicle (dry run) instead of the simulator
+    #: memory and time a flight-log import or a recording's recovery may take (in its own process)
+    import_limits: ChildLimits = field(default_factory=ChildLimits)
 
 
 def create_app(config: ConsoleConfig | None = None) -> FastAPI:
@@ -75,7 +78,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         from .recordings import recover_at_start
 
-        app.state.recovered = recover_at_start(cfg.logs_dir)  # recordings a killed console left unfinished
+        app.state.recovered = recover_at_start(cfg.logs_dir, cfg.import_limits)  # recordings a killed console left unfinished
         sess = Session(
             vehicle=cfg.vehicle,
             preset=cfg.preset,
@@ -86,6 +89,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             speed=cfg.speed,
             workspace=cfg.workspace,
             link=cfg.link,
+            import_limits=cfg.import_limits,
         )
         app.state.session = sess
         jobs = JobRunner(cfg.logs_dir)

@@ -15,19 +15,28 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..isolated import ChildFailed, ChildLimits, run_isolated
 from ..recording.bagfolder import bag_metadata, read_custom_data
 from ..recording.mcapfile import scan, tail_for
-from ..recording.recovery import Recovered, is_live, recover_unfinished, topic_info
+from ..recording.recovery import Recovered, RecoveryError, is_live, recover, topic_info, unfinished_recordings
 
 log = logging.getLogger(__name__)
 FLUSH_WAIT_S = 1.0  # how long a download of the live recording waits for its open chunk to close
 
 
-def recover_at_start(logs_dir: Path) -> list[Recovered]:
-    """Close every recording under ``logs_dir`` that a killed process left unfinished."""
-    done = recover_unfinished(logs_dir)
-    for r in done:
+def recover_at_start(logs_dir: Path, limits: ChildLimits | None = None) -> list[Recovered]:
+    """Close every recording under ``logs_dir`` that a killed process left unfinished, each in
+    a child process under ``limits`` (a damaged or hostile file costs that child, not the
+    console); one that cannot be recovered is logged with the reason and left as it is."""
+    done = []
+    for rec in unfinished_recordings(logs_dir):
+        try:
+            r = run_isolated(recover, rec, what=str(rec), limits=limits)
+        except (RecoveryError, ChildFailed) as exc:
+            log.warning("recording not recovered: %s", exc)
+            continue
         log.warning("recording %s", r.summary())
+        done.append(r)
     return done
 
 

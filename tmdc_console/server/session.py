@@ -43,6 +43,7 @@ import numpy as np
 from ..analysis.metrics import Trace, step_response
 from ..core import PRESETS, Gains
 from ..core.types import AxisMode
+from ..isolated import ChildLimits
 from ..loop.headless import provenance
 from ..loop.runner import SimRun, check_scenario
 from ..loop.supervisor import Supervisor
@@ -123,8 +124,12 @@ class Session:
         speed: float = 1.0,
         workspace: str = "open",
         link: str | None = None,
+        import_limits: ChildLimits | None = None,
     ) -> None:
         self.logs_dir = Path(logs_dir)
+        #: memory and time a flight-log import may take (its child process's)
+        self.import_limits = import_limits or ChildLimits()
+        self.importing: str | None = None  # the log being imported for the overlay, if one is
         #: the user's saved profiles (the shipped ones in sim/profiles/ are read-only here)
         self.profiles_dir = Path(profiles_dir) if profiles_dir is not None else user_profiles_dir()
         self.record = record
@@ -1102,17 +1107,20 @@ class Session:
     def load_overlay(self, path: str | Path, offset: float = 0.0) -> dict[str, Any]:
         """Import a flight log (bag, MCAP, ULog, or one of our recordings) as the A/B reference
         on the plots, shifted by ``offset`` s. Returns the log's summary. Raises LogError."""
-        from ..logio import load_log, log_metrics, to_trace
+        from .log_import import import_for_overlay
 
-        log = load_log(Path(path))
-        tr = to_trace(log)
-        self.reference = refs.from_trace(Path(path).name, tr, 0.0, {"file": Path(path).name, "path": str(path)})
+        self.importing = str(path)
+        try:  # in a child process under self.import_limits: this thread only waits for it
+            log = import_for_overlay(Path(path), self.import_limits)
+        finally:
+            self.importing = None
+        self.reference = refs.from_trace(Path(path).name, log.trace, 0.0, {"file": Path(path).name, "path": str(path)})
         self.reference_align = "flight time"
         self.overlay = {
             "name": Path(path).name,
             "path": str(path),
-            "summary": log.summary(),
-            "metrics": log_metrics(log).as_dict(),
+            "summary": log.summary,
+            "metrics": log.metrics,
         }
         self.set_overlay_offset(offset)
         return self.overlay
