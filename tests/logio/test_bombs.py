@@ -161,3 +161,28 @@ def test_console_answers_kill_while_a_bomb_is_imported(tmp_path: Path, payloads:
         assert r.status_code == 200, r.text
         assert client.get("/api/logs/overlay").json()["name"] == "good"
         assert peak_bytes() - before < GROWTH
+
+
+def test_kept_reference_bomb_is_refused_by_name(tmp_path: Path) -> None:
+    """A kept A/B reference (what the Logs tab and /api/references/active load) is a zip of
+    arrays: one that declares more than the limit uncompressed is refused before it is inflated."""
+    import json
+    import zipfile
+
+    import numpy as np
+
+    from tmdc_console.server.references import MAX_REFERENCE_BYTES, ReferenceStore
+
+    folder = tmp_path / "references"
+    folder.mkdir()
+    n = 4 * MAX_REFERENCE_BYTES
+    with zipfile.ZipFile(folder / "bomb.npz", "w", zipfile.ZIP_DEFLATED) as zf, zf.open("t.npy", "w", force_zip64=True) as fh:
+        np.lib.format.write_array_header_1_0(fh, {"descr": "<f8", "fortran_order": False, "shape": (n // 8,)})
+        for _ in range(n // (16 * B.MIB)):
+            fh.write(bytes(16 * B.MIB))
+    (folder / "bomb.json").write_text(json.dumps({"name": "bomb", "kind": "flight", "meta": {}, "metrics": {}}))
+    assert (folder / "bomb.npz").stat().st_size < B.MIB
+    before = peak_bytes()
+    with pytest.raises(ValueError, match=r"bomb\.npz: its arrays declare .* over the .* byte limit"):
+        ReferenceStore(folder).load("bomb")
+    assert peak_bytes() - before < GROWTH

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import zipfile
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -37,6 +38,7 @@ SERIES = (
     "pitch_cmd_deg",
 )
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$")
+MAX_REFERENCE_BYTES = 64 * 1024 * 1024  # bytes: a kept reference's arrays, uncompressed (a long flight is a few MB)
 DISTURBANCES = ("push", "grasp", "release", "fan", "gusts", "battery", "rates", "sensor")
 
 
@@ -122,6 +124,32 @@ def last_event(events: list[dict[str, Any]], kind: str | None = None) -> dict[st
     return None
 
 
+def check_npz(npz: Path, limit: int = MAX_REFERENCE_BYTES) -> None:
+    """Refuse (ValueError naming the file) a ``.npz`` whose arrays declare more than ``limit``
+    bytes uncompressed in all, or whose array headers ask for more than their member holds:
+    nothing is inflated here, and zipfile stops each member's decompression at its declared
+    size, so loading it afterwards costs at most ``limit`` bytes."""
+    try:
+        with zipfile.ZipFile(npz) as zf:
+            members = zf.infolist()
+            total = sum(m.file_size for m in members)
+            if total > limit:
+                raise ValueError(f"{npz}: its arrays declare {total:,} bytes uncompressed, over the {limit:,} byte limit")
+            for m in members:
+                with zf.open(m) as fh:
+                    try:
+                        version = np.lib.format.read_magic(fh)
+                        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                        shape, _, dtype = read(fh)
+                    except ValueError as exc:
+                        raise ValueError(f"{npz}: {m.filename} is not a numpy array ({exc})") from None
+                    need = math.prod(shape) * dtype.itemsize
+                    if need > m.file_size:
+                        raise ValueError(f"{npz}: {m.filename} asks for {need:,} bytes, its member holds {m.file_size:,}")
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise ValueError(f"{npz}: not a readable reference file ({exc})") from None
+
+
 class ReferenceStore:
     """Kept flights in a folder: ``NAME.npz`` (series) and ``NAME.json`` (meta, metrics)."""
 
@@ -154,6 +182,7 @@ class ReferenceStore:
         if not js.is_file() or not npz.is_file():
             raise ValueError(f"no reference named {name!r} (kept: {', '.join(self.names()) or 'none'})")
         doc = json.loads(js.read_text(encoding="utf-8"))
+        check_npz(npz)
         with np.load(npz) as data:
             t = data["t"]
             series = {k: data[k].astype(float) for k in data.files if k != "t"}
