@@ -66,7 +66,11 @@ def serve(args: argparse.Namespace) -> int:
     from ..profiles import load_profile
     from ..vehicle import load_vehicle
     from .app import ConsoleConfig, create_app
+    from .connection_gate import ConnectionGate, gated_http_protocol
+    from .fd_limit import raise_fd_limit
     from .guard import GuardPolicy, is_loopback, new_token
+
+    nofile = raise_fd_limit()  # every connection is a file descriptor: the usual 1,024 is few
 
     load_vehicle(args.vehicle)  # fail fast, with the file's own message
     if args.plant == "mavlink" and not args.link:
@@ -118,7 +122,13 @@ def serve(args: argparse.Namespace) -> int:
                 announce()
 
     config = uvicorn.Config(
-        app, host=args.host, port=args.port, log_level="warning", ws_max_size=64 * 1024 * 1024, ws_per_message_deflate=False
+        app,
+        host=args.host,
+        port=args.port,
+        log_level="warning",
+        ws_max_size=64 * 1024 * 1024,
+        ws_per_message_deflate=False,
+        http=gated_http_protocol(ConnectionGate.for_fd_limit(nofile)),  # slow clients never starve KILL
     )
     Server(config).run()
     return 0
