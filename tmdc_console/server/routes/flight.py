@@ -9,6 +9,7 @@ from pydantic import Field
 
 from ...core import PRESETS
 from ..deps import SessionDep, StrictBody, run_on_loop
+from ..kill_switch import kill_now
 from ..session import Session
 
 router = APIRouter(prefix="/api/flight", tags=["flight"])
@@ -70,9 +71,7 @@ async def kill(session: SessionDep) -> dict[str, Any]:
     """Never waits for the control loop: answers (and stops the motors) with the loop busy,
     stuck or restarting. Async on purpose: it runs on the server's event loop at once, with no
     hand-over to a worker thread (the kill path only takes its own short locks)."""
-    killed = session.kill("KILL from the API")
-    # the motors are off now; the pilot's own state follows on the loop's next pass
-    return {"flight": "disarmed", "motors": "off", "killed": killed, "link": session.link_status()}
+    return kill_now(session, "KILL from the API")
 
 
 @router.post("/takeoff")
