@@ -58,6 +58,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(func=serve)
 
+    p = sub.add_parser("kill", help="motors off now, on the console running on this machine (its local socket: no HTTP)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"the console's HTTP port (default {DEFAULT_PORT})")
+    p.set_defaults(func=kill)
+
+
+def kill(args: argparse.Namespace) -> int:
+    """``tmdc-console kill``: KILL over the console's Unix socket; exit 0 once the motors are off."""
+    from .kill_socket import KillSocketError, send_kill
+
+    answer = send_kill(args.port)
+    if "error" in answer:
+        raise KillSocketError(f"KILL failed: {answer['error']}")
+    killed = answer.get("killed") or {}
+    print(f"motors {answer.get('motors')}: {killed.get('reason', 'KILL')} at t = {killed.get('t', float('nan')):.2f} s")
+    if killed.get("error"):  # a link whose forced disarm could not be sent
+        print(f"  but: {killed['error']}", file=sys.stderr)
+        return 1
+    return 0
+
 
 def serve(args: argparse.Namespace) -> int:
     print("TMDC Console: starting (the URL follows once it answers) ...", flush=True)
@@ -69,6 +88,8 @@ def serve(args: argparse.Namespace) -> int:
     from .connection_gate import ConnectionGate, gated_http_protocol
     from .fd_limit import raise_fd_limit
     from .guard import GuardPolicy, is_loopback, new_token
+    from .kill_socket import KillSocket, KillSocketError
+    from .kill_switch import kill_now
 
     nofile = raise_fd_limit()  # every connection is a file descriptor: the usual 1,024 is few
 
@@ -113,13 +134,28 @@ def serve(args: argparse.Namespace) -> int:
         print("  REST API and its schema: /docs    stop: Ctrl-C", flush=True)
         sys.stdout.flush()
 
+    kill_switch = KillSocket(args.port, lambda: kill_now(app.state.session, "KILL from tmdc-console kill"))
+
     class Server(uvicorn.Server):
-        """uvicorn, saying where the console is once it accepts connections -- not before."""
+        """uvicorn, saying where the console is once it accepts connections -- not before --
+        with the kill socket served from then until it has stopped."""
 
         async def startup(self, sockets=None) -> None:  # noqa: ANN001
             await super().startup(sockets)
             if self.started and not self.should_exit:
+                try:
+                    kill_switch.start()
+                    note = f"  kill switch: tmdc-console kill --port {args.port} (no HTTP: socket {kill_switch.path})"
+                except KillSocketError as exc:
+                    note = f"  no kill switch besides the page and the API: {exc}"
                 announce()
+                print(note, flush=True)
+
+        async def shutdown(self, sockets=None) -> None:  # noqa: ANN001
+            try:
+                await super().shutdown(sockets)
+            finally:
+                kill_switch.stop()
 
     config = uvicorn.Config(
         app,
