@@ -29,8 +29,9 @@ log = logging.getLogger(__name__)
 #: seconds a connection has to send its complete request headers
 HEADER_DEADLINE_S = 5.0
 #: open connections (HTTP and websockets) a console keeps at most before it makes room: a
-#: browser tab uses about ten
-MAX_CONNECTIONS = 1000
+#: browser tab uses about ten. Low enough that the console's descriptors stay below 1,024 with
+#: a raised limit too: select(), which pyserial and the MAVLink link's poll use, fails above.
+MAX_CONNECTIONS = 500
 #: seconds between two log lines about closed connections
 LOG_EVERY_S = 5.0
 
