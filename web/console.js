@@ -6,11 +6,43 @@
 const view = new URLSearchParams(location.search).get("view");
 if (view) localStorage.setItem("viser-user:tmdc_view", view);
 
-document.addEventListener("DOMContentLoaded", () => {
+// The access token (token mode) arrives in the address's fragment (#token=...), which the
+// browser never sends anywhere. It is kept in this origin's storage -- not a cookie, which the
+// browser would hand to every port of the host -- and sent only by this origin's own scripts.
+const fromLink = new URLSearchParams(location.hash.slice(1)).get("token");
+if (fromLink) {
+  localStorage.setItem("tmdc_token", fromLink);
+  history.replaceState(null, "", location.pathname + location.search);
+}
+const token = localStorage.getItem("tmdc_token");
+const auth = token ? { Authorization: `Bearer ${token}` } : {};
+
+async function ticket() {
+  // viser's page cannot send a header: it opens under a ticket in its path instead
+  const r = await fetch("/api/session/ticket", { method: "POST", headers: auth });
+  if (!r.ok) throw new Error(r.status === 401 ? "the access token is missing or wrong: open the link the console printed" : `HTTP ${r.status}`);
+  return r.json();
+}
+
+document.addEventListener("DOMContentLoaded", async () => {
   const el = document.getElementById("state");
+  const frame = document.getElementById("console");
+  try {
+    const t = await ticket();
+    frame.src = t.viser;
+    document.getElementById("recordings").href = t.recordings;
+    document.getElementById("alone").addEventListener("click", async (ev) => {
+      ev.preventDefault(); // a tab of its own gets a ticket of its own
+      window.open((await ticket()).viser, "_blank", "noopener");
+    });
+  } catch (e) {
+    el.textContent = `cannot open the console: ${e.message}`;
+    el.className = "crash";
+    return;
+  }
   async function poll() {
     try {
-      const s = await (await fetch("/api/session")).json();
+      const s = await (await fetch("/api/session", { headers: auth })).json();
       const ft = s.flight_t == null ? "not armed" : `flight ${s.flight_t.toFixed(1)} s`;
       el.textContent = `${ft} (sim ${s.t.toFixed(1)} s) · x${s.speed} · ${s.flight} · ${s.preset} · ${s.vehicle}` + (s.crash ? ` · CRASH: ${s.crash}` : "") + (s.alert ? ` · ${s.alert}` : "");
       el.className = s.crash || s.alert ? "crash" : "";

@@ -277,12 +277,12 @@ def test_in_token_mode_any_host_with_the_token_but_never_a_foreign_origin(tmp_pa
         assert c.get("/api/session", headers=auth | {"Host": "192.168.1.5:8000"}).status_code == 200
         assert c.get("/api/session", headers={"Host": "192.168.1.5:8000"}).status_code == 401
         assert c.post("/api/flight/arm", headers=auth | {"Origin": EVIL}).status_code == 403
-        # ?token= is swapped for a cookie by a redirect that never leaves the console's origin
-        for path in ("/%2F%2Fevil.example", "/%5C%5Cevil.example", "/api/x%0D%0ASet-Cookie:%20a=b"):
-            r = c.get(f"{path}?token=t0k&view=plots", follow_redirects=False)
-            where = r.headers["location"]
-            assert r.status_code == 303 and where.startswith("/") and not where.startswith(("//", "/\\")), (path, where)
-            assert "\r" not in where and "\n" not in where and "view=plots" in where and "token" not in where
+        # ?token= is never a credential: on a page it moves into the fragment, and no cookie is set
+        r = c.get("/?token=t0k&view=plots", follow_redirects=False)
+        assert r.status_code == 303 and r.headers["location"] == "/#token=t0k" and "set-cookie" not in r.headers
+        for path in ("/%2F%2Fevil.example", "/%5C%5Cevil.example", "/api/x%0D%0ASet-Cookie:%20a=b", "/api/session"):
+            r = c.get(f"{path}?token=t0k", follow_redirects=False)
+            assert r.status_code == 401 and "set-cookie" not in r.headers, (path, r.status_code)
 
 
 @pytest.mark.parametrize(

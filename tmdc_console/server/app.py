@@ -27,9 +27,10 @@ from ..profiles import user_profiles_dir
 from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
 from . import viser_page, viser_proxy
+from .credentials import Credentials
 from .docs_pages import mount_docs
 from .guard import GuardPolicy, RequestGuard
-from .routes import flight, gains, link, logs, references, scenario, session, sweeps, telemetry
+from .routes import access, flight, gains, link, logs, references, scenario, session, sweeps, telemetry
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -73,6 +74,7 @@ class ConsoleConfig:
 
 def create_app(config: ConsoleConfig | None = None) -> FastAPI:
     cfg = config or ConsoleConfig()
+    credentials = Credentials()  # tickets and signed links of this process (token mode)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -95,6 +97,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
         jobs = JobRunner(cfg.logs_dir)
         app.state.jobs = jobs
         app.state.token = cfg.token
+        app.state.credentials = credentials
         server = ui = None
         if cfg.ui:
             # unpack viser's page off the start-up path (about 0.1 s): the URL is printed sooner
@@ -104,7 +107,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             app.state.viser_port = server.get_port()
             from ..ui.panels import ConsoleUI
 
-            ui = ConsoleUI(server, sess, jobs)
+            ui = ConsoleUI(server, sess, jobs, sign_link=credentials.sign if cfg.token else None)
         app.state.ui = ui
         sess.start()
         if ui is not None:
@@ -131,6 +134,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
     )
     mount_docs(app)
     for r in (
+        access.router,
         session.router,
         gains.router,
         flight.router,
@@ -159,5 +163,5 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
 
     app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
     policy = GuardPolicy.build(cfg.token, cfg.host, cfg.allowed_hosts, cfg.allowed_origins)
-    app.add_middleware(RequestGuard, policy=policy)
+    app.add_middleware(RequestGuard, policy=policy, credentials=credentials)
     return app

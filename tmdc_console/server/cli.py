@@ -120,7 +120,8 @@ def serve(args: argparse.Namespace) -> int:
         cfg.profiles_dir = Path(args.profiles_dir)
     app = create_app(cfg)
     shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
-    url = f"http://{shown}:{args.port}/" + (f"?token={token}" if token else "")
+    # the token rides in the fragment, which a browser sends nowhere (the page keeps it per origin)
+    url = f"http://{shown}:{args.port}/" + (f"#token={token}" if token else "")
 
     def announce() -> None:
         print(f"TMDC Console: open {url}", flush=True)

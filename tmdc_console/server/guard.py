@@ -1,5 +1,6 @@
 """Who may talk to the console: one ASGI middleware in front of every route, HTTP and both
-websockets alike, so that no web page in the user's browser can drive it.
+websockets alike, so that no web page in the user's browser, no other user on the machine and
+no stranger on the network can drive it.
 
 In order, before any route runs:
 
@@ -7,16 +8,24 @@ In order, before any route runs:
    (``localhost``, ``127.0.0.1``, ``[::1]``, any loopback IP literal), the bind address and
    ``--allowed-host`` names are answered. A page on ``evil.example`` whose name was rebound to
    127.0.0.1 sends ``Host: evil.example``: 403. With a token the token guards, any Host is fine.
-2. **Token** (beyond loopback): ``Authorization: Bearer``, ``?token=`` (swapped for an HttpOnly,
-   SameSite=Strict cookie on page loads) or that cookie.
-3. **Origin** (cross-site requests and websocket hijacking): a request that carries an Origin
+2. **Local user** (without a token): a connection from this machine is answered only if the
+   kernel says it belongs to the console's own user or root (:mod:`.peer`); another user's
+   process is a neighbour, not the console's user (403).
+3. **Credential** (with a token, beyond loopback; see :mod:`.credentials`): ``Authorization:
+   Bearer`` with the token, a live ticket in viser's path (``/viser/t/<ticket>/`` and its
+   websocket, or ``?ticket=`` on the telemetry websocket), or a signed link (GET of that path
+   only). Pages and their static files carry no data and need none; ``?token=`` on a page is
+   moved into the address's fragment (``/#token=``), where the console's page keeps it in
+   origin-scoped storage. No cookie is ever set: a browser sends cookies to every port of the
+   host, so a cookie would be the token handed to any server there.
+4. **Origin** (cross-site requests and websocket hijacking): a request that carries an Origin
    must carry the console's own (scheme, host and port of the request itself) or one given with
    ``--allowed-origin``; ``Origin: null`` is foreign. Browsers always send Origin on cross-site
    POSTs and on websocket upgrades; curl, Python and the project's CLI send none and work as
    before. A state-changing request that a browser marks ``Sec-Fetch-Site: cross-site`` or
    ``same-site`` without an Origin is refused too. No CORS is ever granted: a preflight from a
    foreign origin gets the same 403.
-4. **Body size**: request bodies over ``max_body`` bytes (1 MiB; the API takes small JSON) get a
+5. **Body size**: request bodies over ``max_body`` bytes (1 MiB; the API takes small JSON) get a
    413 before the app reads them, whether announced by Content-Length or streamed.
 
 Every HTTP response, refusals included, carries the security headers of :mod:`.headers`: a
@@ -32,17 +41,22 @@ import json
 import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from http.cookies import CookieError, SimpleCookie
-from urllib.parse import parse_qs, quote, urlencode, urlsplit
+from urllib.parse import parse_qs, quote, urlsplit
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from . import peer
+from .credentials import Credentials
 from .headers import security_headers
 
-COOKIE = "tmdc_token"
 MAX_BODY = 1 << 20  # bytes
 LOOPBACK_NAMES = frozenset({"localhost"})
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+#: pages and static files: no data, no actions, so no credential (their CSP keeps them inert)
+PUBLIC_PATHS = frozenset({"/", "/favicon.ico", "/viser", "/viser/", "/docs", "/redoc", "/openapi.json"})
+PUBLIC_PREFIXES = ("/web/", "/viser/assets/", "/static-offline-docs/")
+#: viser's page and websocket under a ticket: /viser/t/<ticket>/ and /viser/t/<ticket>
+TICKET_PREFIX = "/viser/t/"
 DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
 
 
@@ -89,12 +103,6 @@ def normalise_origin(origin: str) -> str | None:
     return f"{scheme}://{parts.hostname.rstrip('.')}:{port or DEFAULT_PORTS[scheme]}"
 
 
-def same_origin_path(path: str) -> str:
-    """``path`` as a redirect target that stays on this origin: one leading slash (``//host``
-    would be another site) and percent-encoded (no CR/LF can split the header)."""
-    return quote("/" + path.lstrip("/\\"), safe="/:@!$&'()*+,;=-._~")
-
-
 @dataclass(frozen=True)
 class GuardPolicy:
     """What the guard lets through. ``token`` None: loopback only, no token."""
@@ -104,6 +112,8 @@ class GuardPolicy:
     allowed_hosts: frozenset[str] = field(default_factory=frozenset)
     allowed_origins: frozenset[str] = field(default_factory=frozenset)
     max_body: int = MAX_BODY
+    #: without a token, answer loopback connections of this user (and root) only
+    local_user_only: bool = True
 
     @classmethod
     def build(
@@ -113,6 +123,7 @@ class GuardPolicy:
         allowed_hosts: Iterable[str] = (),
         allowed_origins: Iterable[str] = (),
         max_body: int = MAX_BODY,
+        local_user_only: bool = True,
     ) -> GuardPolicy:
         """Validate and normalise the user's lists (ValueError naming a bad entry)."""
         hosts = set()
@@ -127,7 +138,9 @@ class GuardPolicy:
             if norm is None or urlsplit(o).path not in ("", "/"):
                 raise ValueError(f"--allowed-origin takes scheme://host[:port], got {o!r}")
             origins.add(norm)
-        return cls(token, split_host(bind_host)[0], frozenset(hosts), frozenset(origins), max_body)
+        return cls(
+            token, split_host(bind_host)[0], frozenset(hosts), frozenset(origins), max_body, local_user_only and peer.available()
+        )
 
     def host_allowed(self, host: str) -> bool:
         return self.token is not None or is_loopback(host) or host == self.bind_host or host in self.allowed_hosts
@@ -145,23 +158,19 @@ def _headers(scope: Scope) -> dict[str, str]:
     return out
 
 
-def _presented(scope: Scope, headers: dict[str, str]) -> tuple[str | None, bool]:
-    """(token presented, came in the query string)."""
+def _bearer(headers: dict[str, str]) -> str | None:
     auth = headers.get("authorization", "")
-    if auth.lower().startswith("bearer "):
-        return auth[7:].strip(), False
-    qs = parse_qs(scope.get("query_string", b"").decode("latin-1"))
-    if "token" in qs:
-        return qs["token"][0], True
-    if "cookie" in headers:
-        jar = SimpleCookie()
-        try:
-            jar.load(headers["cookie"])
-        except CookieError:
-            return None, False
-        if COOKIE in jar:
-            return jar[COOKIE].value, False
-    return None, False
+    return auth[7:].strip() if auth.lower().startswith("bearer ") else None
+
+
+def _ticket(scope: Scope) -> str | None:
+    """The ticket a request carries: in viser's path, or ``?ticket=`` on a websocket."""
+    path = scope["path"]
+    if path.startswith(TICKET_PREFIX):
+        return path[len(TICKET_PREFIX) :].split("/", 1)[0] or None
+    if scope["type"] == "websocket":
+        return (parse_qs(scope.get("query_string", b"").decode("latin-1")).get("ticket") or [None])[0]
+    return None
 
 
 class Refused(Exception):
@@ -173,11 +182,12 @@ class Refused(Exception):
 class RequestGuard:
     """The ASGI middleware; see the module docstring for what it checks and in which order."""
 
-    def __init__(self, app: ASGIApp, policy: GuardPolicy) -> None:
+    def __init__(self, app: ASGIApp, policy: GuardPolicy, credentials: Credentials | None = None) -> None:
         self.app, self.policy = app, policy
+        self.credentials = credentials or Credentials()
 
-    def check(self, scope: Scope, headers: dict[str, str]) -> tuple[str | None, bool]:
-        """Raise Refused, or return (token presented, in the query string)."""
+    def check(self, scope: Scope, headers: dict[str, str]) -> None:
+        """Raise Refused if the request may not reach the app."""
         pol = self.policy
         try:
             host, port = split_host(headers.get("host", ""))
@@ -189,11 +199,10 @@ class RequestGuard:
                 f"Host {host!r} is not this console's: open it as http://127.0.0.1:PORT/ or http://localhost:PORT/ "
                 "(or start it with --allowed-host NAME)",
             )
-        presented, in_query = _presented(scope, headers)
-        if pol.token is not None and not (
-            presented is not None and secrets.compare_digest(presented.encode(), pol.token.encode())
-        ):
-            raise Refused(401, "an access token is required: ?token=... or Authorization: Bearer ...")
+        if pol.token is None:
+            self._check_local_user(scope)
+        else:
+            self._check_credential(scope, headers)
         origin = headers.get("origin")
         if origin is not None:
             scheme = {"ws": "http", "wss": "https"}.get(scope.get("scheme", "http"), scope.get("scheme", "http"))
@@ -206,7 +215,30 @@ class RequestGuard:
         elif scope["type"] == "http" and scope.get("method") not in SAFE_METHODS:
             if headers.get("sec-fetch-site", "").strip().lower() in ("cross-site", "same-site"):
                 raise Refused(403, "cross-site request refused")
-        return presented, in_query
+
+    def _check_local_user(self, scope: Scope) -> None:
+        client, server = scope.get("client"), scope.get("server")
+        if not self.policy.local_user_only or not client or not server or not is_loopback(str(client[0])):
+            return  # not TCP on loopback (a test transport, a Unix socket): nothing to ask the kernel
+        if not peer.own_or_root(peer.peer_uid((str(client[0]), int(client[1])), (str(server[0]), int(server[1])))):
+            raise Refused(403, "this console answers its own user's processes only (another local user, or an unknown one)")
+
+    def _check_credential(self, scope: Scope, headers: dict[str, str]) -> None:
+        bearer = _bearer(headers)
+        token = self.policy.token or ""
+        if bearer is not None and secrets.compare_digest(bearer.encode(), token.encode()):
+            return
+        path, method = scope["path"], scope.get("method", "GET")
+        ticket = _ticket(scope)
+        if ticket is not None and self.credentials.use_ticket(ticket):
+            return
+        if scope["type"] == "http" and method in ("GET", "HEAD"):
+            if path in PUBLIC_PATHS or path.startswith(PUBLIC_PREFIXES):
+                return
+            raw = scope.get("raw_path") or path.encode()
+            if self.credentials.signed(raw.decode("latin-1"), scope.get("query_string", b"").decode("latin-1")):
+                return
+        raise Refused(401, "an access token is required: Authorization: Bearer TOKEN (the console printed it at start)")
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] not in ("http", "websocket"):
@@ -214,27 +246,23 @@ class RequestGuard:
             return
         try:
             headers = _headers(scope)
-            presented, in_query = self.check(scope, headers)
+            self.check(scope, headers)
         except Refused as r:
             await _refuse(scope, send, r.status, r.detail)
             return
         if scope["type"] == "websocket":
             await self.app(scope, receive, send)
             return
-        if in_query and scope.get("method") == "GET":
-            # swap the query token for a cookie and drop it from the address bar
-            qs = {k: v for k, v in parse_qs(scope.get("query_string", b"").decode("latin-1")).items() if k != "token"}
-            location = same_origin_path(scope["path"]) + (("?" + urlencode(qs, doseq=True)) if qs else "")
-            cookie = f"{COOKIE}={presented}; HttpOnly; SameSite=Strict; Path=/"
+        token_in_query = parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token")
+        if token_in_query and scope.get("method") == "GET" and scope["path"] in PUBLIC_PATHS:
+            # an old-style link (?token=): the token moves into the fragment, which the browser keeps
+            # to itself, and the console's page stores it per origin; the query is never a credential
+            location = "/#token=" + quote(token_in_query[0], safe="")
             await send(
                 {
                     "type": "http.response.start",
                     "status": 303,
-                    "headers": [
-                        (b"location", location.encode()),
-                        (b"set-cookie", cookie.encode()),
-                        *security_headers(scope["path"]),
-                    ],
+                    "headers": [(b"location", location.encode()), *security_headers("/")],
                 }
             )
             await send({"type": "http.response.body", "body": b""})

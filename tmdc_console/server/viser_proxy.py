@@ -75,8 +75,15 @@ def viser_no_slash() -> RedirectResponse:
     return RedirectResponse("/viser/")  # the page must end in / so its websocket is /viser
 
 
+@router.get("/viser/t/{ticket}")
+def ticket_no_slash(ticket: str) -> RedirectResponse:
+    return RedirectResponse(f"/viser/t/{ticket}/")  # the page ends in / so its websocket is /viser/t/<ticket>
+
+
 @router.get("/viser/", response_model=None)
+@router.get("/viser/t/{ticket}/", response_model=None)
 def page(request: Request) -> Response:
+    """viser's page, at /viser/ or under a ticket (token mode: the guard checked the ticket)."""
     raw = request.url.query
     if raw:
         # decoded as the browser's URLSearchParams does (percent-escapes, '+'), so that
@@ -84,7 +91,7 @@ def page(request: Request) -> Response:
         pairs = parse_qsl(raw, keep_blank_values=True)
         kept = [(k, v) for k, v in pairs if k in DISPLAY_QUERY]
         if len(kept) != len(pairs) or urlencode(kept) != raw:
-            return RedirectResponse("/viser/" + (f"?{urlencode(kept)}" if kept else ""), status_code=303)
+            return RedirectResponse(request.url.path + (f"?{urlencode(kept)}" if kept else ""), status_code=303)
     return Response(viser_page().html, media_type="text/html; charset=utf-8", headers={"Cache-Control": "no-cache"})
 
 
@@ -98,6 +105,7 @@ def asset(name: str) -> Response:
 
 
 @router.websocket("/viser")
+@router.websocket("/viser/t/{ticket}")
 async def viser_ws(ws: WebSocket) -> None:
     requested = ws.scope.get("subprotocols", [])
     try:

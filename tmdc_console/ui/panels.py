@@ -22,13 +22,14 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
-from urllib.parse import quote
 
 import viser
 
 from ..core import PRESETS
 from ..scenarios.model import SCENARIO_DIR
+from ..server.credentials import download_path
 from ..server.session import ALIGNS, SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
@@ -68,8 +69,17 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
 class ConsoleUI:
     """All of the browser UI for one :class:`Session`: a :class:`TabView` per connected tab."""
 
-    def __init__(self, server: viser.ViserServer, session: Session, jobs: JobRunner | None = None) -> None:
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        session: Session,
+        jobs: JobRunner | None = None,
+        sign_link: Callable[[str], str] | None = None,
+    ) -> None:
+        """``sign_link``: turns a download path into a link a plain browser click may follow (the
+        console's signed links in token mode; None: the path as it is)."""
         self.server, self.session, self.jobs = server, session, jobs
+        self.sign_link = sign_link or (lambda path: path)
         self.views: dict[int, TabView] = {}
         self._lock = threading.Lock()
         self._running = False
@@ -90,7 +100,7 @@ class ConsoleUI:
             v.stop()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        view = TabView(client, self.session, self.jobs)
+        view = TabView(client, self.session, self.jobs, self.sign_link)
         with self._lock:
             self.views[client.client_id] = view
         view.start()
@@ -115,7 +125,10 @@ class ConsoleUI:
 class TabView:
     """The GUI, 3D scene and plots of one browser tab, and the pump that feeds them."""
 
-    def __init__(self, client: viser.ClientHandle, session: Session, jobs: JobRunner | None) -> None:
+    def __init__(
+        self, client: viser.ClientHandle, session: Session, jobs: JobRunner | None, sign_link: Callable[[str], str]
+    ) -> None:
+        self.sign_link = sign_link
         self.client, self.gui, self.session, self.jobs = client, client.gui, session, jobs
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -556,7 +569,7 @@ class TabView:
         lines = ["**Recordings** (ROS 2 MCAP: opens in Foxglove, PlotJuggler, rosbags)"]
         for r in recs:
             mark = " *(recording now)*" if cur is not None and r["path"] == str(cur.parent) else ""
-            href = f"/api/recordings/{quote(r['name'], safe='')}/download"
+            href = self.sign_link(download_path(r["name"]))
             lines.append(f"- [{text(r['name'])}]({href}) — {r['size_mb']:.1f} MB{mark}")
         self.logs_md.content = md("\n".join(lines))
 
