@@ -24,9 +24,32 @@ async function ticket() {
   return r.json();
 }
 
+// KILL from the top bar: fired on pointerdown (not on click, which waits for the release), by
+// Enter/Space on the focused button, and by Ctrl+Shift+K anywhere on the page, the console's
+// frame included; keepalive lets the request leave even if the page is closing. It needs
+// nothing from the frame, whose 3D view may be busy.
+function kill() {
+  const button = document.getElementById("kill");
+  button.classList.add("sent");
+  fetch("/api/flight/kill", { method: "POST", headers: auth, keepalive: true })
+    .then((r) => { button.textContent = r.ok ? "KILLED" : `KILL: HTTP ${r.status}`; })
+    .catch(() => { button.textContent = "KILL: not sent"; })
+    .finally(() => setTimeout(() => { button.textContent = "KILL"; button.classList.remove("sent"); }, 2000));
+}
+function onKey(ev) {
+  if (ev.ctrlKey && ev.shiftKey && ev.key.toLowerCase() === "k") { ev.preventDefault(); kill(); }
+}
+document.addEventListener("keydown", onKey, true);
+
 document.addEventListener("DOMContentLoaded", async () => {
   const el = document.getElementById("state");
   const frame = document.getElementById("console");
+  const button = document.getElementById("kill");
+  button.addEventListener("pointerdown", (ev) => { if (ev.button === 0) kill(); });
+  button.addEventListener("click", (ev) => { if (ev.detail === 0) kill(); }); // Enter or Space
+  frame.addEventListener("load", () => {
+    try { frame.contentWindow.addEventListener("keydown", onKey, true); } catch (e) { /* not ours */ }
+  });
   try {
     const t = await ticket();
     frame.src = t.viser;

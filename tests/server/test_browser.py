@@ -26,7 +26,7 @@ import pytest
 
 from tmdc_console.core import specs
 
-from .browser import ARGS, CHROMIUM, PLOTTED_JS
+from .browser import ARGS, CHROMIUM, PLOTTED_JS, VIEW_STORAGE_KEY
 
 pytestmark = pytest.mark.browser
 
@@ -187,6 +187,9 @@ def test_console_in_a_real_browser(console):
             tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1600, "height": 1000}
         )
         try:
+            # this test is about the 3D view: chosen, as a user would, on a software renderer too
+            # (a tab that never chose one starts with plots only there)
+            ctx.add_init_script(f"localStorage.setItem({VIEW_STORAGE_KEY!r}, '3D + plots')")
             page = ctx.new_page()
             page.set_default_timeout(90_000)  # a busy 2-core machine: other work shares the CPU
             page.goto(base + "/viser/")

@@ -18,6 +18,7 @@ session's loop (``Session.submit``), which applies it between two ticks.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -47,6 +48,12 @@ ACK_TIMEOUT = 10.0  # s to wait for a page to confirm a frame before sending the
 #: no 3D view at all (the plots fill the page)
 VIEWS = ("3D + plots", "light 3D + plots", "plots only")
 VIEW_KEY = "tmdc_view"  # browser localStorage: the tab remembers its view across reloads
+#: set by the page itself (web/viser-boot.js) when it chose plots only for a software renderer
+AUTO_VIEW_KEY = "tmdc_view_auto"
+#: a tab that never chose its View steps down one (3D -> light -> plots only) after this many
+#: frames in a row took longer than SLOW_FRAME_MS to be confirmed by the page: its main thread,
+#: which every button (KILL too) shares, is busy drawing
+SLOW_FRAMES, SLOW_FRAME_MS = 8, 250.0
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
 
@@ -136,11 +143,23 @@ class TabView:
         self.page_ms: float | None = None  # how long the page took to confirm the last frame
         self.frames = 0
         self.view = self._stored_view()
+        self._auto_reason = self._stored(AUTO_VIEW_KEY)
+        # a tab whose View the user picked keeps it; the console picks only for the others
+        self.view_chosen = self._stored(VIEW_KEY) is not None and self._auto_reason is None
+        self._slow_frames = 0
         self.scene = SceneView(client, light=self.view == "light 3D + plots")
         self._last_frame = time.perf_counter()
         self._build_main()
         self._build_plots()
         self._apply_view(initial=True)
+        if self._auto_reason is not None and self.view == VIEWS[-1]:
+            client.add_notification(
+                "View: plots only",
+                f"This browser draws WebGL in software ({self._auto_reason[:80]}): a 3D frame would hold up every "
+                "button, KILL too. Pick a View to draw the 3D view anyway.",
+                color="yellow",
+                auto_close_seconds=12.0,
+            )
         client.camera.up_direction = (0.0, 0.0, 1.0)
         client.camera.position = CAMERA_POSITION
         client.camera.look_at = CAMERA_LOOK_AT
@@ -153,12 +172,33 @@ class TabView:
     def stop(self) -> None:
         self._stop.set()
 
-    def _stored_view(self) -> str:
+    def _stored(self, key: str) -> str | None:
         try:
-            v = self.client.local_storage.get_item(VIEW_KEY, timeout=3.0)
+            return self.client.local_storage.get_item(key, timeout=3.0)
         except (RuntimeError, TimeoutError):
-            v = None
+            return None
+
+    def _stored_view(self) -> str:
+        v = self._stored(VIEW_KEY)
         return v if v in VIEWS else VIEWS[0]
+
+    def _keep_pace(self, took_s: float) -> None:
+        """Step the View down when the page cannot keep up, and say so (tabs that chose their View
+        are left alone)."""
+        self._slow_frames = self._slow_frames + 1 if 1000 * took_s > SLOW_FRAME_MS else 0
+        if self.view_chosen or self._slow_frames < SLOW_FRAMES or self.view == VIEWS[-1]:
+            return
+        self._slow_frames = 0
+        lighter = VIEWS[VIEWS.index(self.view) + 1]
+        self._set_view(lighter)
+        self.view_pick.value = lighter  # fires on_update without a client: not taken as the user's pick
+        self.client.add_notification(
+            f"View: {lighter}",
+            f"The page took over {SLOW_FRAME_MS:.0f} ms per frame: the 3D view was slowing every button, KILL too. "
+            "Pick a View to choose for yourself.",
+            color="yellow",
+            auto_close_seconds=12.0,
+        )
 
     def _pump(self) -> None:
         """Frame, wait for the page to confirm it, frame again -- at most FRAME_HZ a second."""
@@ -177,6 +217,7 @@ class TabView:
                 log.exception("UI frame failed")
             took = time.perf_counter() - t0
             self.page_ms = 1000 * took
+            self._keep_pace(took)
             self._stop.wait(max(0.0, period - took))
 
     def _every(self, name: str, seconds: float) -> bool:
@@ -700,7 +741,7 @@ class TabView:
                 hint="light: no shadows or environment light, for a software (CPU) renderer; plots only: no 3D view at all. "
                 "This browser remembers it.",
             )
-            self.view_pick.on_update(lambda ev: ev.client and self._set_view(ev.target.value))
+            self.view_pick.on_update(lambda ev: ev.client and self._choose_view(ev.target.value))
             self.window_pick = gui.add_dropdown("Window", options=("10 s", "20 s", "30 s", "60 s"), initial_value="20 s", order=2)
             self.window_pick.on_update(lambda ev: setattr(self.plots, "window", float(ev.target.value.split()[0])))
             self.freeze = gui.add_checkbox("Pause plots", initial_value=False, order=3)
@@ -711,6 +752,14 @@ class TabView:
         with panel.add_tab("Metrics", viser.Icon.LIST):
             self.metrics_md = gui.add_markdown("")
             self.ab_table_md = gui.add_markdown("")
+
+    def _choose_view(self, view: str) -> None:
+        """The user's pick: kept, and never overridden by the console's own."""
+        self.view_chosen = True
+        self._auto_reason = None
+        with contextlib.suppress(RuntimeError):
+            self.client.local_storage.remove_item(AUTO_VIEW_KEY)
+        self._set_view(view)
 
     def _set_view(self, view: str) -> None:
         self.view = view

@@ -1,0 +1,121 @@
+"""KILL that does not wait for the 3D view, in a real headless Chromium (a software renderer, as
+on a laptop without a GPU driver or a remote desktop):
+
+- the top bar's KILL fires on pointerdown (the button still held), by Ctrl+Shift+K with the
+  focus inside the console's frame, and by Enter on the focused button;
+- a tab that never chose a View starts with plots only on a software renderer and says why;
+- a tab whose frames fall behind steps its View down by itself and says so, while a View the
+  user picked is kept.
+Latencies are printed by ``tests/benchmarks/bench_kill_click.py``, not asserted here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import uvicorn
+
+from tmdc_console.server.app import ConsoleConfig, create_app
+
+from .browser import ARGS, CHROMIUM, VIEW_STORAGE_KEY
+from .test_browser import api, free_port, wait_for
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def console() -> Iterator[str]:
+    root = Path(tempfile.mkdtemp())
+    cfg = ConsoleConfig(logs_dir=root / "logs", profiles_dir=root / "p", record=False, speed=2.0)
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(create_app(cfg), host="127.0.0.1", port=port, log_level="warning"))
+    th = threading.Thread(target=server.run, daemon=True)
+    th.start()
+    wait_for(lambda: server.started, 60, "the console to start")
+    yield f"http://127.0.0.1:{port}"
+    server.should_exit = True
+    th.join(timeout=15)
+
+
+@contextlib.contextmanager
+def tab(base: str, init: str = "") -> Iterator[object]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(
+            tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1400, "height": 900}
+        )
+        try:
+            if init:
+                ctx.add_init_script(init)
+            page = ctx.new_page()
+            page.set_default_timeout(90_000)
+            page.goto(base + "/")
+            page.frame_locator("#console").get_by_role("button", name="KILL motors").wait_for()
+            yield page
+        finally:
+            ctx.close()
+
+
+def flying(base: str) -> None:
+    api(base, "/api/session/reset", {})
+    api(base, "/api/flight/takeoff", {"z": 1.0})
+    wait_for(lambda: api(base, "/api/session")["z"] > 0.2, 60, "the vehicle to climb")
+
+
+def motors_off(base: str) -> bool:
+    s = api(base, "/api/session")
+    return s["armed"] is False and s["killed"] is not None
+
+
+def test_the_top_bar_kill_fires_on_press_on_the_shortcut_and_on_enter(console):
+    base = console
+    with tab(base) as page:
+        flying(base)
+        box = page.locator("#kill").bounding_box()
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.down()  # pressed, not released: a click would still be waiting
+        wait_for(lambda: motors_off(base), 10, "KILL on pointerdown")
+        page.mouse.up()
+
+        flying(base)
+        frame = page.frame_locator("#console")
+        frame.get_by_role("button", name="Take off").focus()  # the focus inside the console's frame
+        page.keyboard.press("Control+Shift+K")
+        wait_for(lambda: motors_off(base), 10, "KILL on Ctrl+Shift+K from inside the frame")
+
+        flying(base)
+        page.locator("#kill").focus()
+        page.keyboard.press("Enter")
+        wait_for(lambda: motors_off(base), 10, "KILL on Enter")
+
+
+def test_a_software_renderer_starts_with_plots_only_and_says_why(console):
+    with tab(console) as page:
+        stored = page.evaluate(f"() => localStorage.getItem({VIEW_STORAGE_KEY!r})")
+        assert stored == "plots only"
+        frame = page.frame_locator("#console")
+        frame.get_by_text("draws WebGL in software").first.wait_for(timeout=30_000)
+        assert frame.locator("canvas:not(.uplot canvas)").evaluate_all("cs => cs.every(c => c.offsetParent === null)")
+
+
+def test_frames_that_fall_behind_step_the_view_down_but_a_chosen_view_is_kept(console):
+    # a tab the console chose a View for (as on a GPU that turns out slow), then throttled 8x
+    auto = f"localStorage.setItem({VIEW_STORAGE_KEY!r}, '3D + plots'); localStorage.setItem('viser-user:tmdc_view_auto', 'test')"
+    with tab(console, auto) as page:
+        page.context.new_cdp_session(page).send("Emulation.setCPUThrottlingRate", {"rate": 8})
+        frame = page.frame_locator("#console")
+        frame.get_by_text("ms per frame").first.wait_for(timeout=120_000)
+        wait_for(lambda: page.evaluate(f"() => localStorage.getItem({VIEW_STORAGE_KEY!r})") != "3D + plots", 30, "a lighter View")
+    # the same throttle on a tab whose user picked the 3D view: kept
+    chosen = f"localStorage.setItem({VIEW_STORAGE_KEY!r}, '3D + plots')"
+    with tab(console, chosen) as page:
+        page.context.new_cdp_session(page).send("Emulation.setCPUThrottlingRate", {"rate": 8})
+        page.wait_for_timeout(15_000)
+        assert page.evaluate(f"() => localStorage.getItem({VIEW_STORAGE_KEY!r})") == "3D + plots"
+        assert page.frame_locator("#console").get_by_text("ms per frame").count() == 0
