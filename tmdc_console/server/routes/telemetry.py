@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ from fastapi.responses import FileResponse, StreamingResponse
 from ..deps import SessionDep
 from ..recordings import list_recordings, recording_file, snapshot
 from ..session import Session
+from ..stream_limits import MAX_TELEMETRY_CLIENTS, drop_slow, refuse, send_within, slots_of
 from ..telemetry import FIELDS
 
 router = APIRouter(prefix="/api", tags=["telemetry"])
@@ -33,21 +35,39 @@ def telemetry(session: SessionDep, since: int = Query(0, ge=0), limit: int = Que
 @router.websocket("/telemetry/ws")
 async def telemetry_ws(ws: WebSocket) -> None:
     """Pushes new rows about 50 times a second. A slow client gets the newest rows, never a
-    backlog; a closed one just ends its task -- the loop never waits for anybody. (Host, Origin
-    and token were checked before the upgrade, by the request guard.)"""
-    await ws.accept()
-    session: Session = ws.app.state.session
-    seq = max(session.telemetry.seq - 1, 0)
-    await ws.send_json({"fields": FIELDS})
+    backlog; a client that reads nothing for ``SEND_TIMEOUT_S`` is dropped (close 1008), one
+    past ``MAX_TELEMETRY_CLIENTS`` is refused (close 1013, with the reason); a closed one just
+    ends its task -- the loop never waits for anybody (see :mod:`..stream_limits`). (Host,
+    Origin and token were checked before the upgrade, by the request guard.)"""
+    slots = slots_of(ws.app, "telemetry", MAX_TELEMETRY_CLIENTS)
+    if not slots.take():
+        with contextlib.suppress(WebSocketDisconnect, RuntimeError):
+            await refuse(ws, slots)
+        return
     try:
-        while True:
-            new_seq, rows = session.telemetry.since(seq, limit=400)
-            if rows.shape[0]:
-                await ws.send_json({"seq": new_seq, "rows": _rows(rows)})
-                seq = new_seq
-            await asyncio.sleep(1.0 / STREAM_HZ)
+        await ws.accept()
+        await _stream(ws, ws.app.state.session)
     except (WebSocketDisconnect, RuntimeError):
         return
+    finally:
+        slots.give_back()
+
+
+async def _stream(ws: WebSocket, session: Session) -> None:
+    """The field names, then the rows new since the last send, every 1/STREAM_HZ s, until the
+    client goes or is dropped for not reading."""
+    seq = max(session.telemetry.seq - 1, 0)
+    if not await send_within(ws, {"fields": FIELDS}):
+        await drop_slow(ws, "telemetry")
+        return
+    while True:
+        new_seq, rows = session.telemetry.since(seq, limit=400)
+        if rows.shape[0]:
+            if not await send_within(ws, {"seq": new_seq, "rows": _rows(rows)}):
+                await drop_slow(ws, "telemetry")
+                return
+            seq = new_seq
+        await asyncio.sleep(1.0 / STREAM_HZ)
 
 
 @router.get("/recordings", summary="Recorded flights in logs/, newest first")
