@@ -230,6 +230,9 @@ class SimRun:
             rec.close()
         except Exception:  # noqa: BLE001 - already failing; the first error is the one reported
             pass
+        kept = getattr(rec, "kept_until", None)
+        if kept is not None:
+            self.recorder_error += f"; the file is closed and holds the flight up to t = {kept:.1f} s"
         if self.on_fault is not None:
             self.on_fault(self.plant.time, "recorder", f"the recording stopped: {self.recorder_error}")
 

@@ -11,7 +11,11 @@ chunk being filled (half a second of wall time, or ``chunk_bytes`` of messages):
   comes first, and on :meth:`ChunkedMcap.close_chunk` (the recorder's answer to a download of
   the live recording);
 - on close, a metadata record, the data end, the summary (schemas, channels, statistics,
-  chunk and metadata indexes), summary offsets, footer and magic.
+  chunk and metadata indexes), summary offsets, footer and magic;
+- a write that fails (a full disk: OSError ENOSPC) ends the writing: nothing more is written,
+  the chunk being filled is dropped, and :meth:`ChunkedMcap.close` cuts the torn write off
+  (which frees the space it took) and closes the file after its last complete chunk -- or,
+  when even the summary does not fit, leaves that clean prefix for :func:`recover_mcap`.
 
 :func:`scan` reads any prefix of such a file (or of another chunked, indexed MCAP) without
 decompressing more than its last chunk; :func:`tail_for` builds the summary that makes a
@@ -23,6 +27,7 @@ caller as bytes (:data:`MESSAGE_HEADER`), checked against ``mcap`` in the tests.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import io
 import os
@@ -64,6 +69,10 @@ _MINDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, records len
 DEFAULT_CHUNK_BYTES = 256 * 1024  # ~1 s of a simulated flight's topics at 80 Hz
 DEFAULT_FLUSH_S = 0.5  # wall time: a chunk never stays open longer than this (plus a few messages)
 _CLOCK_EVERY = 8  # appends between looks at the clock
+#: bytes of disk held in ``<file>.reserve`` beside a file being written, beyond what its summary
+#: and the bag's metadata take: freed when a write fails, so a full disk still closes the file
+RESERVE_MARGIN = 128 * 1024
+_INDEX_BYTES_PER_CHANNEL = 24  # a chunk index's share per channel (offset entry) and its fixed part, rounded up
 
 
 class McapScanError(ValueError):
@@ -134,7 +143,8 @@ class ChunkedMcap:
         flush_s: float = DEFAULT_FLUSH_S,
     ) -> None:
         self.path = Path(path)
-        self._fh: BinaryIO | None = self.path.open("xb")
+        # unbuffered: each write goes to the file whole or fails, no bytes left behind in a buffer
+        self._fh: BinaryIO | None = self.path.open("xb", buffering=0)
         # held while writing: recovery leaves a locked (live) file alone; a killed process holds none
         fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         self._profile, self._library = profile, library
@@ -156,6 +166,13 @@ class ChunkedMcap:
         self._countdown = _CLOCK_EVERY
         self._started = False
         self.chunks_written = 0
+        self._good_end = 0  # bytes of the file written whole: the end of the last complete record
+        #: the write that failed (nothing is written after it), or None
+        self.write_error: OSError | None = None
+        #: False when a failed file could not be closed with its summary (left for recover_mcap)
+        self.summary_written = False
+        self._reserve_path = self.path.with_name(self.path.name + ".reserve")
+        self._reserved = 0
 
     # ---- set-up -------------------------------------------------------------------------
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -176,11 +193,25 @@ class ChunkedMcap:
         head = _build(Header(profile=self._profile, library=self._library), *self._schemas.values(), *self._channels.values())
         self._write(MAGIC + head)
         self._started = True
+        self._reserve(self._tail_bound())
 
     def _write(self, data: bytes) -> None:
+        """Write ``data`` whole after the last good byte; an OSError ends the writing for good."""
+        if self.write_error is not None:
+            raise OSError(self.write_error.errno, f"not written after an earlier failure: {self.write_error.strerror}")
+        try:
+            self._write_all(data)
+        except OSError as exc:
+            self.write_error = exc
+            raise
+        self._good_end += len(data)
+
+    def _write_all(self, data: bytes) -> None:
         assert self._fh is not None
-        self._fh.write(data)
-        self._fh.flush()
+        view = memoryview(data)
+        while view:
+            n = self._fh.write(view)
+            view = view[n:]
 
     # ---- the hot path -------------------------------------------------------------------
     def append(self, ns: int, records: RecordSet, buf: bytes | bytearray) -> None:
@@ -213,16 +244,45 @@ class ChunkedMcap:
         data = b"".join(self._bufs)
         t0, t1 = self._t0, self._t1
         assert t0 is not None
-        index = _chunk_index(self._active, self._counts)
+        counts = dict.fromkeys(self._counts, 0)
+        index = _chunk_index(self._active, counts)
         self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
+        blob, ci = _chunk_blob(self._good_end, data, index, t0, t1, self._compress, self._compression)
+        self._write(blob)  # a chunk that fails to write is dropped whole: nothing of it is counted
+        for cid, n in counts.items():
+            self._counts[cid] += n
         self._start_ns = t0 if self._start_ns is None else min(self._start_ns, t0)
         self._end_ns = t1 if self._end_ns is None else max(self._end_ns, t1)
-        assert self._fh is not None
-        offset = self._fh.tell()
-        blob, ci = _chunk_blob(offset, data, index, t0, t1, self._compress, self._compression)
-        self._write(blob)
         self._chunk_indexes.append(ci)
         self.chunks_written += 1
+        if self._tail_bound() > self._reserved - RESERVE_MARGIN // 2:
+            self._reserve(self._tail_bound())
+
+    def _tail_bound(self) -> int:
+        """Bytes the summary, metadata and the bag's metadata.yaml take at most now (an upper bound)."""
+        per_chunk = 100 + _INDEX_BYTES_PER_CHANNEL * len(self._channels)
+        head = sum(len(s.data) + 64 for s in self._schemas.values()) + 256 * len(self._channels)
+        return 2 * head + per_chunk * len(self._chunk_indexes) + 32 * 1024
+
+    def _reserve(self, need: int) -> None:
+        """Hold ``need`` + :data:`RESERVE_MARGIN` bytes of disk in the reserve file; a disk too full
+        for that is a failed write (the file is closed while the reserve still covers it)."""
+        want = need + RESERVE_MARGIN
+        if want <= self._reserved:
+            return
+        try:
+            with self._reserve_path.open("ab", buffering=0) as fh:
+                fh.write(bytes(want - self._reserved))
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            self.write_error = exc
+            raise
+        self._reserved = want
+
+    def _release_reserve(self) -> None:
+        with contextlib.suppress(OSError):
+            self._reserve_path.unlink()
+        self._reserved = 0
 
     # ---- the end ------------------------------------------------------------------------
     @property
@@ -247,9 +307,15 @@ class ChunkedMcap:
         """Last chunk, metadata records, summary, footer; the file is complete after this."""
         if self._fh is None:
             raise McapScanError(f"{self.path}: already closed")
-        if not self._started:
-            self.start()
-        self.close_chunk()
+        try:
+            if not self._started:
+                self.start()
+            self.close_chunk()
+        except OSError:
+            if self.write_error is None:
+                raise
+        if self.write_error is not None:
+            return self._close_after_failure(metadata or {})
         contents = McapContents(
             profile=self._profile,
             library=self._library,
@@ -259,11 +325,53 @@ class ChunkedMcap:
             counts=dict(self._counts),
             start_ns=self._start_ns,
             end_ns=self._end_ns,
-            valid_end=self._fh.tell(),
+            valid_end=self._good_end,
         )
-        self._write(tail_for(contents, metadata or {}))
+        try:
+            self._write(tail_for(contents, metadata or {}))
+        except OSError:
+            return self._close_after_failure(metadata or {})
+        self.summary_written = True
         self._fh.close()
         self._fh = None
+        self._release_reserve()
+        return contents
+
+    def _close_after_failure(self, metadata: dict[str, dict[str, str]]) -> McapContents:
+        """After a failed write: cut the file at its last complete record (the torn write's space
+        is free again), drop the open chunk, and write the summary there. If even that fails the
+        file stays cut there -- a clean prefix :func:`recover_mcap` closes -- and
+        :attr:`summary_written` stays False. The handle is closed (and its lock released) either way."""
+        assert self._fh is not None
+        if self._bufs:
+            _chunk_index(self._active, dict.fromkeys(self._counts, 0))  # clears the record sets' marks
+            self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
+        contents = McapContents(
+            profile=self._profile,
+            library=self._library,
+            schemas=self._schemas,
+            channels=self._channels,
+            chunk_indexes=self._chunk_indexes,
+            counts=dict(self._counts),
+            start_ns=self._start_ns,
+            end_ns=self._end_ns,
+            valid_end=self._good_end,
+        )
+        fd = self._fh.fileno()
+        self._release_reserve()  # the room for the summary
+        try:
+            os.ftruncate(fd, self._good_end)
+            if self._started:
+                self._fh.seek(self._good_end)
+                self._write_all(tail_for(contents, metadata))
+                os.fsync(fd)
+                self.summary_written = True
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, self._good_end)
+        finally:
+            self._fh.close()
+            self._fh = None
         return contents
 
     def abandon(self) -> None:
@@ -271,6 +379,7 @@ class ChunkedMcap:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+        self._release_reserve()
 
 
 def _chunk_index(active: Sequence[RecordSet], counts: dict[int, int]) -> dict[int, np.ndarray]:

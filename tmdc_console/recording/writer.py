@@ -712,24 +712,42 @@ class Recorder:
         """True once :meth:`close` ran."""
         return self._out.closed
 
+    @property
+    def kept_until(self) -> float | None:
+        """Plant time (s) of the last message in the file's complete chunks (None: none yet)."""
+        end = self._out.time_range[1]
+        return None if end is None else end / 1e9
+
     def close(self) -> None:
-        """Finish the MCAP (summary, footer) and write metadata.yaml. Idempotent."""
-        if self._out.closed:
+        """Finish the MCAP (summary, footer) and write metadata.yaml. Idempotent.
+
+        After a failed write (a full disk), the file is closed after its last complete chunk and
+        metadata.yaml says why the recording stopped (custom data ``stopped``); a failure that
+        first happens here raises :class:`RecorderError` once the file is closed."""
+        out = self._out
+        if out.closed:
             return
+        failed_before = out.write_error is not None
         try:
             self._write_kept()
             if self._stamp is not _ns:
                 self._write_run_info(0)  # nothing was recorded: still say what the run was
+            out.close_chunk()
+        except OSError:
+            if out.write_error is None:
+                raise
         finally:
             self._kept = []
             self._append = self._add = self._stamp = self._closed
-            out = self._out
-            out.close_chunk()
+            err = out.write_error
+            custom = {"stopped": f"the recording stopped: {type(err).__name__}: {err}"} if err is not None else {}
             topics = {name: (TOPICS[name].msgtype, self._hashes[name]) for name in self._conns}
             counts = self.counts
-            info = bag_metadata(self.mcap_path.name, topics, counts, *out.time_range, {})
+            info = bag_metadata(self.mcap_path.name, topics, counts, *out.time_range, custom)
             out.close({"rosbag2": {"serialized_metadata": info["text"]}})
             write_metadata_yaml(self.path, info["doc"])
+        if err is not None and not failed_before:
+            raise RecorderError(f"{self.mcap_path}: the recording stopped: {type(err).__name__}: {err}")
 
     def __enter__(self) -> Recorder:
         return self

@@ -62,6 +62,7 @@ def list_recordings(logs_dir: Path) -> list[dict[str, Any]]:
                 "live": bool(mcaps) and is_live(mcaps[0]),
                 "recovered": "recovered" in custom,
                 "recovered_note": custom.get("recovered"),
+                "stopped_note": custom.get("stopped"),  # why it ended before the flight did (a full disk)
                 "mtime": folder.stat().st_mtime,
             }
         )

@@ -519,6 +519,7 @@ class Session:
 
     def _on_run_fault(self, t: float, stage: str, message: str) -> None:
         """A fault the run survived (an event skipped, the recording stopped): an error event."""
+        log.warning("%s fault at t = %.2f s, the flight goes on: %s", stage, t, message)
         self._record_fault(stage, message, t)
         self._log_event(t, "error", {"stage": stage, "error": message})
 
