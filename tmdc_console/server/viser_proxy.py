@@ -34,6 +34,7 @@ import websockets
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import RedirectResponse, Response
 
+from .stream_limits import SEND_TIMEOUT_S
 from .viser_page import viser_page
 
 #: query keys the stock client reads that only change how the page looks (never where it connects)
@@ -140,7 +141,12 @@ async def viser_ws(ws: WebSocket) -> None:
     async def viser_to_browser() -> None:
         try:
             async for data in upstream:
-                await (ws.send_bytes(data) if isinstance(data, bytes) else ws.send_text(data))
+                send = ws.send_bytes(data) if isinstance(data, bytes) else ws.send_text(data)
+                # a tab that reads nothing must not hold its relay (and viser's client) forever
+                await asyncio.wait_for(send, SEND_TIMEOUT_S)
+        except TimeoutError:
+            log.warning("dropped a viser page that read nothing for %.0f s", SEND_TIMEOUT_S)
+            await upstream.close()
         except (websockets.ConnectionClosed, WebSocketDisconnect, RuntimeError):
             pass  # either side went away (a closed tab is normal): just end the relay
         with contextlib.suppress(Exception):
