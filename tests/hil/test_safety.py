@@ -49,3 +49,23 @@ def test_freshness_refuses_out_of_order_duplicates_and_delayed_samples():
     assert f.check(0.51, t_rx + 0.511) is None  # the stream goes on
     f.reset()
     assert f.check(0.0, 5.0) is None  # after a reset (reconnect) anything new is accepted
+
+
+def test_freshness_follows_a_clock_that_jumped_but_never_takes_duplicates():
+    f = Freshness(stale_after=0.1)
+    for k in range(50):
+        assert f.check(1000.0 + k * 0.01, 5.0 + k * 0.01) is None
+    # the clock goes back 900 s (a reboot): a few samples are refused, then its new time is followed
+    verdicts = [f.check(100.0 + k * 0.01, 5.5 + k * 0.01) for k in range(20)]
+    assert verdicts[0] == "out_of_order" and verdicts[-1] is None
+    assert verdicts.index(None) <= Freshness.JUMP_SAMPLES and f.jumps == 1
+    assert all(v is None for v in verdicts[verdicts.index(None) :])
+    # a duplicate of every sample (two routes): each copy is refused, however long it goes on
+    for k in range(100):
+        t = 101.0 + k * 0.01
+        assert f.check(t, 6.5 + k * 0.01) is None
+        assert f.check(t, 6.5 + k * 0.01 + 0.001) == "out_of_order"
+    # and a late, reordered burst from just before the last sample is never taken as a jump
+    last = 101.0 + 99 * 0.01
+    burst = [f.check(last - 0.05 + k * 0.005, 8.1 + k * 0.001) for k in range(10)]
+    assert burst == ["out_of_order"] * 10 and f.jumps == 1

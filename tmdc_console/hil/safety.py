@@ -52,27 +52,50 @@ def limit_command(cmd: Command, safety: Safety) -> Limited | None:
 class Freshness:
     """Per state stream: refuse samples whose vehicle time stamp is not newer than the last one
     (out of order, duplicated, or a vehicle clock that went back), and samples that arrive
-    delayed by more than ``stale_after`` s.
+    delayed by more than ``stale_after`` s. A clock that jumped (a reboot, one stamp far ahead)
+    is followed after :attr:`JUMP_SAMPLES` samples, so it cannot lock the stream out for good.
 
     The delay of a sample is its (arrival - vehicle stamp) minus the smallest such offset seen
     over the last ``window`` s: the link's best case. Crystal drift (~50 ppm) moves that minimum
     by well under a millisecond over the window, far below any useful ``stale_after``.
     """
 
+    #: consecutive samples, in order among themselves and each more than ``stale_after`` behind
+    #: the last accepted stamp, that make a clock jump: the stream is followed from there on
+    JUMP_SAMPLES = 5
+
     def __init__(self, stale_after: float, window: float = 10.0) -> None:
         self.stale_after = stale_after
         self.window = window
         self.last: float | None = None
+        self.jumps = 0  #: clock jumps followed (a vehicle reboot, a glitched stamp far ahead)
         self._mins: deque[tuple[int, float]] = deque()  # (1-s bucket of arrival time, min offset)
+        self._behind: list[float] = []  # stamps of the current run of samples far behind `last`
 
     def reset(self) -> None:
         self.last = None
         self._mins.clear()
+        self._behind.clear()
+
+    def _jumped(self, t_vehicle: float) -> bool:
+        """One more sample behind ``last``: True once they make a clock jump (see JUMP_SAMPLES).
+
+        Reordered or duplicated frames never do: they are within ``stale_after`` of ``last``
+        (older ones would be stale anyway), or an accepted sample comes between them."""
+        if self.last - t_vehicle <= self.stale_after or (self._behind and t_vehicle <= self._behind[-1]):
+            self._behind.clear()
+        if self.last - t_vehicle > self.stale_after:
+            self._behind.append(t_vehicle)
+        return len(self._behind) >= self.JUMP_SAMPLES
 
     def check(self, t_vehicle: float, t_rx: float) -> str | None:
         """None to accept, else the reason: ``out_of_order`` or ``stale``. Times in s."""
         if self.last is not None and t_vehicle <= self.last:
-            return "out_of_order"
+            if not self._jumped(t_vehicle):
+                return "out_of_order"
+            self.reset()  # the vehicle's clock jumped: its new time is followed from here
+            self.jumps += 1
+        self._behind.clear()
         self.last = t_vehicle
         off = t_rx - t_vehicle
         bucket = int(t_rx)

@@ -124,6 +124,11 @@ class StateDecoder:
         return True
 
     @property
+    def clock_jumps(self) -> int:
+        """Jumps of the vehicle's clock followed so far, over every state stream."""
+        return sum(f.jumps for f in self.fresh.values())
+
+    @property
     def ready(self) -> bool:
         return self.att is not None and self.pos is not None
 
