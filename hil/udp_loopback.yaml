@@ -3,7 +3,8 @@
 # Every key of a link profile is shown here with its default; see tmdc_console/hil/profile.py.
 name: udp_loopback
 description: console listens on UDP 14540 (PX4 onboard port); test vehicle / SITL / router sends to it
-url: udpin:127.0.0.1:14540      # udpin: bind and answer whoever sends accepted frames
+url: udpin:127.0.0.1:14540      # udpin: bind; lock to the first vehicle HEARTBEAT's sender
+peer: null                      # udpin only: the vehicle's IPv4:PORT, e.g. 127.0.0.1:14580 (null: first heard)
 baud: 921600                    # serial links only
 source_system: 1                # a companion computer shares the autopilot's system id ...
 source_component: 191           # ... as MAV_COMP_ID_ONBOARD_COMPUTER

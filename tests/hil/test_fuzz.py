@@ -53,33 +53,31 @@ PLANT_PARSES = (
 )
 
 
-def _stats(port: int) -> dict[str, int]:
-    """The vehicle's counters (MAV_CMD_USER_2) from a fresh, well-behaved client."""
-    gcs = MavLink(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
-    try:
-        mod = gcs.mod
-        out: dict[str, int] = {}
-        end = time.monotonic() + 5.0
-        next_ask = 0.0
-        while "hil_gap" not in out and time.monotonic() < end:
-            if time.monotonic() >= next_ask:
-                next_ask = time.monotonic() + 0.5
-                gcs.send(mod.MAVLink_command_long_message(1, 1, 31011, 0, *[0.0] * 7))
-            for r in gcs.poll(0.05):
-                if r.msg.get_type() == "NAMED_VALUE_INT":
-                    out[r.msg.name] = r.msg.value
-        return out
-    finally:
-        gcs.close()
+def _stats(gcs: MavLink) -> dict[str, int]:
+    """The vehicle's counters (MAV_CMD_USER_2), asked for by its GCS (which heartbeats first:
+    the vehicle obeys the GCS it locked to, and the fuzz comes from that GCS's socket)."""
+    mod = gcs.mod
+    out: dict[str, int] = {}
+    end = time.monotonic() + 10.0
+    next_ask = 0.0
+    while "hil_gap" not in out and time.monotonic() < end:
+        if time.monotonic() >= next_ask:
+            next_ask = time.monotonic() + 0.5
+            gcs.send(mod.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3))
+            gcs.send(mod.MAVLink_command_long_message(1, 1, 31011, 0, *[0.0] * 7))
+        for r in gcs.poll(0.05):
+            if r.msg.get_type() == "NAMED_VALUE_INT":
+                out[r.msg.name] = r.msg.value
+    return out
 
 
 @pytest.mark.parametrize("mode", ["sim", "hil"])
 def test_fuzzing_every_message_the_vehicle_parses(procs, mode):
     port = free_port()
     veh = procs.vehicle(f"udpin:127.0.0.1:{port}", "--mode", mode)
-    assert _stats(port).get("hdl_err") == 0, veh.text()[-2000:]
+    gcs = MavLink(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+    assert _stats(gcs).get("hdl_err") == 0, veh.text()[-2000:]
     fz = Fuzzer(seed=17 if mode == "sim" else 18, commands=VEHICLE_COMMANDS)
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent = 0
     try:
         end = time.monotonic() + 7.0
@@ -89,17 +87,18 @@ def test_fuzzing_every_message_the_vehicle_parses(procs, mode):
                 next_flight = time.monotonic() + 1.0  # fuzz also meets a vehicle that flies
                 for cmd, p in ((176, (1.0, 4.0, 3.0)), (400, (1.0,)), (22, ())):
                     msg = fz.mod.MAVLink_command_long_message(1, 1, cmd, 0, *p, *[float("nan")] * (7 - len(p)))
-                    sock.sendto(msg.pack(fz.mav), ("127.0.0.1", port))
+                    gcs.send_raw(msg.pack(fz.mav))
             for d in fz.datagrams(VEHICLE_PARSES, 40):
-                sock.sendto(d, ("127.0.0.1", port))
+                gcs.send_raw(d)
                 sent += 1
+            gcs.poll(0.0)  # (what the vehicle answers is not looked at)
             time.sleep(0.02)
             assert veh.alive(), veh.text()[-3000:]
+        time.sleep(0.5)
+        assert veh.alive(), veh.text()[-3000:]
+        st = _stats(gcs)
     finally:
-        sock.close()
-    time.sleep(0.5)
-    assert veh.alive(), veh.text()[-3000:]
-    st = _stats(port)
+        gcs.close()
     print(f"\nfuzzed the {mode} vehicle with {sent} datagrams: {st}")
     assert st, "the vehicle no longer answers"
     assert st["hdl_err"] == 0, [ln for ln in veh.text().splitlines() if "handler_error" in ln][:5]

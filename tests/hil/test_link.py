@@ -33,19 +33,17 @@ def test_garbage_datagrams_do_not_swallow_good_frames():
     port = free_port()
     rx = MavLink(f"udpin:127.0.0.1:{port}")
     tx = MavLink(f"udpout:127.0.0.1:{port}", source_component=1)
-    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rng = np.random.default_rng(1)
     try:
         n = 200
         for k in range(n):
             junk = b"\xfd\xff" if k % 10 == 0 else rng.integers(0, 256, int(rng.integers(1, 80)), dtype=np.uint8).tobytes()
-            raw.sendto(junk, ("127.0.0.1", port))  # a frame start claiming 255 bytes, or random bytes
+            tx.send_raw(junk)  # from the peer itself: a frame start claiming 255 bytes, or random bytes
             _hb(tx)
         got = [m for m in _drain(rx) if m.get_type() == "HEARTBEAT"]
         assert len(got) == n  # none lost: each datagram is parsed on its own
         assert sum(rx.rx_bad.values()) > 0 or rx.rx_unknown > 0
     finally:
-        raw.close()
         rx.close()
         tx.close()
 
@@ -64,23 +62,25 @@ def test_signing_refuses_unsigned_and_wrong_keys_and_strangers_never_become_peer
             _hb(wrong)
         msgs = _drain(rx)
         assert msgs == [] and rx.rx_bad["signature"] == 40
-        assert rx.transport.peers == {}  # nobody to answer yet
+        assert rx.peer is None  # nobody to answer yet
         _hb(rx)  # goes nowhere
         assert _drain(unsigned, 0.2) == [] and _drain(wrong, 0.2) == []
         for _ in range(5):
             _hb(good)
         msgs = _drain(rx)
         assert len(msgs) == 5 and all(m.get_signed() for m in msgs)
-        assert len(rx.transport.peers) == 1
+        assert rx.peer is not None and rx.peer.addr == ("127.0.0.1", good.local_port)
         _hb(rx)
         back = _drain(good, 0.3)
         assert len(back) == 1 and back[0].get_signed()  # answered, signed
         assert _drain(unsigned, 0.2) == [] and _drain(wrong, 0.2) == []  # strangers still get nothing
-        # a replayed signed frame (captured and re-sent) is refused: its timestamp is not newer
+        # a replayed signed frame (captured and re-sent, from the peer's own address) is refused:
+        # its timestamp is not newer
         frame = good.send(good.mod.MAVLink_heartbeat_message(2, 12, 0, 0, 3, 3))
         _drain(rx, 0.2)
-        unsigned.send_raw(frame)
-        assert _drain(rx, 0.2) == []
+        bad = rx.rx_bad["signature"]
+        good.send_raw(frame)
+        assert _drain(rx, 0.2) == [] and rx.rx_bad["signature"] == bad + 1
     finally:
         for link in (rx, good, unsigned, wrong):
             link.close()
@@ -93,13 +93,14 @@ def test_tlog_replays_in_pymavlink(tmp_path):
     rx = MavLink(f"udpin:127.0.0.1:{port}", tlog=tlog)
     tx = MavLink(f"udpout:127.0.0.1:{port}", source_component=1)
     try:
+        _hb(tx)  # the link locks to its sender
         for k in range(10):
             tx.send(tx.mod.MAVLink_attitude_message(k, 0.1 * k, 0.0, 0.0, 0.0, 0.0, 0.0))
         _drain(rx)
         _hb(rx)  # sent frames are logged too
         tlog.close()
         mine = read_tlog(path)
-        assert [m.get_type() for _, m in mine] == ["ATTITUDE"] * 10 + ["HEARTBEAT"]
+        assert [m.get_type() for _, m in mine] == ["HEARTBEAT"] + ["ATTITUDE"] * 10 + ["HEARTBEAT"]
         os.environ.setdefault("MAVLINK20", "1")
         log = mavutil.mavlink_connection(str(path), dialect="common")
         theirs = []

@@ -53,6 +53,12 @@ def test_bad_urls(url):
         ({"url": "udpin:127.0.0.1:1", "dialect": "klingon"}, "dialect"),
         ({"url": "udpin:127.0.0.1:1", "safety": {"geofence": {"x": [1, -1]}}}, "geofence"),
         ({"name": "x"}, "url"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1"}, "peer"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "localhost:14580"}, "peer"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:0"}, "peer"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:70000"}, "peer"),
+        ({"url": "udpout:127.0.0.1:1", "peer": "127.0.0.1:14580"}, "peer"),
+        ({"url": "/dev/ttyACM0", "peer": "127.0.0.1:14580"}, "peer"),
     ],
 )
 def test_bad_profiles_name_the_key(data, needle):
@@ -89,3 +95,9 @@ def test_url_or_profile():
     assert resolve_profile("udpout:127.0.0.1:9").url == "udpout:127.0.0.1:9"
     assert resolve_profile("udp_loopback", test_hooks=True).test_hooks
     assert resolve_profile("/dev/ttyACM0").url == "/dev/ttyACM0"
+
+
+def test_a_profile_names_its_peer():
+    prof = profile_from_mapping({"url": "udpin:0.0.0.0:14540", "peer": "127.0.0.1:14580"}, "prof.yaml")
+    assert prof.peer_addr() == ("127.0.0.1", 14580)
+    assert resolve_profile("udpin:0.0.0.0:14540").peer_addr() is None  # the first vehicle heard

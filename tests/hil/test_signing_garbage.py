@@ -48,7 +48,7 @@ def test_signed_session_ignores_unsigned_and_wrongly_signed_commands(procs, plan
             time.sleep(0.05)
         time.sleep(0.5)
         stats = pl.vehicle_stats()
-        assert stats["badsig"] >= 60, stats  # every rogue frame refused by the vehicle ...
+        assert stats["strangers"] == 60, stats  # every rogue frame dropped by the vehicle ...
         assert stats["sp_rx"] == 0 and stats["arm_cnt"] == 0, stats  # ... none acted on
         st = pl.status()
         assert not st.vehicle_armed and st.vehicle_mode == "AUTO.LOITER"
@@ -87,7 +87,7 @@ def test_console_with_signing_refuses_unsigned_state_and_garbage(procs, plants, 
         st = pl.status()
         assert st.state == LinkState.CONNECTED and st.link_ok  # no failsafe, no crash
         assert not st.vehicle_armed and st.vehicle_mode == "AUTO.LOITER"
-        assert st.rejected.get("bad:signature", 0) > 500, st.rejected
+        assert st.strangers > 500, st  # the rogues' frames and the raw garbage: not the vehicle's
         assert sum(v for k, v in st.rejected.items() if k.startswith("bad:") and k != "bad:signature") > 0  # the garbage
         assert st.rates_in.get("ATTITUDE", 0) > 20  # the real stream kept flowing
         for r in (rogue_unsigned, rogue_wrong):

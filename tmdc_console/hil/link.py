@@ -6,9 +6,10 @@ one continuous byte parser: a garbage datagram that looks like a frame start swa
 frames after it (measured: one 2-byte ``FD FF`` datagram lost 14 of the next 30 HEARTBEATs).
 Here each datagram is parsed on its own; stream transports (TCP, serial) keep one parser.
 
-Peers: ``udpin`` answers only addresses that sent at least one accepted frame (so garbage or
-unsigned senders are never added as destinations); ``udpout`` accepts datagrams only from its
-destination address.
+Peers (:mod:`.peer`): a link hears and answers one peer, by address and system/component id:
+``udpin`` locks to the sender of the first HEARTBEAT its rule allows (or a configured address),
+``udpout`` to its destination; every other sender's frames are dropped and counted, and it is
+never sent anything (garbage or wrongly signed frames never lock anything).
 
 URLs: ``udpin:HOST:PORT`` (bind), ``udpout:HOST:PORT`` (send to), ``udp:`` = udpin,
 ``tcp:HOST:PORT`` (client), ``tcpin:HOST:PORT`` (server, one client), serial: any absolute
@@ -35,6 +36,8 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")  # before anything imports pymavlink.mavutil (notes: it is read at import)
 
 from pymavlink.dialects.v20 import common as _common  # noqa: E402
+
+from .peer import Peer, PeerLock, PeerRule  # noqa: E402
 
 #: seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch
 SIGNING_EPOCH = 1420070400
@@ -125,17 +128,20 @@ class _Transport:
     def write(self, buf: bytes) -> None:
         raise NotImplementedError
 
-    def accept_peer(self, addr: Any) -> None:
-        """A frame from ``addr`` was accepted (UDP servers start answering it)."""
+    def set_peer(self, addr: Any) -> None:
+        """The link locked to ``addr`` (None: released): a UDP server sends there only."""
 
     def close(self) -> None:
         raise NotImplementedError
 
 
 class _Udp(_Transport):
+    """UDP: ``udpin`` binds and sends to its locked peer only; ``udpout`` sends to its
+    destination from ``local_port`` (0: any free one, kept for the socket's life)."""
+
     datagram = True
 
-    def __init__(self, u: LinkUrl) -> None:
+    def __init__(self, u: LinkUrl, local_port: int = 0) -> None:
         self.server = u.kind == "udpin"
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         with contextlib.suppress(OSError):
@@ -147,13 +153,13 @@ class _Udp(_Transport):
                 self.dest = None
             else:
                 self.dest = (socket.gethostbyname(u.host), u.port)
+                s.bind(("", local_port))  # the port is known (and kept) from the start
         except OSError as exc:
             s.close()
             raise LinkError(f"{u}: cannot open ({exc.strerror or exc})") from None
         s.setblocking(False)
         self.sock = s
-        self.peers: dict[Any, float] = {}  # address -> last accepted frame (time.monotonic)
-        self.foreign = 0  # datagrams from an address a udpout link does not talk to
+        self.peer: Any = None  # udpin: the locked peer's address
 
     def fileno(self) -> int:
         return self.sock.fileno()
@@ -169,19 +175,16 @@ class _Udp(_Transport):
                 if exc.errno in (errno.ECONNREFUSED, errno.EAGAIN):
                     continue
                 raise
-            if self.dest is not None and addr != self.dest:
-                self.foreign += 1
-                continue
             out.append((data, addr))
         return out
 
-    def accept_peer(self, addr: Any) -> None:
+    def set_peer(self, addr: Any) -> None:
         if self.server:
-            self.peers[addr] = time.monotonic()
+            self.peer = addr
 
     def write(self, buf: bytes) -> None:
-        targets = [self.dest] if self.dest is not None else list(self.peers)
-        for addr in targets:
+        addr = self.dest if self.dest is not None else self.peer
+        if addr is not None:
             with contextlib.suppress(OSError):  # no peer listening yet: UDP drops, so do we
                 self.sock.sendto(buf, addr)
 
@@ -301,10 +304,11 @@ class _Serial(_Transport):
         self.port.close()
 
 
-def open_transport(url: str | LinkUrl, baud: int = 921600) -> _Transport:
+def open_transport(url: str | LinkUrl, baud: int = 921600, local_port: int = 0) -> _Transport:
+    """The transport of a link URL (``local_port``: a udpout link's source port, 0 any)."""
     u = parse_url(url) if isinstance(url, str) else url
     if u.kind in ("udpin", "udpout"):
-        return _Udp(u)
+        return _Udp(u, local_port)
     if u.kind in ("tcp", "tcpin"):
         return _Tcp(u)
     return _Serial(u, baud)
@@ -382,6 +386,9 @@ class MavLink:
 
     Thread safety: one thread polls; any thread may send (a lock keeps sequence numbers and
     signing timestamps consistent).
+
+    ``peer``: whom the link locks to (:class:`~.peer.PeerRule`; default: the address of the
+    first HEARTBEAT, any ids). ``local_port``: a udpout link's source port (0: any free one).
     """
 
     def __init__(
@@ -396,10 +403,15 @@ class MavLink:
         signing_link_id: int = 1,
         allow_unsigned: tuple[str, ...] = (),
         tlog: TlogWriter | None = None,
+        peer: PeerRule | None = None,
+        local_port: int = 0,
     ) -> None:
         self.url = parse_url(url)
         self.mod = load_dialect(dialect)
-        self.transport = open_transport(self.url, baud)
+        self.transport = open_transport(self.url, baud, local_port)
+        self.lock = PeerLock(peer or PeerRule(), getattr(self.transport, "dest", None), self.transport.datagram)
+        if self.lock.peer is not None:
+            self.transport.set_peer(self.lock.peer.addr)
         self.mav = self.mod.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True  # bad bytes become BAD_DATA messages, never exceptions
         self.signing = signing_key is not None
@@ -490,8 +502,11 @@ class MavLink:
             if self.transport.datagram:
                 # one datagram, one parse: a bogus frame start cannot eat the next datagram
                 mav.buf, mav.buf_index, mav.expected_length = bytearray(), 0, self.mod.HEADER_LEN_V1 + 2
+            lock = self.lock
+            if not lock.admit_datagram(addr, now):
+                continue  # a stranger's: not even parsed
+            was = lock.peer
             msgs = mav.parse_buffer(data) or []
-            accepted = False
             for m in msgs:
                 kind = m.get_type()
                 if kind == "BAD_DATA":
@@ -502,14 +517,15 @@ class MavLink:
                 if kind.startswith("UNKNOWN_"):
                     self.rx_unknown += 1  # no CRC check is possible for ids outside the dialect
                     continue
-                accepted = True
+                if not lock.admit(m, addr, now):
+                    continue
                 self._track_seq(m)
                 self.rx_types[kind] += 1
                 if self.tlog is not None:
                     self.tlog.write(m.get_msgbuf())
                 out.append(Received(m, now, addr))
-            if accepted:
-                self.transport.accept_peer(addr)
+            if lock.peer is not was:
+                self.transport.set_peer(lock.peer.addr if lock.peer is not None else None)
         return out
 
     def _track_seq(self, m: Any) -> None:
@@ -523,8 +539,25 @@ class MavLink:
         self._last_seq[key] = seq
 
     @property
-    def foreign(self) -> int:
-        return getattr(self.transport, "foreign", 0)
+    def peer(self) -> Peer | None:
+        """The peer the link is locked to (None: nobody yet)."""
+        return self.lock.peer
+
+    @property
+    def strangers(self) -> int:
+        """Frames dropped as not the peer's (a datagram from another address counts once)."""
+        return self.lock.strangers
+
+    @property
+    def local_port(self) -> int:
+        """The UDP port this end sends from (0 on other transports)."""
+        sock = getattr(self.transport, "sock", None)
+        if not self.transport.datagram or sock is None:
+            return 0
+        try:
+            return int(sock.getsockname()[1])
+        except OSError:
+            return 0
 
     def close(self) -> None:
         with self._send_lock:

@@ -27,7 +27,8 @@ Safety, in order of precedence (each stops everything after it):
 6. limits: thrust, roll*, pitch*, yaw rate clamped;
 7. link loss: no accepted state for ``link_timeout`` (or no HEARTBEAT for
    ``heartbeat_timeout``) -> failsafe. Signing (when configured) refuses unsigned frames at
-   the parser, before any of this sees them.
+   the parser, before any of this sees them; the peer lock (:mod:`.peer`: the vehicle's address
+   and ids) drops every other sender's frames, and the console sends to the vehicle only.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ from .frames import (
     quat_ned_frd_to_enu_flu,
 )
 from .link import LinkError, MavLink, Received, TlogWriter
+from .peer import PeerRule
 from .profile import LinkProfile, resolve_profile
 from .safety import limit_command
 from .state import STATE_KINDS, StateDecoder
@@ -63,6 +65,10 @@ MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_FRD = 1, 12
 ATTITUDE_TARGET_IGNORE_ROLL_PITCH_RATE = 1 | 2  # roll and pitch rate ignored: attitude + yaw rate + thrust
 MAV_LANDED_STATE = {0: "undefined", 1: "on_ground", 2: "in_air", 3: "takeoff", 4: "landing"}
 STREAM_GAP = 0.5  # s: a pause this long ends the set-point stream (PX4 wants > 2 Hz)
+UNSIGNED_NOTE = (
+    "unsigned: any program that can send to this link can try to command the vehicle or feed it "
+    "to the console; sign it (profile signing: {key: FILE}, the same key on the vehicle)"
+)
 KILL_REPEAT = (0.0, 0.1, 0.25, 0.5, 1.0)  # s after kill(): force-disarm sent again, in case one is lost
 
 
@@ -118,11 +124,16 @@ class LinkStatus:
     rtt_ms: float | None  #: TIMESYNC round trip, median of the last 20
     latency_ms: dict[str, float]  #: state arrival -> set point out: median, p99, max, n
     dropped: int  #: MAVLink sequence gaps (lost frames) from the vehicle
+    peer: str  #: the vehicle the link is locked to (address, system, component); "" before the lock
+    strangers: int  #: frames dropped because they were not the peer's (anyone else on the link)
+    last_stranger: str  #: the address of the latest of them ("" when none)
+    clock_jumps: int  #: jumps of the vehicle's clock the state streams followed (reboot, glitch)
     rejected: dict[str, int]  #: frames/samples refused: signature, bad data, stale, out_of_order, ...
     state_age: float | None  #: s since the newest accepted state sample
     last_failsafe: Failsafe | None
     last_error: str
     signing: bool
+    signing_note: str  #: "" on a signed link; else what that means and how to sign
     statustext: str  #: the vehicle's latest STATUSTEXT
     time: float
 
@@ -213,7 +224,13 @@ class MavlinkPlant(Plant):
         return cls(resolve_profile(path_or_url, **kwargs), dry_run=dry_run, **own)
 
     # ---- link --------------------------------------------------------------------------------
-    def _open_link(self) -> MavLink:
+    def _peer_rule(self) -> PeerRule:
+        """The vehicle: the profile's ids (target_component 0: any), at the profile's ``peer``
+        or at the first autopilot HEARTBEAT's address."""
+        p = self.profile
+        return PeerRule(p.peer_addr(), p.target_system, p.target_component or None, heartbeat="vehicle")
+
+    def _open_link(self, local_port: int = 0) -> MavLink:
         p = self.profile
         return MavLink(
             p.url,
@@ -225,7 +242,23 @@ class MavlinkPlant(Plant):
             signing_link_id=p.signing.link_id if p.signing else 1,
             allow_unsigned=p.signing.allow_unsigned if p.signing else (),
             tlog=self._tlog,
+            peer=self._peer_rule(),
+            local_port=local_port,
         )
+
+    def _reopen(self, port: int) -> MavLink:
+        """A new link, from the same UDP ``port`` when there is one: a vehicle locked to this
+        console keeps answering it. The old socket's port is free once the I/O thread's wait on
+        it returns (a few ms); after 0.5 s without it, any port."""
+        deadline = time.monotonic() + 0.5
+        while port:
+            try:
+                return self._open_link(port)
+            except LinkError:
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(0.01)
+        return self._open_link()
 
     def _reset_session(self) -> None:
         """Forget everything learnt from the vehicle (new link or reconnect)."""
@@ -247,6 +280,7 @@ class MavlinkPlant(Plant):
         self._next_ts = 0.0
         self._ts_pending: dict[int, float] = {}
         self._connected_at: float | None = None
+        self._peer_seen: Any = None
 
     def _send(self, msg: Any) -> None:
         self._link.send(msg)
@@ -487,8 +521,9 @@ class MavlinkPlant(Plant):
         once the vehicle's HEARTBEAT is back). Nothing streams until the next arm()."""
         with self._lock:
             old = self._link
+            port = old.local_port if old.url.kind == "udpout" else 0
             old.close()
-            self._link = self._open_link()
+            self._link = self._reopen(port)
             self._reset_session()
             self._state = LinkState.CONNECTING
             self._kill_at = None
@@ -555,8 +590,8 @@ class MavlinkPlant(Plant):
                 rejected[f"bad:{reason}"] = n
             if self._link.rx_unknown:
                 rejected["unknown_id"] = self._link.rx_unknown
-            if self._link.foreign:
-                rejected["foreign_sender"] = self._link.foreign
+            link = self._link
+            stranger = link.lock.last_stranger
             age = self._state_age(now)
             sp_rate = self._rates.rates_out.get("SET_ATTITUDE_TARGET", 0.0) or self._rates.rates_out.get("would_send", 0.0)
             return LinkStatus(
@@ -581,12 +616,17 @@ class MavlinkPlant(Plant):
                 clipped=self._clipped,
                 rtt_ms=float(np.median(self._rtt)) if self._rtt else None,
                 latency_ms=lat_ms,
-                dropped=self._link.seq_gaps,
+                dropped=link.seq_gaps,
+                peer=str(link.peer) if link.peer is not None else "",
+                strangers=link.strangers,
+                last_stranger=f"{stranger[0]}:{stranger[1]}" if stranger else "",
+                clock_jumps=self._dec.clock_jumps,
                 rejected=rejected,
                 state_age=age,
                 last_failsafe=self._last_failsafe,
                 last_error=self._last_error,
                 signing=self._key is not None,
+                signing_note="" if self._key is not None else UNSIGNED_NOTE,
                 statustext=self._statustext,
                 time=self.time,
             )
@@ -754,6 +794,10 @@ class MavlinkPlant(Plant):
             )
         with self._lock:
             state = self._state
+            peer = self._link.peer
+            if peer is not None and peer != self._peer_seen:
+                self._peer_seen = peer
+                self._event("peer", peer=str(peer))
             if (
                 self._kill_at is not None
                 and self._kill_sent < len(KILL_REPEAT)

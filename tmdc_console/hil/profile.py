@@ -4,6 +4,7 @@ A profile is a YAML file (``hil/*.yaml``; see ``hil/udp_loopback.yaml`` for ever
 
     name: udp_loopback
     url: udpin:127.0.0.1:14540      # udpin/udpout/tcp/tcpin HOST:PORT, or serial /dev/ttyACM0
+    peer: 127.0.0.1:14580            # udpin only: the vehicle's address (default: the first one heard)
     baud: 921600                     # serial only
     source_system: 1                 # the companion shares the autopilot's system id ...
     source_component: 191            # ... as MAV_COMP_ID_ONBOARD_COMPUTER (PX4 companion docs)
@@ -16,12 +17,17 @@ A profile is a YAML file (``hil/*.yaml``; see ``hil/udp_loopback.yaml`` for ever
 
 Units: rates Hz, times s, thrust % of max thrust, angles rad, geofence m in the console's world
 frame (ENU, origin at the take-off point). Errors raise :class:`ProfileError` naming the file and key.
+
+The link locks to one peer: ``target_system`` / ``target_component`` (0: any component) at
+``peer``, or, on ``udpin`` without ``peer``, at the address of the first autopilot HEARTBEAT
+with those ids. Everyone else's frames are dropped and counted.
 """
 
 from __future__ import annotations
 
 import hashlib
 import importlib
+import ipaddress
 from pathlib import Path
 from typing import Any, Literal
 
@@ -136,6 +142,9 @@ class LinkProfile(_M):
     name: str = "link"
     description: str = ""
     url: str
+    peer: str | None = Field(
+        None, description="udpin only: the vehicle's IPv4:PORT; nobody else is heard or answered (default: the first heard)"
+    )
     baud: int = Field(921600, gt=0)
     source_system: int = Field(1, ge=1, le=255)
     source_component: int = Field(191, ge=1, le=255)
@@ -175,6 +184,23 @@ class LinkProfile(_M):
         parse_url(v)
         return v
 
+    @field_validator("peer")
+    @classmethod
+    def _peer(cls, v: str | None) -> str | None:
+        if v is not None:
+            parse_peer(v)
+        return v
+
+    @model_validator(mode="after")
+    def _peer_needs_udpin(self) -> LinkProfile:
+        if self.peer is not None and not self.url.lower().startswith(("udpin:", "udp:")):
+            raise ValueError("peer: only a udpin link has a peer to name (udpout sends to its URL; TCP and serial have one)")
+        return self
+
+    def peer_addr(self) -> tuple[str, int] | None:
+        """The configured peer as (IPv4, port), or None (the first one heard)."""
+        return parse_peer(self.peer) if self.peer is not None else None
+
     def signing_key(self) -> bytes | None:
         """The 32-byte signing key, or None when signing is off."""
         if self.signing is None:
@@ -186,6 +212,18 @@ class LinkProfile(_M):
         data = self.model_dump()
         data.update(changes)
         return profile_from_mapping(data, self.source)
+
+
+def parse_peer(text: str) -> tuple[str, int]:
+    """``IPv4:PORT`` (the address a peer's datagrams come from) as (host, port); ValueError if not."""
+    host, sep, port = str(text).strip().rpartition(":")
+    try:
+        addr = str(ipaddress.IPv4Address(host))
+    except ValueError:
+        raise ValueError(f"peer {str(text)[:40]!r}: expected IPv4:PORT, e.g. 127.0.0.1:14580") from None
+    if not (sep and port.isascii() and port.isdigit() and len(port) <= 5 and 1 <= int(port) <= 65535):
+        raise ValueError(f"peer {str(text)[:40]!r}: the port must be 1..65535")
+    return addr, int(port)
 
 
 def load_key(path: str | Path, source: str = "<profile>") -> bytes:

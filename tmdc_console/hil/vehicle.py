@@ -42,8 +42,8 @@ No message kills the process: a handler that fails is logged and counted (``hdl_
 
 Test hooks (not PX4): MAV_CMD_USER_1 (31010) pushes the simulated vehicle with param1..3 (N,
 world NED) for param4 s; MAV_CMD_USER_2 (31011) answers with NAMED_VALUE_INT counters
-(``sp_rx``, ``cmd_rx``, ``badsig``, ``bad_data``, ``arm_cnt``, ``armed``, ``hil_rx``,
-``hil_gap``); ``--garbage-hz`` writes random bytes onto the link between frames.
+(``sp_rx``, ``cmd_rx``, ``badsig``, ``bad_data``, ``strangers``, ``arm_cnt``, ``armed``,
+``hil_rx``, ``hil_gap``); ``--garbage-hz`` writes random bytes onto the link between frames.
 """
 
 from __future__ import annotations
@@ -696,6 +696,7 @@ class TestVehicle:
             **self.counters,
             "badsig": int(self.link.rx_bad.get("signature", 0)),  # unsigned and wrongly signed frames refused
             "bad_data": int(sum(self.link.rx_bad.values())),
+            "strangers": self.link.strangers,  # frames from anyone but its peer, dropped
             "arm_cnt": self.cmdr.arm_count,
             "armed": int(self.cmdr.armed),
             "hil_rx": getattr(b, "sensor_rx", 0),
