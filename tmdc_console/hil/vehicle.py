@@ -40,6 +40,14 @@ and navigator; :mod:`.commander`, :mod:`.navigator`, :mod:`.params`):
 
 No message kills the process: a handler that fails is logged and counted (``hdl_err``).
 
+It obeys one GCS only (:mod:`.peer`): on ``udpin`` the first that heartbeats (a GCS or
+companion HEARTBEAT, not an autopilot's), or the one ``--gcs HOST:PORT`` names; ``--gcs-system``
+narrows it to one system id (behind a router every system shares the router's address). Frames
+from anyone else are dropped unread and counted (``strangers``), and it never sends them
+anything. A learnt GCS that has been silent for ``--gcs-timeout`` s while the vehicle is
+disarmed may be replaced by the next GCS that heartbeats (a console restarted on another port);
+armed, never.
+
 Test hooks (not PX4): MAV_CMD_USER_1 (31010) pushes the simulated vehicle with param1..3 (N,
 world NED) for param4 s; MAV_CMD_USER_2 (31011) answers with NAMED_VALUE_INT counters
 (``sp_rx``, ``cmd_rx``, ``badsig``, ``bad_data``, ``strangers``, ``arm_cnt``, ``armed``,
@@ -86,7 +94,8 @@ from .link import MavLink
 from .navigator import Navigator, Target
 from .params import Params, param_name
 from .params import encode as param_encode
-from .profile import load_key
+from .peer import PeerRule
+from .profile import load_key, parse_peer
 from .sensors import ImuModel
 from .vehicle_messages import Battery
 from .world import OPEN_WORLD
@@ -324,8 +333,15 @@ class TestVehicle:
         self.args = args
         self.spec = load_vehicle(args.vehicle)
         key = load_key(args.signing_key) if args.signing_key else None
+        gcs = PeerRule(args.gcs, args.gcs_system, None, heartbeat="gcs")
         self.link = MavLink(
-            args.link, baud=args.baud, source_system=args.sysid, source_component=1, signing_key=key, signing_link_id=0
+            args.link,
+            baud=args.baud,
+            source_system=args.sysid,
+            source_component=1,
+            signing_key=key,
+            signing_link_id=0,
+            peer=gcs,
         )
         self.mod = self.link.mod
         self.backend: SimBackend | HilBackend = HilBackend(self.spec) if args.mode == "hil" else SimBackend(self.spec, args.seed)
@@ -360,10 +376,16 @@ class TestVehicle:
     # ---- main loop -----------------------------------------------------------------------------
     def run(self) -> None:
         self.log(event="start", link=str(self.link.url), mode=self.args.mode, signing=self.link.signing)
+        if not self.link.signing:
+            self.log(event="warning", text="unsigned link: sign it (--signing-key, the same key in the console's profile)")
         try:
+            peer = self.link.peer
             while self.running:
                 for r in self.link.poll(0.002):
                     self.handle(r.msg, r.t)
+                if self.link.peer is not peer:
+                    peer = self.link.peer
+                    self.log(event="gcs", peer=str(peer) if peer is not None else None)
                 now = time.monotonic()
                 try:
                     self.backend.step(now)
@@ -384,6 +406,7 @@ class TestVehicle:
 
     def control(self, now: float) -> None:
         c, nav = self.cmdr, self.nav
+        self.link.lock.relock_after = None if c.armed else self.args.gcs_timeout  # armed: its GCS only
         st = self.backend.state()
         c.update_land(now, st.p if st else None, st.v if st else None)
         was_armed = c.armed
@@ -696,7 +719,7 @@ class TestVehicle:
             **self.counters,
             "badsig": int(self.link.rx_bad.get("signature", 0)),  # unsigned and wrongly signed frames refused
             "bad_data": int(sum(self.link.rx_bad.values())),
-            "strangers": self.link.strangers,  # frames from anyone but its peer, dropped
+            "strangers": self.link.strangers,  # frames from anyone but its GCS, dropped
             "arm_cnt": self.cmdr.arm_count,
             "armed": int(self.cmdr.armed),
             "hil_rx": getattr(b, "sensor_rx", 0),
@@ -824,6 +847,13 @@ def _quat(rpy: tuple[float, float, float]) -> np.ndarray:
     return euler_to_quat(*rpy)
 
 
+def _gcs_address(text: str) -> tuple[str, int]:
+    try:
+        return parse_peer(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser(prog: str = "python -m tmdc_console.hil.vehicle") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description="A PX4-style MAVLink test vehicle (no hardware needed).")
     add_arguments(p)
@@ -844,6 +874,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file (unsigned frames are then refused)")
     p.add_argument("--offboard-timeout", type=float, default=px4.COM_OF_LOSS_T, help="COM_OF_LOSS_T (s)")
     p.add_argument("--loss-action", choices=("AUTO.LAND", "AUTO.LOITER", "DISARM"), default="AUTO.LAND")
+    p.add_argument(
+        "--gcs",
+        type=_gcs_address,
+        default=None,
+        help="udpin: the one GCS address (IPv4:PORT) obeyed (default: the first that heartbeats)",
+    )
+    p.add_argument("--gcs-system", type=int, default=None, help="obey this GCS system id only (default: any at the GCS address)")
+    p.add_argument(
+        "--gcs-timeout", type=float, default=3.0, help="s of silence of a learnt GCS after which another may take over (disarmed)"
+    )
     p.add_argument("--garbage-hz", type=float, default=0.0, help="test hook: random byte bursts per second on the link")
 
 
