@@ -35,6 +35,7 @@ from ..server.session import ALIGNS, SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
 from .gains_tab import GainsTab
+from .link_text import link_lines
 from .markup import code, md, text
 from .plots import LivePlots
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
@@ -705,25 +706,11 @@ class TabView:
             banner = f"**DRY RUN** on {code(st['url'])} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
         else:
             banner = f"**Dry run OFF**, not armed ({text(st['state'])}) on {code(st['url'])}: arming will send set points"
+        if not st.get("signing"):
+            banner += " · **unsigned link** (see below)"
         self.link_banner.content = md(banner)
         self.plant_md.content = md(banner)
-        lat = st.get("latency_ms") or {}
-        fs = st.get("last_failsafe") or {}
-        top_in = ", ".join(f"{text(k)} {v:.0f}" for k, v in sorted((st.get("rates_in") or {}).items(), key=lambda kv: -kv[1])[:5])
-        self.link_md.content = md(
-            "\n".join(
-                [
-                    f"- state **{text(st['state'])}**, link {'ok' if st.get('link_ok') else 'DOWN'}, signing {'on' if st.get('signing') else 'off'}",
-                    f"- vehicle: {'seen' if st.get('vehicle_seen') else 'not seen'}, mode **{text(st.get('vehicle_mode') or '–')}**, {'ARMED' if st.get('vehicle_armed') else 'disarmed'}, landed state {text(st.get('landed_state'))}",
-                    f"- in (Hz): {top_in or '–'}",
-                    f"- out: set points {st.get('setpoint_rate', 0):.0f} Hz, sent {st.get('setpoints_sent', 0)}, would send {st.get('would_send', 0)}, held {st.get('held', 0)}, clipped {st.get('clipped', 0)}",
-                    f"- round trip {_fmt(st.get('rtt_ms'), ' ms', 2)}; state-to-set-point latency median {_fmt(lat.get('median'), ' ms', 2)}, p99 {_fmt(lat.get('p99'), ' ms', 2)}",
-                    f"- dropped {st.get('dropped', 0)}, rejected {text(st.get('rejected') or {})}",
-                    f"- last failsafe: {text(fs.get('kind', 'none'))} {text('— ' + fs['reason']) if fs.get('reason') else ''}",
-                    f"- last error: {text(st.get('last_error') or '–')}; vehicle says: {text(st.get('statustext') or '–')}",
-                ]
-            )
-        )
+        self.link_md.content = md("\n".join(link_lines(st)))
 
     # ---- plots panel --------------------------------------------------------------------------------
     def _build_plots(self) -> None:
