@@ -6,7 +6,7 @@ import hashlib
 
 import pytest
 
-from tmdc_console.hil.link import LinkError, LinkUrl, parse_url
+from tmdc_console.hil.link import NOT_SERIAL, LinkError, LinkUrl, parse_url, serial_device
 from tmdc_console.hil.profile import HIL_DIR, ProfileError, load_key, load_profile, profile_from_mapping, resolve_profile
 
 
@@ -37,7 +37,22 @@ def test_urls(url, expect):
     assert parse_url(url) == expect
 
 
-@pytest.mark.parametrize("url", ["udpin:14540", "bogus:1.2.3.4:5", "tcp:host:port", "udpout:h:99999", "/dev/ttyS0,fast", ""])
+@pytest.mark.parametrize(
+    "url",
+    [
+        "udpin:14540",
+        "bogus:1.2.3.4:5",
+        "tcp:host:port",
+        "udpout:h:99999",
+        "/dev/ttyS0,fast",
+        "",
+        "udpin:" + "a" * 64 + ":1",  # a label longer than 63
+        "udpout:bad_host:14540",
+        "udpout:999.1.1.1:14540",
+        "udpin:127.0.0.1:+80",
+        "/dev/ttyS0,0",
+    ],
+)
 def test_bad_urls(url):
     with pytest.raises(LinkError):
         parse_url(url)
@@ -101,3 +116,12 @@ def test_a_profile_names_its_peer():
     prof = profile_from_mapping({"url": "udpin:0.0.0.0:14540", "peer": "127.0.0.1:14580"}, "prof.yaml")
     assert prof.peer_addr() == ("127.0.0.1", 14580)
     assert resolve_profile("udpin:0.0.0.0:14540").peer_addr() is None  # the first vehicle heard
+
+
+def test_a_serial_path_must_be_a_character_device_under_dev(tmp_path):
+    (tmp_path / "to_passwd").symlink_to("/etc/passwd")
+    for dev in ("/dev/../etc/passwd", str(tmp_path / "to_passwd"), "/dev/no-such-tty", str(tmp_path)):
+        with pytest.raises(LinkError) as exc:
+            serial_device(dev)
+        assert str(exc.value) == NOT_SERIAL
+    assert serial_device("/dev/null") == "/dev/null"  # a character device (it will not open as a port)

@@ -12,8 +12,10 @@ Peers (:mod:`.peer`): a link hears and answers one peer, by address and system/c
 never sent anything (garbage or wrongly signed frames never lock anything).
 
 URLs: ``udpin:HOST:PORT`` (bind), ``udpout:HOST:PORT`` (send to), ``udp:`` = udpin,
-``tcp:HOST:PORT`` (client), ``tcpin:HOST:PORT`` (server, one client), serial: any absolute
-device path (``/dev/ttyX``, a pty link), ``/dev/ttyX,BAUD`` or ``serial:/dev/ttyX[:BAUD]``.
+``tcp:HOST:PORT`` (client), ``tcpin:HOST:PORT`` (server, one client), serial: a device path
+(``/dev/ttyX``, a ``/dev/serial/by-id/`` or pty link), ``/dev/ttyX,BAUD`` or
+``serial:/dev/ttyX[:BAUD]``. A serial path must resolve (``os.path.realpath``) to a character
+device under ``/dev``: nothing else is ever opened (:func:`serial_device`).
 """
 
 from __future__ import annotations
@@ -21,9 +23,12 @@ from __future__ import annotations
 import contextlib
 import errno
 import importlib
+import ipaddress
 import os
+import re
 import select
 import socket
+import stat
 import struct
 import threading
 import time
@@ -42,6 +47,12 @@ from .peer import Peer, PeerLock, PeerRule  # noqa: E402
 #: seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch
 SIGNING_EPOCH = 1420070400
 RCVBUF_BYTES = 4 << 20  # a receiver stall of a few hundred ms overflows Linux's 208 KiB default
+#: the one answer for a serial path that is not a character device under /dev: it names no
+#: path and does not say whether anything exists there
+NOT_SERIAL = (
+    "a serial link must name a character device under /dev (a tty such as /dev/ttyACM0, a /dev/serial/by-id/ link, or a pty)"
+)
+_HOST_LABEL = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)")
 
 
 class LinkError(ValueError):
@@ -78,28 +89,59 @@ def parse_url(url: str) -> LinkUrl:
     kind, sep, rest = text.partition(":")
     kind = kind.lower()
     if not sep or kind not in ("udpin", "udpout", "udp", "tcp", "tcpin"):
-        raise LinkError(f"link URL {url!r}: expected udpin:/udpout:/tcp:/tcpin:HOST:PORT or a serial device path (/dev/...)")
+        raise LinkError(
+            f"link URL {_short(url)}: expected udpin:/udpout:/tcp:/tcpin:HOST:PORT or a serial device path (/dev/...)"
+        )
     host, sep, port = rest.rpartition(":")
     if not sep or not host:
-        raise LinkError(f"link URL {url!r}: expected {kind}:HOST:PORT")
+        raise LinkError(f"link URL {_short(url)}: expected {kind}:HOST:PORT")
+    if not valid_host(host):
+        raise LinkError(f"link URL {_short(url)}: {_short(host)} is not an IPv4 address or a host name")
+    if not (port.isascii() and port.isdigit() and len(port) <= 5 and int(port) <= 65535):
+        raise LinkError(f"link URL {_short(url)}: port {_short(port)} is not a number 0..65535")
+    return LinkUrl("udpin" if kind == "udp" else kind, host, int(port))
+
+
+def _short(text: str, n: int = 40) -> str:
+    """``text`` quoted, cut to ``n`` characters (an error message never repeats 256 of them)."""
+    t = str(text)
+    return repr(t if len(t) <= n else t[:n] + "...")
+
+
+def valid_host(host: str) -> bool:
+    """An IPv4 address or a host name (RFC 1123: labels of letters, digits and '-', <= 253 chars)."""
     try:
-        port_n = int(port)
+        ipaddress.IPv4Address(host)
+        return True
     except ValueError:
-        raise LinkError(f"link URL {url!r}: port {port!r} is not a number") from None
-    if not 0 <= port_n <= 65535:
-        raise LinkError(f"link URL {url!r}: port {port_n} out of range")
-    return LinkUrl("udpin" if kind == "udp" else kind, host, port_n)
+        pass
+    if not host.isascii() or len(host) > 253 or host.replace(".", "").isdigit():
+        return False
+    return all(_HOST_LABEL.fullmatch(label) for label in host.removesuffix(".").split("."))
+
+
+def serial_device(dev: str) -> str:
+    """The device a serial link ``dev`` may open: its ``os.path.realpath``, which must be a
+    character device under /dev. Raises :class:`LinkError` (:data:`NOT_SERIAL`) otherwise."""
+    if os.name == "nt":  # COM3: no /dev to check against
+        return dev
+    try:
+        real = os.path.realpath(dev)
+        ok = real.startswith("/dev/") and stat.S_ISCHR(os.stat(real).st_mode)
+    except (OSError, ValueError):  # a name too long, a NUL byte, a loop of links, nothing there
+        ok = False
+    if not ok:
+        raise LinkError(NOT_SERIAL)
+    return real
 
 
 def _serial(dev: str, baud: str, url: str) -> LinkUrl:
     if not dev:
-        raise LinkError(f"link URL {url!r}: no serial device")
+        raise LinkError(f"link URL {_short(url)}: no serial device")
     if baud:
-        try:
-            b = int(baud)
-        except ValueError:
-            raise LinkError(f"link URL {url!r}: baud {baud!r} is not a number") from None
-        return LinkUrl("serial", device=dev, baud=b)
+        if not (baud.isascii() and baud.isdigit() and len(baud) <= 8 and int(baud) > 0):
+            raise LinkError(f"link URL {_short(url)}: baud {_short(baud)} is not a number")
+        return LinkUrl("serial", device=dev, baud=int(baud))
     return LinkUrl("serial", device=dev)
 
 
@@ -154,9 +196,9 @@ class _Udp(_Transport):
             else:
                 self.dest = (socket.gethostbyname(u.host), u.port)
                 s.bind(("", local_port))  # the port is known (and kept) from the start
-        except OSError as exc:
+        except (OSError, UnicodeError) as exc:  # UnicodeError: a host name IDNA cannot encode
             s.close()
-            raise LinkError(f"{u}: cannot open ({exc.strerror or exc})") from None
+            raise LinkError(f"{u}: cannot open ({getattr(exc, 'strerror', None) or exc})") from None
         s.setblocking(False)
         self.sock = s
         self.peer: Any = None  # udpin: the locked peer's address
@@ -215,8 +257,8 @@ class _Tcp(_Transport):
             else:
                 self.addr = (socket.gethostbyname(u.host), u.port)
                 self._try_connect()
-        except OSError as exc:
-            raise LinkError(f"{u}: cannot open ({exc.strerror or exc})") from None
+        except (OSError, UnicodeError) as exc:
+            raise LinkError(f"{u}: cannot open ({getattr(exc, 'strerror', None) or exc})") from None
 
     def _try_connect(self) -> None:
         self._next_try = time.monotonic() + self.RETRY
@@ -274,15 +316,21 @@ class _Tcp(_Transport):
 
 
 class _Serial(_Transport):
+    """A serial port: the character device under /dev that the link's path resolves to."""
+
     def __init__(self, u: LinkUrl, baud: int) -> None:
         import serial  # noqa: PLC0415 - pyserial only when a serial link is used
 
+        device = serial_device(u.device)  # what is checked is what is opened
         try:
             self.port = serial.Serial(
-                u.device, u.baud or baud, timeout=0, write_timeout=0.05, dsrdtr=False, rtscts=False, xonxoff=False
+                device, u.baud or baud, timeout=0, write_timeout=0.05, dsrdtr=False, rtscts=False, xonxoff=False
             )
         except (serial.SerialException, OSError, ValueError) as exc:
-            raise LinkError(f"{u.device}: cannot open serial port ({exc})") from None
+            # the reason only: pyserial's text names the resolved path
+            code = getattr(exc, "errno", None)
+            reason = os.strerror(code) if isinstance(code, int) and code > 0 else "not a serial port"
+            raise LinkError(f"{_short(u.device)}: cannot open serial port ({reason})") from None
         self._serial = serial
 
     def fileno(self) -> int:

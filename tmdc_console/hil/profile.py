@@ -271,8 +271,11 @@ def profile_from_mapping(data: Any, source: str = "<profile>") -> LinkProfile:
 
 def resolve_profile_path(name_or_path: str | Path) -> Path:
     p = Path(name_or_path).expanduser()
-    if p.exists():
-        return p
+    try:
+        if p.exists():
+            return p
+    except (OSError, ValueError):  # a name too long, a NUL byte
+        raise ProfileError(f"{str(name_or_path)[:40]!r}: not a usable profile path") from None
     for cand in (HIL_DIR / f"{name_or_path}.yaml", HIL_DIR / str(name_or_path)):
         if cand.exists():
             return cand
@@ -301,7 +304,10 @@ def looks_like_url(text: str) -> bool:
     if text.endswith((".yaml", ".yml")):
         return False
     dev = Path(text.split(",", 1)[0])
-    return dev.exists() and not dev.is_file() and not dev.is_dir()  # a tty or pty (e.g. socat's link=)
+    try:
+        return dev.exists() and not dev.is_file() and not dev.is_dir()  # a tty or pty (e.g. socat's link=)
+    except (OSError, ValueError):  # a name too long, a NUL byte: not a device either
+        return False
 
 
 def resolve_profile(path_or_url: str | Path | LinkProfile, **overrides: Any) -> LinkProfile:

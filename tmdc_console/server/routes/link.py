@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import socket
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
 from pydantic import Field
 
-from ...hil.profile import HIL_DIR, looks_like_url
+from ...hil.link import LinkError, parse_url, serial_device
+from ...hil.profile import HIL_DIR
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 
 router = APIRouter(prefix="/api/link", tags=["link"])
@@ -38,13 +40,39 @@ def profiles() -> list[str]:
     return sorted(p.stem for p in HIL_DIR.glob("*.yaml"))
 
 
+def check_link(link: str) -> None:
+    """A profile name in hil/ or a link URL that may be opened; else a 422 with the reason.
+
+    A profile file elsewhere on the server is the command line's business (serve --link FILE).
+    A serial path must resolve to a character device under /dev, and the refusal is the same
+    whatever the path names or whether it exists: the API opens no other file and tells
+    nothing about the disk."""
+    names = profiles()
+    if link in names:
+        return
+    try:
+        u = parse_url(link)
+        if u.kind == "serial":
+            serial_device(u.device)
+        else:
+            _resolve(u.host)
+    except LinkError as exc:
+        hint = "" if str(exc).startswith("a serial link") else f"; or a profile in hil/: {', '.join(names)}"
+        raise unprocessable(["body", "link"], f"{exc}{hint}") from None
+
+
+def _resolve(host: str) -> None:
+    try:
+        socket.gethostbyname(host)
+    except (OSError, UnicodeError):  # UnicodeError: a label IDNA cannot encode
+        name = host if len(host) <= 40 else host[:40] + "..."
+        raise LinkError(f"link URL: host {name!r} is not known here (an IPv4 address or a resolvable name)") from None
+
+
 @router.put("", summary="Connect to a vehicle (always in dry run) or go back to the simulator")
 def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
-    if req.link is not None and not looks_like_url(req.link) and req.link not in profiles():
-        # a profile file elsewhere on the server is the command line's business (serve --link FILE)
-        raise unprocessable(
-            ["body", "link"], f"not a link URL nor a profile in hil/: {req.link!r}; profiles: {', '.join(profiles())}"
-        )
+    if req.link is not None:
+        check_link(req.link)
     run_on_loop(session, lambda s: s.use_plant(req.link))
     return {"plant": "mavlink" if session.is_link else "simulation", "link": session.link_status()}
 
