@@ -68,12 +68,12 @@ def test_bad_urls(url):
         ({"url": "udpin:127.0.0.1:1", "dialect": "klingon"}, "dialect"),
         ({"url": "udpin:127.0.0.1:1", "safety": {"geofence": {"x": [1, -1]}}}, "geofence"),
         ({"name": "x"}, "url"),
-        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1"}, "peer"),
-        ({"url": "udpin:127.0.0.1:1", "peer": "localhost:14580"}, "peer"),
-        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:0"}, "peer"),
-        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:70000"}, "peer"),
-        ({"url": "udpout:127.0.0.1:1", "peer": "127.0.0.1:14580"}, "peer"),
-        ({"url": "/dev/ttyACM0", "peer": "127.0.0.1:14580"}, "peer"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1"}, "peer: peer '127.0.0.1': expected IPv4:PORT"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "localhost:14580"}, "expected IPv4:PORT"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:0"}, "the port must be 1..65535"),
+        ({"url": "udpin:127.0.0.1:1", "peer": "127.0.0.1:70000"}, "the port must be 1..65535"),
+        ({"url": "udpout:127.0.0.1:1", "peer": "127.0.0.1:14580"}, "only a udpin link has a peer"),
+        ({"url": "/dev/ttyACM0", "peer": "127.0.0.1:14580"}, "only a udpin link has a peer"),
     ],
 )
 def test_bad_profiles_name_the_key(data, needle):
