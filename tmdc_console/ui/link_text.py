@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .markup import text
+from .markup import code, text
 
 
 def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
@@ -15,9 +15,11 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
 
 def peer_line(st: dict[str, Any]) -> str:
     """Whom the link is locked to, and how many frames from anyone else were dropped."""
-    peer = text(st["peer"]) if st.get("peer") else "nobody yet (the first vehicle HEARTBEAT locks it)"
+    peer = code(st["peer"]) if st.get("peer") else "nobody yet (the first vehicle HEARTBEAT locks it)"
     n = int(st.get("strangers") or 0)
-    others = f"**{n}** frames from others dropped" + (f" (latest from {text(st['last_stranger'])})" if st.get("last_stranger") else "")
+    others = f"**{n}** frames from others dropped" + (
+        f" (latest from {code(st['last_stranger'])})" if st.get("last_stranger") else ""
+    )
     return f"- peer: {peer}; {others if n else 'no frames from anyone else'}"
 
 
