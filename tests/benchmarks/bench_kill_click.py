@@ -5,9 +5,10 @@ machine without a GPU driver), with the CPU as it is and throttled 4x.
 
 Starts `tmdc-console serve` at x1 on a free port, flies, then per View (plots only, 3D + plots)
 and throttle: presses the top bar's KILL (fires on pointerdown), the panel's KILL (a viser
-button: fires on click, through viser's websocket) and Pause. The time is ``Date.now()`` at the
-press in the page and the server's wall clock when the command ran (KILL's record in
-/api/session; Pause: the moment /api/session says paused, an upper bound), same machine, same
+button: fires on click, through viser's websocket) and Pause. The time runs from the moment
+the press is sent to the browser (a press that waits for a busy page's main thread counts) to
+the server's wall clock when the command ran (KILL's record in /api/session; Pause: the moment
+/api/session says paused, an upper bound), same machine, same
 clock. Targets (issue): KILL under 100 ms, every other button under 300 ms. Printed, never
 asserted: these machines are shared.
 """
@@ -52,15 +53,18 @@ def fly(base: str) -> None:
     wait_for(lambda: api(base, "/api/session")["z"] > 0.2, 60, "the vehicle to climb")
 
 
-def press(page, locator) -> float:  # noqa: ANN001
-    """Mouse down and up on ``locator``; returns the page's Date.now() at the press (ms)."""
+def press(page, locator) -> tuple[float, float]:  # noqa: ANN001
+    """Mouse down and up on ``locator``; returns (wall clock when the press was sent to the
+    browser, the page's Date.now() when its handler saw it), ms. The first includes the time
+    the press waited for a busy page's main thread."""
     page.evaluate("() => { window.__press = []; }")
     box = locator.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    sent = time.time() * 1000
     page.mouse.down()
     page.mouse.up()
     wait_for(lambda: page.evaluate("() => window.__press.length"), 30, "the press to reach the page")
-    return page.evaluate("() => window.__press[0]")
+    return sent, page.evaluate("() => window.__press[0]")
 
 
 def measure(base: str, view: str, throttle: float, presses: int) -> dict[str, list[float]]:
@@ -89,13 +93,13 @@ def measure(base: str, view: str, throttle: float, presses: int) -> dict[str, li
                 for name, target in (("top bar KILL", page.locator("#kill")), ("panel KILL", panel_kill)):
                     fly(base)
                     before = (api(base, "/api/session")["killed"] or {}).get("wall")
-                    t0 = press(page, target)
+                    t0, _ = press(page, target)
                     killed = wait_for(
                         lambda b=before: (k := api(base, "/api/session")["killed"]) and k["wall"] != b and k, 60, name
                     )
                     out[name].append(killed["wall"] * 1000 - t0)
                 api(base, "/api/session/resume", {})
-                t0 = press(page, frame.get_by_role("button", name="Pause"))
+                t0, _ = press(page, frame.get_by_role("button", name="Pause"))
                 wait_for(lambda: api(base, "/api/session")["paused"], 60, "Pause")
                 out["panel Pause"].append(time.time() * 1000 - t0)
                 api(base, "/api/session/resume", {})
