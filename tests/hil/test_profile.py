@@ -118,10 +118,13 @@ def test_a_profile_names_its_peer():
     assert resolve_profile("udpin:0.0.0.0:14540").peer_addr() is None  # the first vehicle heard
 
 
-def test_a_serial_path_must_be_a_character_device_under_dev(tmp_path):
+def test_a_serial_path_must_be_a_serial_ports_device_under_dev(tmp_path):
     (tmp_path / "to_passwd").symlink_to("/etc/passwd")
-    for dev in ("/dev/../etc/passwd", str(tmp_path / "to_passwd"), "/dev/no-such-tty", str(tmp_path)):
+    (tmp_path / "to_null").symlink_to("/dev/null")
+    # character devices that are not ports: opening /dev/watchdog would arm a hardware reset
+    not_ports = ("/dev/null", "/dev/zero", "/dev/watchdog", "/dev/mem", str(tmp_path / "to_null"))
+    for dev in ("/dev/../etc/passwd", str(tmp_path / "to_passwd"), "/dev/no-such-tty", str(tmp_path), *not_ports):
         with pytest.raises(LinkError) as exc:
             serial_device(dev)
         assert str(exc.value) == NOT_SERIAL
-    assert serial_device("/dev/null") == "/dev/null"  # a character device (it will not open as a port)
+    assert serial_device("/dev/tty") == "/dev/tty"  # a tty (the test's own terminal device)

@@ -14,8 +14,9 @@ never sent anything (garbage or wrongly signed frames never lock anything).
 URLs: ``udpin:HOST:PORT`` (bind), ``udpout:HOST:PORT`` (send to), ``udp:`` = udpin,
 ``tcp:HOST:PORT`` (client), ``tcpin:HOST:PORT`` (server, one client), serial: a device path
 (``/dev/ttyX``, a ``/dev/serial/by-id/`` or pty link), ``/dev/ttyX,BAUD`` or
-``serial:/dev/ttyX[:BAUD]``. A serial path must resolve (``os.path.realpath``) to a character
-device under ``/dev``: nothing else is ever opened (:func:`serial_device`).
+``serial:/dev/ttyX[:BAUD]``. A serial path must resolve (``os.path.realpath``) to a serial
+port's character device under ``/dev`` (a tty, a pty, RFCOMM): nothing else is ever opened
+(:func:`serial_device`).
 """
 
 from __future__ import annotations
@@ -120,14 +121,21 @@ def valid_host(host: str) -> bool:
     return all(_HOST_LABEL.fullmatch(label) for label in host.removesuffix(".").split("."))
 
 
+#: what a serial port is called once its links are resolved: a tty (ttyS, ttyUSB, ttyACM, ttyAMA,
+#: ttyTHS, ...), a pseudo-terminal (socat, a simulator's pty) or a Bluetooth RFCOMM port. Other
+#: character devices are not ports, and opening some does something (a watchdog arms a reset).
+SERIAL_NAMES = re.compile(r"/dev/(tty[A-Za-z0-9_.-]*|pts/[0-9]+|rfcomm[0-9]+)")
+
+
 def serial_device(dev: str) -> str:
     """The device a serial link ``dev`` may open: its ``os.path.realpath``, which must be a
-    character device under /dev. Raises :class:`LinkError` (:data:`NOT_SERIAL`) otherwise."""
+    serial port's character device under /dev (:data:`SERIAL_NAMES`). Raises
+    :class:`LinkError` (:data:`NOT_SERIAL`) otherwise."""
     if os.name == "nt":  # COM3: no /dev to check against
         return dev
     try:
         real = os.path.realpath(dev)
-        ok = real.startswith("/dev/") and stat.S_ISCHR(os.stat(real).st_mode)
+        ok = SERIAL_NAMES.fullmatch(real) is not None and stat.S_ISCHR(os.stat(real).st_mode)
     except (OSError, ValueError):  # a name too long, a NUL byte, a loop of links, nothing there
         ok = False
     if not ok:
