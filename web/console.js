@@ -67,7 +67,7 @@ document.addEventListener("DOMContentLoaded", async () => {
     try {
       const s = await (await fetch("/api/session", { headers: auth })).json();
       const ft = s.flight_t == null ? "not armed" : `flight ${s.flight_t.toFixed(1)} s`;
-      el.textContent = `${ft} (sim ${s.t.toFixed(1)} s) · x${s.speed} · ${s.flight} · ${s.preset} · ${s.vehicle}` + (s.crash ? ` · CRASH: ${s.crash}` : "") + (s.alert ? ` · ${s.alert}` : "");
+      el.textContent = `${ft} (sim ${s.t.toFixed(1)} s) · x${s.speed} · ${s.flight} · motors ${s.motors} · ${s.preset} · ${s.vehicle}` + (s.crash ? ` · CRASH: ${s.crash}` : "") + (s.alert ? ` · ${s.alert}` : "");
       el.className = s.crash || s.alert ? "crash" : "";
     } catch (e) { el.textContent = "server not reachable"; }
   }

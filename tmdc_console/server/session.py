@@ -363,7 +363,7 @@ class Session:
                 sp.p[2] if modes[2] else math.nan,
                 tr.v[2],
                 est.p[2],
-                cmd.thrust,
+                cmd.thrust if self.motors_on else 0.0,  # what the motors give: none after KILL, a crash or disarming
                 cmd.diag.gamma,
                 cmd.diag.d_gamma,
                 float(cmd.diag.e_a[2]),
@@ -505,8 +505,12 @@ class Session:
         elif self._was_armed and not armed:
             self.timeline.end_flight(self.telemetry, t, "disarmed")
         self._was_armed = armed
-        if getattr(self.run.plant, "crash", None) is not None and self.timeline.last() and self.timeline.last().open:
-            self.timeline.end_flight(self.telemetry, t, "crashed")
+        if getattr(self.run.plant, "crash", None) is not None:
+            if self.timeline.last() and self.timeline.last().open:
+                self.timeline.end_flight(self.telemetry, t, "crashed")
+            if isinstance(self.run.plan, ManualPilot) and self.pilot.armed:
+                self.pilot.disarm()  # a crashed vehicle's flight is over: the page must not say "armed"
+                self._was_armed = False
 
     @property
     def events_log(self) -> list[tuple[float, str, dict[str, Any]]]:
@@ -546,10 +550,18 @@ class Session:
     # ---- arming (both plants; on a link through the vehicle's own arming) ---------------------
     def arm(self, confirm: bool = False) -> None:
         """Arm. On a link this needs ``confirm`` and dry run off, and starts the vehicle's
-        arming sequence (set points, OFFBOARD, ARM); in the simulator it just arms."""
+        arming sequence (set points, OFFBOARD, ARM); in the simulator it just arms -- but never a
+        crashed vehicle: that takes a reset (a new flight) first."""
+        self.refuse_if_crashed()
         if self.is_link:
             self.run.plant.arm(confirm=confirm)
         self.pilot.arm()
+
+    def refuse_if_crashed(self) -> None:
+        """ValueError if the vehicle crashed: arming or taking off again takes a reset first."""
+        crash = getattr(self.run.plant, "crash", None)
+        if crash is not None:
+            raise ValueError(f"the vehicle crashed ({crash.reason}): Reset to fly again")
 
     def disarm(self) -> None:
         if self.is_link:
@@ -584,15 +596,20 @@ class Session:
 
     def _apply_kill(self) -> None:
         with self._kill_lock:
-            self._apply_kill_locked()
+            new = self._apply_kill_locked()
+        if new is not None:  # on the timeline (and so on the plots), outside the kill's lock
+            self._add_event("kill", {"reason": new["reason"]}, "KILL", new["t"])
 
-    def _apply_kill_locked(self) -> None:
-        """Loop thread, kill lock held: a new KILL disarms the pilot; arming again ends it."""
+    def _apply_kill_locked(self) -> dict[str, Any] | None:
+        """Loop thread, kill lock held: a new KILL disarms the pilot (and is returned); arming
+        again ends it."""
         if self._kill_gen != self._kill_seen:
             self._kill_seen = self._kill_gen
             self.pilot.disarm()
-        elif self.killed is not None and self._scenario is None and self.pilot.armed:
+            return self.killed
+        if self.killed is not None and self._scenario is None and self.pilot.armed:
             self.killed = None  # armed again after the kill: a new flight of the same session
+        return None
 
     # ---- faults, the safe state and the supervisor's reports ---------------------------------
     def _where(self) -> str:
@@ -944,6 +961,16 @@ class Session:
             self._notify("step")
 
     # ---- views (any thread; they read snapshots) -----------------------------------------------
+    @property
+    def motors_on(self) -> bool:
+        """Whether the motors turn: the simulator's flight controller armed, or on a link the
+        console armed and not killed; never after a crash."""
+        plant = self.run.plant
+        if getattr(plant, "crash", None) is not None or self.killed is not None:
+            return False
+        fc = getattr(plant, "fc", None)
+        return bool(fc.armed) if fc is not None else self.pilot.armed
+
     def _refresh_status(self) -> None:
         run = self.run
         pl = run.plant
@@ -958,11 +985,14 @@ class Session:
             "vehicle": self.vehicle.name,
             "scenario": self._scenario.name if self._scenario else "manual",
             "flight": self.pilot.state if isinstance(run.plan, ManualPilot) else ("done" if run.finished else "scenario"),
-            "armed": (self.pilot.armed if isinstance(run.plan, ManualPilot) else True) and self.killed is None,
+            "armed": (self.pilot.armed if isinstance(run.plan, ManualPilot) else True)
+            and self.killed is None
+            and getattr(pl, "crash", None) is None,
             "crash": pl.crash.reason if getattr(pl, "crash", None) else None,
             "z": round(float(self.scene.p[2]), 4),
             "plant": "mavlink" if self.is_link else "simulation",
-            "thrust": round(run.last_command.thrust, 2) if run.last_command else 0.0,
+            "thrust": round(run.last_command.thrust, 2) if run.last_command and self.motors_on else 0.0,
+            "motors": "on" if self.motors_on else "off",
             "payloads": [p.name for p in pl.payloads.values()] if not self.is_link else [],
             "link": self.link_status(),
             "recording": str(self.recording_dir) if self.recording_dir else None,

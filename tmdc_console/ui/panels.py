@@ -783,7 +783,8 @@ class TabView:
         self.status_md.content = md(
             f"{clock} (x{st.get('speed', 1):g}){pause} · **{text(st.get('flight', ''))}** · {code(st.get('preset', ''))} · "
             f"{text(st.get('vehicle', ''))} · {text(st.get('scenario', ''))}\n\n"
-            f"z = {st.get('z', 0):.3f} m · thrust {st.get('thrust', 0):.1f} % · payloads: {payloads}{flag}"
+            f"z = {st.get('z', 0):.3f} m · motors **{text(st.get('motors', 'off'))}**, thrust {st.get('thrust', 0):.1f} % · "
+            f"payloads: {payloads}{flag}"
         )
 
     def _refresh_metrics(self) -> None:

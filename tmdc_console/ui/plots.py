@@ -30,6 +30,7 @@ EVENT_LEVELS = (
     ("fan", "#1f77b4"),
     ("gusts", "#17becf"),
     ("tuning", "#9467bd"),
+    ("kill", "#111111"),
     ("other", "#7f7f7f"),
 )
 

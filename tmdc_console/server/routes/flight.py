@@ -76,7 +76,7 @@ async def kill(session: SessionDep) -> dict[str, Any]:
 
 @router.post("/takeoff")
 def takeoff(req: TakeoffRequest, session: SessionDep) -> dict[str, Any]:
-    return _pilot(session, lambda p: (p.arm(), p.takeoff(req.z)))
+    return _pilot(session, lambda p: (session.refuse_if_crashed(), p.arm(), p.takeoff(req.z)))
 
 
 @router.post("/hover")
