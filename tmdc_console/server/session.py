@@ -74,6 +74,9 @@ FAULT_TICKS = 8  # failed control ticks in a row (0.1 s at 80 Hz) before the saf
 CONTROL_STAGES = ("plant", "scenario", "controller")
 STUCK_AFTER = 0.5  # s without a loop beat: stuck (a link's set-point stream has ended by then)
 EVENTS_KEPT = 1000  # events of a flight listed (the recording has them all)
+#: s between two updates of one slider within which they are one gesture (viser's slider sends
+#: no release: a drag is a run of updates, as QGC and Betaflight take an edit as one change)
+BURST_GAP_S = 0.4
 
 
 @dataclass
@@ -164,6 +167,7 @@ class Session:
         self.recording_dir: Path | None = None
         #: undo stack: the gains before each change, and the preset when the change switched it
         self._undo: list[tuple[Gains, str | None]] = []
+        self._burst: _Burst | None = None  # the gesture (a slider's drag) the newest change belongs to
         #: commands for the loop thread, each with the KILL generation it was sent in
         self._queue: queue.Queue[tuple[Callable[[Session], Any], Future | None, int]] = queue.Queue()
         self._step_budget = 0.0
@@ -768,24 +772,56 @@ class Session:
         self._notify("reset")
 
     # ---- commands (all run on the loop thread through submit) -----------------------------------
-    def set_gains(self, gains: Gains, note: str = "", requested_wall: float | None = None) -> dict[str, tuple[Any, Any]]:
+    def set_gains(
+        self, gains: Gains, note: str = "", requested_wall: float | None = None, burst: str | None = None
+    ) -> dict[str, tuple[Any, Any]]:
         """Apply gains bumplessly between ticks; remember the old ones for undo.
 
         ``requested_wall`` (time.time() when the UI or API received the change) is kept with
         the wall time of the first tick that uses the new gains: the change's latency.
+        ``burst`` names a gesture (a slider's drag): changes with the same name less than
+        :data:`BURST_GAP_S` apart, with nothing else between them, are one change -- one undo
+        step (back to before the gesture) and one event (from the gesture's first value to its
+        last) -- as a tuner means a drag. Each value still reaches the controller at once.
         """
         changed = gains.diff(self.gains)
         if not changed:
             return {}
         self.run.set_gains(gains)  # first: a refusal (a rate scale in force) changes nothing
-        if not self._quiet_tuning:  # a profile load pushes its own single undo step
-            self._undo.append((self.gains, None))
-            del self._undo[:-100]
-        self.gains = gains
-        self._tuning_event(
-            "gains", {"changed": {k: list(v) for k, v in changed.items()}, "note": note}, _describe_gains(changed, note)
-        )
         now = time.time()
+        b = self._burst
+        going_on = (
+            burst is not None
+            and b is not None
+            and b.name == burst
+            and now - b.last_wall < BURST_GAP_S
+            and self.timeline.last() is b.event
+            and bool(self._undo)
+            and self._undo[-1][0] is b.before
+        )
+        if going_on and not gains.diff(b.before):  # back where the gesture began: it leaves nothing
+            self._undo.pop()
+            self.timeline.events.pop()
+            self._burst = None
+            self._notify("event")
+        elif going_on:
+            b.last_wall = now
+            total = gains.diff(b.before)
+            b.event.params = {"changed": {k: list(v) for k, v in total.items()}, "note": note}
+            b.event.label = _describe_gains(total, note)
+            self._notify("event")
+        else:
+            if not self._quiet_tuning:  # a profile load pushes its own single undo step
+                self._undo.append((self.gains, None))
+                del self._undo[:-100]
+            before = self.gains
+            self._tuning_event(
+                "gains", {"changed": {k: list(v) for k, v in changed.items()}, "note": note}, _describe_gains(changed, note)
+            )
+            last = self.timeline.last()
+            started = burst is not None and last is not None and last.kind == "gains" and self._undo[-1][0] is before
+            self._burst = _Burst(burst, before, last, now) if started else None
+        self.gains = gains
         self.last_gain_change = {
             "keys": list(changed),
             "requested_wall": requested_wall or now,
@@ -1178,6 +1214,16 @@ def _describe_event(kind: str, params: dict[str, Any]) -> str:
     if kind == "grasp":
         return f"grasp {params.get('mass', 0):g} kg" + (f" ({params['where']})" if params.get("where") else "")
     return kind
+
+
+@dataclass
+class _Burst:
+    """A gesture's changes so far: its name, the gains before it, its one event, its last change."""
+
+    name: str
+    before: Gains
+    event: Any  # the TimelineEvent the gesture updates
+    last_wall: float  # time.time() of its newest change (s)
 
 
 def _describe_gains(changed: dict[str, tuple[Any, Any]], note: str) -> str:

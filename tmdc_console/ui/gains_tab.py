@@ -170,7 +170,10 @@ class GainsTab:
     # ---- changes --------------------------------------------------------------------------------
     def _set_gain(self, ev: Any, key: str, value: float | bool) -> None:
         asked = time.time()
-        self._submit(ev, lambda s: s.set_gains(s.gains.with_updates({key: value}), note="slider", requested_wall=asked))
+        self._submit(
+            ev,
+            lambda s: s.set_gains(s.gains.with_updates({key: value}), note="slider", requested_wall=asked, burst=f"slider {key}"),
+        )
 
     def _scale(self, ev: Any, block: str, group: str, factor: float) -> None:
         def apply(s: Session) -> None:
