@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import contextlib
-import http.server
 import json
 import os
 import subprocess
@@ -29,6 +28,7 @@ from tmdc_console.server import peer
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .browser import ARGS, CHROMIUM
+from .sites import other_site
 from .test_browser import ARTIFACTS, free_port, wait_for
 
 TOKEN = "neighbours-token-0123456789"
@@ -54,37 +54,12 @@ def console(token: str | None) -> Iterator[str]:
         th.join(timeout=15)
 
 
-@contextlib.contextmanager
-def recording_server() -> Iterator[tuple[str, list[dict]]]:
-    """A web server on another port of the same host that keeps every request it is sent."""
-    seen: list[dict] = []
-
-    class Handler(http.server.BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802
-            seen.append({"path": self.path, "headers": dict(self.headers)})
-            body = b"<html><body>another port</body></html>"
-            self.send_response(200)
-            self.send_header("content-type", "text/html")
-            self.send_header("content-length", str(len(body)))
-            self.end_headers()
-            self.wfile.write(body)
-
-        def log_message(self, *args: object) -> None:
-            pass
-
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    threading.Thread(target=httpd.serve_forever, daemon=True).start()
-    try:
-        yield f"http://127.0.0.1:{httpd.server_address[1]}", seen
-    finally:
-        httpd.shutdown()
-
-
 @pytest.mark.browser
 def test_in_token_mode_another_port_of_the_host_receives_nothing_that_opens_the_console():
     from playwright.sync_api import sync_playwright
 
-    with console(TOKEN) as base, recording_server() as (other, seen), sync_playwright() as p:
+    with console(TOKEN) as base, other_site() as site, sync_playwright() as p:
+        other, seen = site.url, site.seen
         ctx = p.chromium.launch_persistent_context(tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS)
         try:
             page = ctx.new_page()

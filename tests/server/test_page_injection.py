@@ -17,7 +17,6 @@ each is tested on its own:
 from __future__ import annotations
 
 import contextlib
-import http.server
 import tempfile
 import threading
 import time
@@ -32,6 +31,7 @@ import viser
 from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .browser import ARGS, CHROMIUM
+from .sites import other_site
 from .test_browser import ARTIFACTS, api, free_port, wait_for
 
 pytestmark = pytest.mark.browser
@@ -84,31 +84,6 @@ def disarmed(base: str) -> bool:
     return api(base, "/api/session")["armed"] is False
 
 
-@contextlib.contextmanager
-def attacker_page(html: str) -> Iterator[str]:
-    """A web site on another origin (another port) serving ``html``; yields its URL."""
-
-    class Page(http.server.BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802 - http.server's name
-            body = html.encode()
-            self.send_response(200)
-            self.send_header("content-type", "text/html")
-            self.send_header("content-length", str(len(body)))
-            self.end_headers()
-            self.wfile.write(body)
-
-        def log_message(self, *args: object) -> None:
-            pass
-
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Page)
-    th = threading.Thread(target=httpd.serve_forever, daemon=True)
-    th.start()
-    try:
-        yield f"http://127.0.0.1:{httpd.server_address[1]}/"
-    finally:
-        httpd.shutdown()
-
-
 def test_a_link_to_the_viser_page_with_another_websocket_connects_only_to_the_console(console):
     base, _ = console
     assert api(base, "/api/session")["armed"] is False
@@ -123,9 +98,9 @@ def test_a_link_to_the_viser_page_with_another_websocket_connects_only_to_the_co
 
     target = f"{base}/viser/?websocket=ws://127.0.0.1:{attacker.get_port()}/"
     try:
-        with attacker_page(f"<script>location = {target!r};</script>") as site, browser() as ctx:
+        with other_site(f"<script>location = {target!r};</script>") as site, browser() as ctx:
             page = ctx.new_page()
-            page.goto(site)
+            page.goto(site.url)
             kill = page.get_by_role("button", name="KILL").first  # the console's own panel
             wait_for(lambda: reached or kill.is_visible(), 90, "the page to connect somewhere")
             time.sleep(3.0)  # room for a connection elsewhere and the requests it would make

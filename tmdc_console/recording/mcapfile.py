@@ -316,17 +316,7 @@ class ChunkedMcap:
                 raise
         if self.write_error is not None:
             return self._close_after_failure(metadata or {})
-        contents = McapContents(
-            profile=self._profile,
-            library=self._library,
-            schemas=self._schemas,
-            channels=self._channels,
-            chunk_indexes=self._chunk_indexes,
-            counts=dict(self._counts),
-            start_ns=self._start_ns,
-            end_ns=self._end_ns,
-            valid_end=self._good_end,
-        )
+        contents = self._contents()
         try:
             self._write(tail_for(contents, metadata or {}))
         except OSError:
@@ -337,16 +327,9 @@ class ChunkedMcap:
         self._release_reserve()
         return contents
 
-    def _close_after_failure(self, metadata: dict[str, dict[str, str]]) -> McapContents:
-        """After a failed write: cut the file at its last complete record (the torn write's space
-        is free again), drop the open chunk, and write the summary there. If even that fails the
-        file stays cut there -- a clean prefix :func:`recover_mcap` closes -- and
-        :attr:`summary_written` stays False. The handle is closed (and its lock released) either way."""
-        assert self._fh is not None
-        if self._bufs:
-            _chunk_index(self._active, dict.fromkeys(self._counts, 0))  # clears the record sets' marks
-            self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
-        contents = McapContents(
+    def _contents(self) -> McapContents:
+        """What the file holds up to its last complete record."""
+        return McapContents(
             profile=self._profile,
             library=self._library,
             schemas=self._schemas,
@@ -357,6 +340,17 @@ class ChunkedMcap:
             end_ns=self._end_ns,
             valid_end=self._good_end,
         )
+
+    def _close_after_failure(self, metadata: dict[str, dict[str, str]]) -> McapContents:
+        """After a failed write: cut the file at its last complete record (the torn write's space
+        is free again), drop the open chunk, and write the summary there. If even that fails the
+        file stays cut there -- a clean prefix :func:`recover_mcap` closes -- and
+        :attr:`summary_written` stays False. The handle is closed (and its lock released) either way."""
+        assert self._fh is not None
+        if self._bufs:
+            _chunk_index(self._active, dict.fromkeys(self._counts, 0))  # clears the record sets' marks
+            self._bufs, self._active, self._size, self._t0, self._t1 = [], [], 0, None, 0
+        contents = self._contents()
         fd = self._fh.fileno()
         self._release_reserve()  # the room for the summary
         try:
