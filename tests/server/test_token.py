@@ -82,7 +82,7 @@ def test_a_signed_link_opens_its_own_path_only(guarded):
     assert guarded.get(f"/api/recordings?{query}").status_code == 401  # another path
     assert guarded.get(f"/api/gains?{query}").status_code == 401
     assert guarded.post(link).status_code in (401, 405)  # GET only
-    forged = re.sub(r"sig=\w", "sig=0", link)
+    forged = re.sub(r"sig=(\w)", lambda m: "sig=" + ("1" if m.group(1) == "0" else "0"), link)  # one digit off
     assert guarded.get(forged).status_code == 401
     later = re.sub(r"exp=(\d+)", lambda m: f"exp={int(m.group(1)) + 3600}", link)
     assert guarded.get(later).status_code == 401  # the expiry is signed too
