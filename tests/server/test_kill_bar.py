@@ -4,7 +4,7 @@ on a laptop without a GPU driver or a remote desktop):
 - the top bar's KILL fires on pointerdown (the button still held), by Ctrl+Shift+K with the
   focus inside the console's frame, and by Enter on the focused button;
 - a tab that never chose a View starts with plots only on a software renderer and says why;
-- a tab whose frames fall behind steps its View down by itself and says so, while a View the
+- a tab whose frames fall behind (2 s of them) steps its View down by itself and says so, while a View the
   user picked is kept.
 Latencies are printed by ``tests/benchmarks/bench_kill_click.py``, not asserted here.
 """
@@ -110,12 +110,12 @@ def test_frames_that_fall_behind_step_the_view_down_but_a_chosen_view_is_kept(co
     with tab(console, auto) as page:
         page.context.new_cdp_session(page).send("Emulation.setCPUThrottlingRate", {"rate": 8})
         frame = page.frame_locator("#console")
-        frame.get_by_text("ms per frame").first.wait_for(timeout=120_000)
+        frame.get_by_text("ms per frame").first.wait_for(timeout=60_000)
         wait_for(lambda: page.evaluate(f"() => localStorage.getItem({VIEW_STORAGE_KEY!r})") != "3D + plots", 30, "a lighter View")
     # the same throttle on a tab whose user picked the 3D view: kept
     chosen = f"localStorage.setItem({VIEW_STORAGE_KEY!r}, '3D + plots')"
     with tab(console, chosen) as page:
         page.context.new_cdp_session(page).send("Emulation.setCPUThrottlingRate", {"rate": 8})
-        page.wait_for_timeout(15_000)
+        page.wait_for_timeout(8_000)  # four times what steps an unchosen View down
         assert page.evaluate(f"() => localStorage.getItem({VIEW_STORAGE_KEY!r})") == "3D + plots"
         assert page.frame_locator("#console").get_by_text("ms per frame").count() == 0

@@ -51,10 +51,10 @@ VIEWS = ("3D + plots", "light 3D + plots", "plots only")
 VIEW_KEY = "tmdc_view"  # browser localStorage: the tab remembers its view across reloads
 #: set by the page itself (web/viser-boot.js) when it chose plots only for a software renderer
 AUTO_VIEW_KEY = "tmdc_view_auto"
-#: a tab that never chose its View steps down one (3D -> light -> plots only) after this many
-#: frames in a row took longer than SLOW_FRAME_MS to be confirmed by the page: its main thread,
-#: which every button (KILL too) shares, is busy drawing
-SLOW_FRAMES, SLOW_FRAME_MS = 8, 250.0
+#: a tab that never chose its View steps down one (3D -> light -> plots only) once its frames
+#: have each taken longer than SLOW_FRAME_MS to be confirmed by the page for SLOW_FOR_S in a row
+#: (at least two frames): its main thread, which every button (KILL too) shares, is busy drawing
+SLOW_FRAME_MS, SLOW_FOR_S = 250.0, 2.0
 PUSH_DIRECTIONS = {"down": (0, 0, -1), "up": (0, 0, 1), "+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
 
@@ -147,6 +147,7 @@ class TabView:
         self._auto_reason = self._stored(AUTO_VIEW_KEY)
         # a tab whose View the user picked keeps it; the console picks only for the others
         self.view_chosen = self._stored(VIEW_KEY) is not None and self._auto_reason is None
+        self._slow_s = 0.0  # s of frames in a row, each slower than SLOW_FRAME_MS
         self._slow_frames = 0
         self.scene = SceneView(client, light=self.view == "light 3D + plots")
         self._last_frame = time.perf_counter()
@@ -186,10 +187,13 @@ class TabView:
     def _keep_pace(self, took_s: float) -> None:
         """Step the View down when the page cannot keep up, and say so (tabs that chose their View
         are left alone)."""
-        self._slow_frames = self._slow_frames + 1 if 1000 * took_s > SLOW_FRAME_MS else 0
-        if self.view_chosen or self._slow_frames < SLOW_FRAMES or self.view == VIEWS[-1]:
+        if 1000 * took_s > SLOW_FRAME_MS:
+            self._slow_s, self._slow_frames = self._slow_s + took_s, self._slow_frames + 1
+        else:
+            self._slow_s, self._slow_frames = 0.0, 0
+        if self.view_chosen or self._slow_s < SLOW_FOR_S or self._slow_frames < 2 or self.view == VIEWS[-1]:
             return
-        self._slow_frames = 0
+        self._slow_s, self._slow_frames = 0.0, 0
         lighter = VIEWS[VIEWS.index(self.view) + 1]
         self._set_view(lighter)
         self.view_pick.value = lighter  # fires on_update without a client: not taken as the user's pick
