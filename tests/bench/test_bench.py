@@ -107,7 +107,7 @@ def test_a_shipped_tuned_profile_gives_the_metrics_the_committed_table_reports()
 
 
 def test_the_console_lists_and_loads_the_shipped_tuned_profiles(tmp_path):
-    from tmdc_console.server.session import Session
+    from tmdc_console.live.session import Session
 
     s = Session(record=False, profiles_dir=tmp_path)  # the user's folder is empty: the shipped ones are on offer
     try:
@@ -123,7 +123,7 @@ def test_the_console_lists_and_loads_the_shipped_tuned_profiles(tmp_path):
 def test_a_tuned_profile_that_kept_the_paper_gains_says_so():
     """tuned_da is the paper's table (no trial beat it): its file and the console say so."""
     from tmdc_console.bench.tuner import TuneResult
-    from tmdc_console.server.session import Session
+    from tmdc_console.live.session import Session
 
     doc = json.loads((REPO_ROOT / "sim" / "bench" / "results.json").read_text())
     s = Session(record=False, profiles_dir=REPO_ROOT / "sim" / "profiles")

@@ -16,10 +16,10 @@ from tests.server.clients import local_client
 from tests.server.conftest import wait_for
 from tmdc_console.isolated import ChildFailed, ChildLimits, run_isolated
 from tmdc_console.logio import LogError, load_log
+from tmdc_console.recording.catalogue import recover_at_start
 from tmdc_console.recording.mcapfile import scan
 from tmdc_console.recording.recovery import recover
 from tmdc_console.server.app import ConsoleConfig, create_app
-from tmdc_console.server.recordings import recover_at_start
 
 from . import bombs as B
 from . import writers as W
@@ -171,7 +171,7 @@ def test_kept_reference_bomb_is_refused_by_name(tmp_path: Path) -> None:
 
     import numpy as np
 
-    from tmdc_console.server.references import MAX_REFERENCE_BYTES, ReferenceStore
+    from tmdc_console.live.references import MAX_REFERENCE_BYTES, ReferenceStore
 
     folder = tmp_path / "references"
     folder.mkdir()

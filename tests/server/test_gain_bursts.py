@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from tmdc_console.server.session import BURST_GAP_S
+from tmdc_console.live.session import BURST_GAP_S
 
 from .conftest import airborne
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from tmdc_console.core import Gains, specs
-from tmdc_console.server.session import Session
+from tmdc_console.live.session import Session
 from tmdc_console.ui.gains_tab import block_order, gain_label, matches, scale_block, scaled_keys, unit_label
 
 

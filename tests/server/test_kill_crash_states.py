@@ -4,7 +4,7 @@ until a reset."""
 
 from __future__ import annotations
 
-from tmdc_console.server.telemetry import INDEX
+from tmdc_console.live.telemetry import INDEX
 
 from .conftest import airborne, wait_for
 

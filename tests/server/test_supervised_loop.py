@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from tmdc_console.server.telemetry import INDEX
+from tmdc_console.live.telemetry import INDEX
 
 from .conftest import airborne, wait_for
 

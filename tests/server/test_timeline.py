@@ -101,7 +101,7 @@ def test_flight_time_counts_from_arming_and_the_sim_clock_stays(client):
 
 
 def test_named_references_are_kept_across_a_restart_and_compared_side_by_side(client):
-    from tmdc_console.server.session import Session
+    from tmdc_console.live.session import Session
 
     airborne(client, 0.5)
     client.post("/api/scenario/events", json={"kind": "push", "params": {"force": [0, 0, -15], "duration": 0.3}})

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
+from tmdc_console.live.session import TRACE_WINDOW, Session
 from tmdc_console.loop.runner import SimRun
 from tmdc_console.loop.trace_window import BLOCK, TraceWindow
 from tmdc_console.scenarios import scenario_from_mapping
-from tmdc_console.server.session import TRACE_WINDOW, Session
 from tmdc_console.vehicle import load_vehicle
 
 HOVER = {"name": "hover", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 600}}]}

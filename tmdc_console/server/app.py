@@ -23,6 +23,7 @@ from fastapi.staticfiles import StaticFiles
 from .. import __version__
 from ..core import Gains
 from ..isolated import ChildLimits
+from ..live.session import Session
 from ..profiles import user_profiles_dir
 from ..sweep.jobs import JobRunner
 from ..vehicle import DEFAULT_VEHICLE
@@ -31,7 +32,6 @@ from .credentials import Credentials
 from .docs_pages import mount_docs
 from .guard import GuardPolicy, RequestGuard
 from .routes import access, flight, gains, link, logs, references, scenario, session, sweeps, telemetry
-from .session import Session
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        from .recordings import recover_at_start
+        from ..recording.catalogue import recover_at_start
 
         app.state.recovered = recover_at_start(cfg.logs_dir, cfg.import_limits)  # recordings a killed console left unfinished
         sess = Session(

@@ -11,8 +11,8 @@ from fastapi import Depends, HTTPException, Request
 from pydantic import BaseModel, BeforeValidator, ConfigDict
 
 from ..core import GainError
+from ..live.session import Session
 from ..sweep.jobs import JobRunner
-from .session import Session
 
 
 class StrictBody(BaseModel):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .session import Session
+from ..live.session import Session
 
 
 def kill_now(session: Session, reason: str) -> dict[str, Any]:

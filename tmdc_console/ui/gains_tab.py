@@ -18,7 +18,7 @@ from typing import Any
 
 from ..core import Gains, block_names, spec, specs
 from ..core.gains import GainSpec
-from ..server.session import Session
+from ..live.session import Session
 from .markup import code, md, text
 
 #: blocks in the order the paper tunes them, then the rest

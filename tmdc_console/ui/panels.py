@@ -29,9 +29,9 @@ from typing import Any
 import viser
 
 from ..core import PRESETS
+from ..live.session import ALIGNS, SPEEDS, Session
 from ..scenarios.model import SCENARIO_DIR
 from ..server.credentials import download_path
-from ..server.session import ALIGNS, SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
 from .gains_tab import GainsTab
@@ -608,7 +608,7 @@ class TabView:
         self.ref_md.content = md("\n".join(lines))
 
     def _refresh_logs(self) -> None:
-        from ..server.recordings import list_recordings
+        from ..recording.catalogue import list_recordings
 
         recs = list_recordings(self.session.logs_dir)[:12]
         cur = self.session.recording_dir

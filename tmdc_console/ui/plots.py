@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import viser.uplot as uplot
 
-from ..server.session import Session
-from ..server.telemetry import INDEX
+from ..live.session import Session
+from ..live.telemetry import INDEX
 
 #: points per series sent to the page (the window is decimated to this)
 PLOT_POINTS = 240

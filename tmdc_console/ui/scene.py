@@ -12,7 +12,7 @@ from collections import deque
 import numpy as np
 import viser
 
-from ..server.session import SceneState
+from ..live.session import SceneState
 from ..vehicle import VehicleSpec
 
 TRAIL = 160  # samples (at the 30 Hz scene rate: about 5 s)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from ..server.session import Session
+from ..live.session import Session
 from ..sweep.jobs import JobBusy, JobRunner, SpecInfo, shipped_specs
 from ..sweep.results import ResultSet, image_label, list_results
 from ..sweep.spec import SweepError

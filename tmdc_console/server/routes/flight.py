@@ -8,9 +8,9 @@ from fastapi import APIRouter
 from pydantic import Field
 
 from ...core import PRESETS
+from ...live.session import Session
 from ..deps import SessionDep, StrictBody, run_on_loop
 from ..kill_switch import kill_now
-from ..session import Session
 
 router = APIRouter(prefix="/api/flight", tags=["flight"])
 

@@ -10,10 +10,10 @@ from pydantic import BaseModel, Field, create_model, model_validator
 
 from ...core import GainError, Gains, block_names, spec, specs
 from ...core.gains import _BLOCKS
+from ...live.session import Session
 from ...loop.runner import scaled_rates
 from ...profiles import PROFILE_NAME
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
-from ..session import Session
 
 router = APIRouter(prefix="/api/gains", tags=["gains"])
 

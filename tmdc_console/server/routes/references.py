@@ -8,8 +8,8 @@ from typing import Any, Literal
 from fastapi import APIRouter, HTTPException
 from pydantic import Field
 
+from ...live.session import ALIGNS
 from ..deps import SessionDep, StrictBody, run_on_loop
-from ..session import ALIGNS
 
 router = APIRouter(prefix="/api/references", tags=["A/B references"])
 

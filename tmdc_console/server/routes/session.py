@@ -7,12 +7,12 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter
 from pydantic import Field
 
+from ...live.session import SPEEDS
 from ...loop.runner import check_scenario
 from ...scenarios import ScenarioError, load_scenario
 from ...scenarios.model import SCENARIO_DIR
 from ...vehicle import VEHICLE_DIR
 from ..deps import NotBool, SessionDep, StrictBody, run_on_loop, unprocessable
-from ..session import SPEEDS
 
 router = APIRouter(prefix="/api", tags=["session"])
 

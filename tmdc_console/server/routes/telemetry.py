@@ -11,11 +11,11 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Query, Response, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, StreamingResponse
 
+from ...live.session import Session
+from ...live.telemetry import FIELDS
+from ...recording.catalogue import list_recordings, recording_file, snapshot
 from ..deps import SessionDep
-from ..recordings import list_recordings, recording_file, snapshot
-from ..session import Session
 from ..stream_limits import MAX_TELEMETRY_CLIENTS, drop_slow, refuse, send_within, slots_of
-from ..telemetry import FIELDS
 
 router = APIRouter(prefix="/api", tags=["telemetry"])
 

@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from ..isolated import ChildFailed, ChildLimits, run_isolated
-from ..recording.bagfolder import bag_metadata, read_custom_data
-from ..recording.mcapfile import scan, tail_for
-from ..recording.recovery import Recovered, RecoveryError, is_live, recover, topic_info, unfinished_recordings
+from .bagfolder import bag_metadata, read_custom_data
+from .mcapfile import scan, tail_for
+from .recovery import Recovered, RecoveryError, is_live, recover, topic_info, unfinished_recordings
 
 log = logging.getLogger(__name__)
 FLUSH_WAIT_S = 1.0  # how long a download of the live recording waits for its open chunk to close
