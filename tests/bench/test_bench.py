@@ -111,9 +111,9 @@ def test_the_console_lists_and_loads_the_shipped_tuned_profiles(tmp_path):
 
     s = Session(record=False, profiles_dir=tmp_path)  # the user's folder is empty: the shipped ones are on offer
     try:
-        assert {f"tuned_{c}" for c in CONTROLLERS} <= set(s.profiles())
+        assert {f"tuned_{c}" for c in CONTROLLERS} <= set(s.book.profiles())
         for c in CONTROLLERS:
-            s.load_profile(f"tuned_{c}")
+            s.book.load_profile(f"tuned_{c}")
             gains, _ = load_profile(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
             assert s.preset == c and s.gains == gains
     finally:
@@ -136,7 +136,7 @@ def test_a_tuned_profile_that_kept_the_paper_gains_says_so():
             )
             assert meta["identical_to_paper"] is (gains.diff() == {}) is (t["best"] == 0), c
             assert meta["trial_outcomes"] == res.outcomes()  # what the tuner writes, from the committed trials
-            preview = s.profile_preview(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
+            preview = s.book.profile_preview(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
             assert preview["identical_to_paper"] is meta["identical_to_paper"]
         _, meta = load_profile(REPO_ROOT / "sim" / "profiles" / "tuned_da.yaml")
         out = meta["trial_outcomes"]

@@ -146,9 +146,9 @@ def test_console_answers_kill_while_a_bomb_is_imported(tmp_path: Path, payloads:
         )
         reader.start()
         try:
-            wait_for(lambda: session.importing == str(slow))
+            wait_for(lambda: session.compare.importing == str(slow))
             kill = client.post("/api/flight/kill")
-            still_reading = session.importing == str(slow)
+            still_reading = session.compare.importing == str(slow)
         finally:
             reader.join(300)
         assert kill.status_code == 200 and kill.json()["motors"] == "off"

@@ -89,7 +89,7 @@ def check_stopped_cleanly(client, logs_dir: Path, caplog, st: dict) -> None:  # 
     after = wait_for(lambda: (lambda s: s if s["t"] > t1 + 1.0 else None)(state(client)))
     assert after["flight"] == "flying" and after["armed"] and after["crash"] is None, after
     assert session.supervisor.alive
-    fault_t = next(f["t"] for f in reversed(session.faults) if f["stage"] == "recorder")
+    fault_t = next(f["t"] for f in reversed(session.safety.faults) if f["stage"] == "recorder")
     assert_readable(folder, fault_t)
     # the Logs tab's download serves it too
     r = client.get(f"/api/recordings/{folder.parent.name}/download")

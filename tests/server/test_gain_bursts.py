@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from tmdc_console.live.session import BURST_GAP_S
+from tmdc_console.live.gain_book import BURST_GAP_S
 
 from .conftest import airborne
 
@@ -17,7 +17,7 @@ OTHER = "pid_v.kp_z"
 def drag(session, values, key: str = KEY, gap_s: float = 0.05) -> None:  # noqa: ANN001
     for v in values:
         session.submit(
-            lambda s, v=v: s.set_gains(s.gains.with_updates({key: v}), note="slider", burst=f"slider {key}"), wait=True
+            lambda s, v=v: s.book.set_gains(s.gains.with_updates({key: v}), note="slider", burst=f"slider {key}"), wait=True
         )
         time.sleep(gap_s)
 
@@ -67,8 +67,8 @@ def test_a_drag_that_ends_where_it_began_leaves_nothing(client):
     airborne(client)
     session = client.app.state.session
     start = session.gains.get(KEY)
-    undo_depth = len(session._undo)  # noqa: SLF001 - what Undo would step through
+    undo_depth = len(session.book._undo)  # noqa: SLF001 - what Undo would step through
     drag(session, [start + 0.05, start + 0.1, start])
     assert session.gains.get(KEY) == start
-    assert gain_events(client) == [] and len(session._undo) == undo_depth  # noqa: SLF001
+    assert gain_events(client) == [] and len(session.book._undo) == undo_depth  # noqa: SLF001
     client.post("/api/session/reset", json={})

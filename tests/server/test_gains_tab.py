@@ -38,10 +38,10 @@ def test_the_block_multiplier_scales_one_axis_group_and_undoes_in_one_step():
         scale_block(g, "yaw", "z", 1.1)
     s = Session(record=False)
     try:
-        s.set_gains(g.with_updates({"tmaf.alpha_z": 0.7}))
-        s.set_gains(scale_block(s.gains, "pid_v", "z", 1.2), note="pid_v x1.2 (z)")
+        s.book.set_gains(g.with_updates({"tmaf.alpha_z": 0.7}))
+        s.book.set_gains(scale_block(s.gains, "pid_v", "z", 1.2), note="pid_v x1.2 (z)")
         assert s.gains.get("pid_v.kd_z") == 0.24 and s.timeline.last().kind == "gains"
-        assert s.undo_gains()  # one step: all three back, the earlier edit kept
+        assert s.book.undo()  # one step: all three back, the earlier edit kept
         assert s.gains.diff() == {"tmaf.alpha_z": (0.6, 0.7)}
     finally:
         s.stop()

@@ -185,7 +185,7 @@ def test_saved_profiles_go_to_the_users_folder_under_a_valid_name(console):
     r = console.post("/api/gains/profiles/save", json={"name": "tuned_da"})
     assert r.status_code == 409 and "shipped" in r.json()["detail"]
     r = console.post("/api/gains/profiles/save", json={"name": "my-gains_1"})
-    assert r.status_code == 200 and r.json()["saved"] == str(session.profiles_dir / "my-gains_1.yaml")
+    assert r.status_code == 200 and r.json()["saved"] == str(session.book.profiles_dir / "my-gains_1.yaml")
     assert "sim/profiles" not in r.json()["saved"]
     names = console.get("/api/gains/profiles").json()
     assert "my-gains_1" in names and "tuned_da" in names  # the user's and the shipped ones

@@ -56,7 +56,7 @@ def test_an_events_response_freezes_when_its_window_closes(client):
 
 
 def test_loading_a_profile_shows_its_diff_first_and_undoes_in_one_step(client):
-    profiles = client.app.state.session.profiles_dir
+    profiles = client.app.state.session.book.profiles_dir
     profiles.mkdir(parents=True, exist_ok=True)
     shutil.copy(REPO / "sim" / "profiles" / "tuned_da.yaml", profiles / "tuned_da.yaml")
     client.post("/api/gains/reset")
@@ -125,8 +125,8 @@ def test_named_references_are_kept_across_a_restart_and_compared_side_by_side(cl
     # a restart: the kept reference is still there, with its series and its metrics
     s = Session(record=False, logs_dir=client.app.state.session.logs_dir)
     try:
-        assert "paper push" in s.references.names()
-        ref = s.select_reference("paper push")
+        assert "paper push" in s.compare.references.names()
+        ref = s.compare.select("paper push")
         assert ref.t.size > 100 and {"z", "thrust", "d_gamma", "x_err", "tilt_deg", "roll_cmd_deg"} <= set(ref.series)
         assert any(e["kind"] == "push" for e in ref.metrics["events"])
     finally:

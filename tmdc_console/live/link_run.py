@@ -17,21 +17,33 @@ from ..analysis.metrics import Trace
 from ..core import Gains, make_controller
 from ..core.frames import euler_to_quat
 from ..core.types import AxisMode, Command, Estimate, Setpoint
-from ..hil.plant import MavlinkPlant
+from ..hil.plant import LinkState, MavlinkPlant
 from ..hil.session import AsyncRecorder
 from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
 from .pilot import ManualPilot
+from .runs import Capabilities, FanView, PayloadView
 
 CALL_HZ = 80.0  # controller calls per second, as in the simulation (the TMAF rate)
+
+CAPS = Capabilities(
+    kind="mavlink",
+    paced=False,  # woken by each state sample from the vehicle, as a companion computer is
+    can_pause=False,  # its offboard failsafe would trigger
+    speeds=(1.0,),
+    scenarios=False,
+    streams_setpoints=True,
+    exclusive=True,
+    confirm_arm=True,
+)
 
 
 class LinkRun:
     """One connection to a vehicle, flown from the console's pilot."""
 
-    is_link = True
+    caps = CAPS
 
     def __init__(
         self,
@@ -124,6 +136,65 @@ class LinkRun:
         est = self.last_estimate or self.plant.estimate()
         q = euler_to_quat(est.roll, est.pitch, est.yaw)
         return TruthState(t=est.t, p=est.p, v=est.v, a=est.a, quat=q, omega=est.omega, rpy=(est.roll, est.pitch, est.yaw))
+
+    # ---- the Run surface beyond SimRun's -------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.plant.time
+
+    @property
+    def crash_reason(self) -> str | None:
+        return None  # a vehicle on a link reports no crash of its own
+
+    def wait_tick(self, timeout: float) -> bool:
+        return self.plant.wait_state(timeout)
+
+    def payloads(self) -> tuple[PayloadView, ...]:
+        return ()
+
+    def fan(self) -> FanView | None:
+        return None
+
+    def set_motors(self, armed: bool) -> None:
+        """A link's motors follow the vehicle's own arming (:meth:`arm`, :meth:`kill`)."""
+
+    def motors_on(self, pilot_armed: bool) -> bool:
+        return pilot_armed
+
+    def arm(self, confirm: bool) -> None:
+        self.plant.arm(confirm=confirm)
+
+    def disarm(self) -> None:
+        self.plant.disarm()
+
+    def kill(self) -> None:
+        self.plant.kill()
+
+    def in_safe_state(self, killed: bool) -> bool:
+        return self.plant.state not in (LinkState.ARMING, LinkState.ARMED)
+
+    def to_safe_state(self, reason: str) -> bool:
+        """The failsafe when armed or arming (force-disarming a flying vehicle would drop it)."""
+        if self.plant.state in (LinkState.ARMING, LinkState.ARMED):
+            self.plant.failsafe("control_fault", reason)
+        return True
+
+    def refuse_switch(self) -> str | None:
+        if self.plant.status().vehicle_armed:
+            return "the vehicle on the link is armed: land and disarm (or kill) before switching"
+        return None
+
+    def link_status(self) -> dict[str, Any] | None:
+        return self.plant.status().as_dict()
+
+    def live_recorder(self) -> Recorder | None:
+        return self.recorder.recorder if self.recorder is not None else None  # behind its writer thread
+
+    def set_dry_run(self, on: bool) -> None:
+        self.plant.set_dry_run(on)
+
+    def reconnect(self) -> None:
+        self.plant.reconnect()
 
     def set_gains(self, gains: Gains) -> None:
         self.base_gains = gains

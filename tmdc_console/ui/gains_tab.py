@@ -142,7 +142,7 @@ class GainsTab:
                     ev, lambda s, n=self.profile_name.value: (s.save_profile(n), self.refresh_profiles()), "Saved"
                 )
             )
-            self.profile_pick = gui.add_dropdown("Saved profiles", options=tuple(session.profiles()) or ("(none)",))
+            self.profile_pick = gui.add_dropdown("Saved profiles", options=tuple(session.book.profiles()) or ("(none)",))
             gui.add_button("Load profile...", hint="Shows what it changes first; one Undo takes it back.").on_click(
                 self._preview_profile
             )
@@ -172,13 +172,15 @@ class GainsTab:
         asked = time.time()
         self._submit(
             ev,
-            lambda s: s.set_gains(s.gains.with_updates({key: value}), note="slider", requested_wall=asked, burst=f"slider {key}"),
+            lambda s: s.book.set_gains(
+                s.gains.with_updates({key: value}), note="slider", requested_wall=asked, burst=f"slider {key}"
+            ),
         )
 
     def _scale(self, ev: Any, block: str, group: str, factor: float) -> None:
         def apply(s: Session) -> None:
             new = scale_block(s.gains, block, group, factor)
-            if not s.set_gains(new, note=f"{block} x{factor:g} ({group})"):
+            if not s.book.set_gains(new, note=f"{block} x{factor:g} ({group})"):
                 raise ValueError("nothing changed (the gains are at their limits)")
 
         self._submit(ev, apply, f"{block} x{factor:g} ({group})")
@@ -187,12 +189,12 @@ class GainsTab:
         if ev.target.value == "Undo":
 
             def undo(s: Session) -> None:
-                if not s.undo_gains():
+                if not s.book.undo():
                     raise ValueError("nothing to undo")
 
             self._submit(ev, undo)
         else:
-            self._submit(ev, lambda s: s.set_gains(Gains(), note="reset all"), "The paper's gains")
+            self._submit(ev, lambda s: s.book.set_gains(Gains(), note="reset all"), "The paper's gains")
 
     # ---- profiles -------------------------------------------------------------------------------
     def _preview_profile(self, ev: Any) -> None:
@@ -202,7 +204,7 @@ class GainsTab:
         if client is None or name == "(none)":
             return
         try:
-            pv = self.session.profile_preview(self.session.profile_path(name), name)
+            pv = self.session.book.profile_preview(self.session.book.profile_path(name), name)
         except ValueError as exc:
             client.add_notification("Cannot load", str(exc), color="red", auto_close_seconds=6.0)
             return
@@ -227,13 +229,13 @@ class GainsTab:
 
             def load(e: Any) -> None:
                 modal.close()
-                self._submit(e, lambda s: s.load_profile(name), f"Loaded {name}")
+                self._submit(e, lambda s: s.book.load_profile(name), f"Loaded {name}")
 
             ok.on_click(load)
             cancel.on_click(lambda _e: modal.close())
 
     def refresh_profiles(self) -> None:
-        names = tuple(self.session.profiles()) or ("(none)",)
+        names = tuple(self.session.book.profiles()) or ("(none)",)
         if tuple(self.profile_pick.options) != names:
             self.profile_pick.options = names
 

@@ -325,7 +325,8 @@ class TabView:
         )
         self.preset.on_update(
             lambda ev: (
-                ev.client and self._submit(ev, lambda ss, v=ev.target.value: ss.set_preset(v), f"Controller {ev.target.value}")
+                ev.client
+                and self._submit(ev, lambda ss, v=ev.target.value: ss.book.set_preset(v), f"Controller {ev.target.value}")
             )
         )
         vehicles = tuple(sorted(p.stem for p in VEHICLE_DIR.glob("*.yaml")))
@@ -363,10 +364,10 @@ class TabView:
     def _on_flight(self, ev: Any) -> None:
         action = ev.target.value
         z = float(self.takeoff_z.value)
-        if action == "Arm" and self.session.is_link:
+        if action == "Arm" and self.session.run.caps.confirm_arm:
             self._confirm_arm(ev)
             return
-        if action == "Take off" and self.session.is_link and not self.session.pilot.armed:
+        if action == "Take off" and self.session.run.caps.confirm_arm and not self.session.pilot.armed:
             if ev.client is not None:
                 ev.client.add_notification(
                     "Arm first",
@@ -532,7 +533,7 @@ class TabView:
         self._submit(ev, lambda s: s.tuning_step(axis, sign * size))
 
     def _refresh_steps(self) -> None:
-        steps = self.session.steps
+        steps = self.session.steps.results
         if not steps:
             return
         lines = ["| axis | step | rise | overshoot | settling | gains changed |", "|---|---|---|---|---|---|"]
@@ -560,7 +561,7 @@ class TabView:
             gui.add_button("Keep this flight as A/B reference").on_click(self._keep_reference)
             self.ref_pick = gui.add_dropdown("Show as A", options=("(none)",), initial_value="(none)")
             self.ref_pick.on_update(lambda ev: ev.client and self._pick_reference(ev))
-            self.ref_align = gui.add_dropdown("Line A up by", options=ALIGNS, initial_value=self.session.reference_align)
+            self.ref_align = gui.add_dropdown("Line A up by", options=ALIGNS, initial_value=self.session.compare.reference_align)
             self.ref_offset = gui.add_number("A offset (s)", initial_value=0.0, step=0.1, min=-3600.0, max=3600.0)
             apply = gui.add_button_group("", options=("Apply alignment", "Forget this reference"))
             apply.on_click(self._on_reference_action)
@@ -580,21 +581,21 @@ class TabView:
 
     def _pick_reference(self, ev: Any) -> None:
         name = ev.target.value
-        self._submit(ev, lambda s: s.select_reference(None if name == "(none)" else name))
+        self._submit(ev, lambda s: s.compare.select(None if name == "(none)" else name))
 
     def _on_reference_action(self, ev: Any) -> None:
         if ev.target.value == "Apply alignment":
             align, off = self.ref_align.value, float(self.ref_offset.value)
-            self._submit(ev, lambda s: s.set_reference_align(align, off), f"A lined up by {align}")
+            self._submit(ev, lambda s: s.compare.set_align(align, off), f"A lined up by {align}")
         else:
             name = self.ref_pick.value
             if name != "(none)":
-                self._submit(ev, lambda s: s.delete_reference(name), f"Forgot {name}")
+                self._submit(ev, lambda s: s.compare.delete(name), f"Forgot {name}")
 
     def _refresh_references(self) -> None:
-        kept = self.session.references.summaries()
+        kept = self.session.compare.references.summaries()
         names = ("(none)", *(k["name"] for k in kept))
-        ref = self.session.reference
+        ref = self.session.compare.reference
         active = ref.name if ref is not None and ref.kind == "flight" and ref.name in names else "(none)"
         if tuple(self.ref_pick.options) != names:
             self.ref_pick.options = names

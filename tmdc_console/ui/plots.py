@@ -183,7 +183,7 @@ class LivePlots:
         if self.frozen:
             return
         rows = session.telemetry.window(self.window)
-        ref = session.reference
+        ref = session.compare.reference
         has_ref = ref is not None and ref.t.size > 1
         if self.with_ref is None or has_ref != self.with_ref:
             self._make(has_ref)

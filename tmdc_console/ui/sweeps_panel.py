@@ -177,4 +177,4 @@ class SweepsPanel:
         if item is None:
             return
         path = item[0].folder / "best_profile.yaml"
-        self._submit(ev, lambda s: s.load_profile_file(path, note=f"auto-tune {item[0].name}"), "Tuned profile loaded")
+        self._submit(ev, lambda s: s.book.load_profile_file(path, note=f"auto-tune {item[0].name}"), "Tuned profile loaded")

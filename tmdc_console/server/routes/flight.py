@@ -39,7 +39,7 @@ class PresetRequest(StrictBody):
 
 def _pilot(session: Session, fn) -> dict[str, Any]:  # noqa: ANN001
     def call(s: Session) -> None:
-        if s._scenario is not None:  # noqa: SLF001 - session-internal state, read on the loop
+        if not s.manual:
             raise ValueError("a scenario file is flying: reset to a manual flight first")
         fn(s.pilot)
 
@@ -101,5 +101,5 @@ def yaw(req: YawRequest, session: SessionDep) -> dict[str, Any]:
 
 @router.put("/preset", summary="Switch controller preset in flight (bumpless)")
 def preset(req: PresetRequest, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.set_preset(req.preset))
+    run_on_loop(session, lambda s: s.book.set_preset(req.preset))
     return {"preset": session.preset}

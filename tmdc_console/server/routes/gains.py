@@ -108,10 +108,10 @@ def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
     asked = time.time()
     try:
         new = session.gains.with_updates(flat)
-        scaled_rates(new, getattr(session.run, "rate_scale", 1.0))  # a rates event in force scales them
+        scaled_rates(new, session.run.rate_scale)  # a rates event in force scales them
     except GainError as exc:
         raise unprocessable(["body", *(exc.key or "").split(".")], str(exc)) from None
-    changed = run_on_loop(session, lambda s: s.set_gains(new, note="api", requested_wall=asked))
+    changed = run_on_loop(session, lambda s: s.book.set_gains(new, note="api", requested_wall=asked))
     return gains_view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
 
 
@@ -125,14 +125,14 @@ def reset_gains(session: SessionDep, keys: list[str] | None = None) -> dict[str,
         new = session.gains.with_updates(defaults)
     else:
         new = Gains()
-    run_on_loop(session, lambda s: s.set_gains(new, note="reset"))
+    run_on_loop(session, lambda s: s.book.set_gains(new, note="reset"))
     return gains_view(session.gains)
 
 
 @router.post("/undo", summary="Undo the last gain change")
 def undo_gains(session: SessionDep) -> dict[str, Any]:
     def undo(s: Session) -> None:
-        if not s.undo_gains():
+        if not s.book.undo():
             raise ValueError("nothing to undo")
 
     run_on_loop(session, undo)
@@ -141,7 +141,7 @@ def undo_gains(session: SessionDep) -> dict[str, Any]:
 
 @router.get("/profiles", summary="Saved gain profiles")
 def list_profiles(session: SessionDep) -> list[str]:
-    return session.profiles()
+    return session.book.profiles()
 
 
 @router.post("/profiles/save", summary="Save the gains in force as a named YAML profile")
@@ -156,13 +156,17 @@ def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
 )
 def profile_diff(name: str, session: SessionDep) -> dict[str, Any]:
     try:
-        return session.profile_preview(session.profile_path(name), name)
+        return session.book.profile_preview(session.book.profile_path(name), name)
     except ValueError as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from None
 
 
 @router.post("/profiles/load", summary="Load a named profile and its preset (bumpless; one undo step)")
 def load_profile(req: ProfileRequest, session: SessionDep) -> dict[str, Any]:
-    preview = session.profile_preview(session.profile_path(req.name), req.name) if req.name in session.profiles() else None
-    run_on_loop(session, lambda s: s.load_profile(req.name))
+    preview = (
+        session.book.profile_preview(session.book.profile_path(req.name), req.name)
+        if req.name in session.book.profiles()
+        else None
+    )
+    run_on_loop(session, lambda s: s.book.load_profile(req.name))
     return gains_view(session.gains) | {"loaded": preview, "preset": session.preset}

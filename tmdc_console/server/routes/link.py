@@ -74,7 +74,7 @@ def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
     if req.link is not None:
         check_link(req.link)
     run_on_loop(session, lambda s: s.use_plant(req.link))
-    return {"plant": "mavlink" if session.is_link else "simulation", "link": session.link_status()}
+    return {"plant": session.run.caps.kind, "link": session.link_status()}
 
 
 @router.put("/dry_run", summary="Dry run on (nothing leaves) or off (set points may leave after arming)")

@@ -38,7 +38,7 @@ def load_overlay(req: OverlayRequest, session: SessionDep) -> dict[str, Any]:
     path = resolve(session.logs_dir, req.path)
     try:
         # importing can take a while: do it here, off the loop; only the swap happens between ticks
-        summary = session.load_overlay(path, req.offset)
+        summary = session.compare.load_overlay(path, req.offset)
     except LogError as exc:
         raise unprocessable(["body", "path"], str(exc)) from None
     return summary
@@ -46,12 +46,12 @@ def load_overlay(req: OverlayRequest, session: SessionDep) -> dict[str, Any]:
 
 @router.put("/overlay/offset", summary="Shift the loaded log in time")
 def set_offset(req: OffsetRequest, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.set_overlay_offset(req.offset))
-    return session.overlay or {}
+    run_on_loop(session, lambda s: s.compare.set_overlay_offset(req.offset))
+    return session.compare.overlay or {}
 
 
 @router.get("/overlay", summary="The loaded log's summary, metrics and offset")
 def get_overlay(session: SessionDep) -> dict[str, Any]:
-    if session.overlay is None:
+    if session.compare.overlay is None:
         raise HTTPException(status_code=404, detail="no log loaded")
-    return session.overlay
+    return session.compare.overlay

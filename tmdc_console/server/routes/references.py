@@ -30,12 +30,12 @@ class AlignRequest(StrictBody):
 
 
 def _state(session) -> dict[str, Any]:  # noqa: ANN001
-    ref = session.reference
+    ref = session.compare.reference
     return {
         "active": None if ref is None else {"name": ref.name, "kind": ref.kind, "label": ref.label, "meta": ref.meta},
-        "align": session.reference_align,
-        "offset": session.reference_offset,
-        "kept": session.references.summaries(),
+        "align": session.compare.reference_align,
+        "offset": session.compare.reference_offset,
+        "kept": session.compare.references.summaries(),
     }
 
 
@@ -55,19 +55,19 @@ def keep(req: KeepRequest, session: SessionDep) -> dict[str, Any]:
 
 @router.put("/active", summary="Show a kept reference as A (or none)")
 def set_active(req: ActiveRequest, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.select_reference(req.name))
+    run_on_loop(session, lambda s: s.compare.select(req.name))
     return _state(session)
 
 
 @router.put("/align", summary="Line A up with B: by flight time, or A's newest disturbance on B's; plus an offset")
 def set_align(req: AlignRequest, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.set_reference_align(req.align, req.offset))
+    run_on_loop(session, lambda s: s.compare.set_align(req.align, req.offset))
     return _state(session)
 
 
 @router.delete("/{name}", summary="Forget a kept reference")
 def delete(name: str, session: SessionDep) -> dict[str, Any]:
-    run_on_loop(session, lambda s: s.delete_reference(name))
+    run_on_loop(session, lambda s: s.compare.delete(name))
     return _state(session)
 
 

@@ -31,7 +31,7 @@ def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     try:
         # strict, as JSON: true/false or "1" are not numbers (a scenario file's YAML is read laxly)
         params = EVENTS[req.kind].model_validate_json(json.dumps(req.params), strict=True)
-        if req.kind == "rates" and not session.is_link:
+        if req.kind == "rates" and session.run.caps.scenarios:  # a plant without scenarios refuses rates itself
             scaled_rates(session.gains, params.scale)
     except GainError as exc:
         raise unprocessable(["body", "params", "scale"], f"rates: {exc}") from None
@@ -41,7 +41,7 @@ def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     except TypeError as exc:
         raise unprocessable(["body", "params"], f"{req.kind}: {exc}") from None
     ev = run_on_loop(session, lambda s: s.inject(req.kind, req.params))
-    return {"kind": ev.kind, "t": session.run.plant.time, "params": ev.params.model_dump()}
+    return {"kind": ev.kind, "t": session.run.time, "params": ev.params.model_dump()}
 
 
 @router.get(

@@ -36,7 +36,7 @@ class VehicleRequest(StrictBody):
 
 @router.get("/session", summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing")
 async def get_state(session: SessionDep) -> dict[str, Any]:  # a snapshot read: no worker thread needed
-    return dict(session.status) | {"last_gain_change": session.last_gain_change}
+    return dict(session.status) | {"last_gain_change": session.book.last_gain_change}
 
 
 @router.post("/session/pause")
@@ -67,7 +67,7 @@ def set_speed(req: SpeedRequest, session: SessionDep) -> dict[str, Any]:
 def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
     if req.scenario is not None and req.scenario not in scenarios():
         raise unprocessable(["body", "scenario"], f"no scenario named {req.scenario!r}; shipped: {', '.join(scenarios())}")
-    if req.scenario is not None and not session.is_link:
+    if req.scenario is not None and session.run.caps.scenarios:
         try:  # refused here, before the flight starts, not by the loop mid-flight
             check_scenario(load_scenario(req.scenario), session.vehicle, session.gains)
         except ScenarioError as exc:

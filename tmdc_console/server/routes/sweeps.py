@@ -45,7 +45,7 @@ def load_tuned(name: str, session: SessionDep) -> dict[str, Any]:
     path = rs.folder / "best_profile.yaml"
     if not path.exists():
         raise HTTPException(status_code=404, detail=f"auto-tune {name!r} has no best_profile.yaml (unfinished?)")
-    run_on_loop(session, lambda s: s.load_profile_file(path, note=f"auto-tune {name}"))
+    run_on_loop(session, lambda s: s.book.load_profile_file(path, note=f"auto-tune {name}"))
     return {"preset": session.preset, **gains_view(session.gains)}
 
 

@@ -77,9 +77,8 @@ def recordings(session: SessionDep) -> list[dict[str, Any]]:
 
 def _live_recorder(session: Session, path: Path) -> Any | None:
     """The recorder writing ``path`` right now, if it is this session's."""
-    rec = getattr(getattr(session, "run", None), "recorder", None)
-    rec = getattr(rec, "recorder", rec)  # a link run's recorder runs behind a queue
-    return rec if getattr(rec, "mcap_path", None) == path and hasattr(rec, "request_flush") else None
+    rec = session.run.live_recorder()
+    return rec if rec is not None and rec.mcap_path == path else None
 
 
 @router.get("/recordings/{name}/download", summary="A flight's MCAP file (opens in Foxglove, PlotJuggler, rosbags)")
