@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.server.clients import local_client
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .conftest import free_port
 

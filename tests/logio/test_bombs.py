@@ -14,12 +14,12 @@ import pytest
 
 from tests.server.clients import local_client
 from tests.server.conftest import wait_for
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.isolated import ChildFailed, ChildLimits, run_isolated
 from tmdc_console.logio import LogError, load_log
 from tmdc_console.recording.catalogue import recover_at_start
 from tmdc_console.recording.mcapfile import scan
 from tmdc_console.recording.recovery import recover
-from tmdc_console.server.app import ConsoleConfig, create_app
 
 from . import bombs as B
 from . import writers as W

@@ -18,7 +18,7 @@ import uvicorn
 import viser
 import websockets
 
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.server.connection_gate import ConnectionGate, gated_http_protocol
 
 from .serve_process import free_port

@@ -10,7 +10,7 @@ import pytest
 
 from tests.hil.conftest import Proc, free_port
 from tests.server.clients import local_client
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .conftest import wait_for
 

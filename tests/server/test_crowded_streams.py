@@ -22,8 +22,8 @@ import pytest
 import uvicorn
 import websockets
 
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.server import stream_limits
-from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .raw_clients import StalledClient, read_to_end, rss_bytes
 from .test_live_server import free_port

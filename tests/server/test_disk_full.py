@@ -20,9 +20,9 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.recording.catalogue import list_recordings
 from tmdc_console.recording.reader import load_recording
-from tmdc_console.server.app import ConsoleConfig, create_app
 
 from .clients import local_client
 from .conftest import airborne, wait_for

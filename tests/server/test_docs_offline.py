@@ -13,7 +13,7 @@ from urllib.parse import urlparse
 import pytest
 import uvicorn
 
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .browser import ARGS, CHROMIUM
 from .test_browser import ARTIFACTS, free_port

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import uvicorn
 
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .browser import ARGS, CHROMIUM, VIEW_STORAGE_KEY
 from .test_browser import api, free_port, wait_for

@@ -8,7 +8,7 @@ import os
 import pytest
 
 from tests.hil.conftest import procs, pty_pair  # noqa: F401 - socat's pty pair and its teardown
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .clients import local_client
 

@@ -28,7 +28,7 @@ import pytest
 import uvicorn
 import viser
 
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 
 from .browser import ARGS, CHROMIUM
 from .sites import other_site

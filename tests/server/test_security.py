@@ -19,7 +19,7 @@ import uvicorn
 import viser
 import websockets
 
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.server.guard import GuardPolicy, normalise_origin, split_host
 
 from .clients import LOCAL, local_client

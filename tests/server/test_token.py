@@ -8,7 +8,7 @@ import pytest
 from starlette.websockets import WebSocketDisconnect
 
 from tests.server.clients import local_client
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.server.credentials import LINK_TTL_S, TICKET_IDLE_S, Credentials
 from tmdc_console.server.guard import is_loopback
 

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from tests.server.clients import local_client
-from tmdc_console.server.app import ConsoleConfig, create_app
+from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.sweep import sweep_from_mapping
 from tmdc_console.sweep.autotune import TuneSpec, autotune
 from tmdc_console.sweep.run import run_sweep

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -59,20 +59,36 @@ class Trace:
         return type(self)(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
 
     @classmethod
-    def from_rows(cls, rows: list[tuple]) -> Trace:
-        """A trace from per-call tuples in field order (what the run loops collect)."""
+    def from_rows(cls, rows: list[TraceRow]) -> Trace:
+        """A trace from per-call rows (what the run loops collect)."""
         if not rows:
-            z = np.zeros((0, 3))
-            e = np.zeros(0)
-            return cls(e, z, z, z, z, e, np.zeros((0, 3), bool), e, e, e, e, z, np.zeros(0, int), np.zeros(0, bool))
-        c = list(zip(*rows, strict=True))
-        return cls(
-            *(np.array(c[i]) for i in range(6)),
-            np.array(c[6], bool),
-            *(np.array(c[i]) for i in range(7, 12)),
-            np.array(c[12], int),
-            np.array(c[13], bool),
-        )
+            return cls(**{f: np.zeros((0, 3) if f in _VECTORS else 0, _DTYPES.get(f, float)) for f in TraceRow._fields})
+        return cls(**{f: np.array(col, _DTYPES.get(f)) for f, col in zip(TraceRow._fields, zip(*rows, strict=True), strict=True)})
+
+
+class TraceRow(NamedTuple):
+    """One controller call of a run, as :class:`Trace` holds it (the same fields, one sample;
+    ``pos_mode`` a tuple of three bools). A NamedTuple is a tuple at run time: the run loops pay
+    nothing for the names."""
+
+    t: float
+    p: Any
+    v: Any
+    rpy: Any
+    p_sp: Any
+    yaw_sp: float
+    pos_mode: tuple[bool, bool, bool]
+    thrust: float
+    gamma: float
+    d_gamma: float
+    e_a: float
+    p_est: Any
+    phase: int
+    flying: bool
+
+
+_VECTORS = {"p", "v", "rpy", "p_sp", "pos_mode", "p_est"}
+_DTYPES: dict[str, Any] = {"pos_mode": bool, "phase": int, "flying": bool}
 
 
 @dataclass

@@ -16,9 +16,10 @@ from typing import Any
 from ..analysis.metrics import Trace
 from ..core import Gains, make_controller
 from ..core.frames import euler_to_quat
-from ..core.types import AxisMode, Command, Estimate, Setpoint
+from ..core.types import Command, Estimate, Setpoint
 from ..hil.plant import LinkState, MavlinkPlant
 from ..hil.session import AsyncRecorder
+from ..loop.runner import trace_row
 from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
@@ -95,24 +96,7 @@ class LinkRun:
         self.stage = "recorder"
         self.last_command, self.last_estimate, self.last_setpoint = cmd, est, sp
         tr = self.view()
-        self._rows.append(
-            (
-                t,
-                tr.p,
-                tr.v,
-                tr.rpy,
-                sp.p.copy(),
-                sp.yaw,
-                tuple(m is AxisMode.POSITION for m in sp.modes),
-                cmd.thrust,
-                cmd.diag.gamma,
-                cmd.diag.d_gamma,
-                float(cmd.diag.e_a[2]),
-                est.p.copy(),
-                len(self.plan.phases) - 1,
-                not est.on_ground,
-            )
-        )
+        self._rows.append(trace_row(t, tr.p, tr.v, tr.rpy, est, sp, cmd, len(self.plan.phases) - 1))
         rec = self.recorder
         if rec is not None:
             rec.estimate(est)

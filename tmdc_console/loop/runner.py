@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.metrics import Metrics, Trace, compute_metrics
+from ..analysis.metrics import Metrics, Trace, TraceRow, compute_metrics
 from ..core import Controller, GainError, Gains, make_controller
 from ..core.types import AxisMode, Command, Estimate, Setpoint
 from ..plants.pybullet_plant import PyBulletPlant, PyBulletWorld, Workspace
@@ -79,6 +79,33 @@ def apply_event(ev: Event, plant: PyBulletPlant, run: SimRun | None = None) -> N
         run.set_rates(p.scale, p.jitter_ms)
     else:  # pragma: no cover - the model refuses unknown kinds
         raise ValueError(f"unknown event {kind!r}")
+
+
+def trace_row(t: float, p: Any, v: Any, rpy: Any, est: Estimate, sp: Setpoint, cmd: Command, phase: int) -> TraceRow:
+    """The trace's row of one controller call at ``t`` (s): the pose shown (``p``, ``v``,
+    ``rpy``: truth, or the estimate on hardware; m, m/s, rad, world ENU), the estimate, set
+    point and command, and the index of the plan's phase in force."""
+    mx, my, mz = sp.modes
+    pos = AxisMode.POSITION
+    d = cmd.diag
+    # positional (a NamedTuple built by keyword costs more, on every call of every run): in
+    # TraceRow's field order, which a test holds to Trace's
+    return TraceRow(
+        t,
+        p,
+        v,
+        rpy,
+        sp.p.copy(),
+        sp.yaw,
+        (mx is pos, my is pos, mz is pos),
+        cmd.thrust,
+        d.gamma,
+        d.d_gamma,
+        float(d.e_a[2]),
+        est.p.copy(),
+        phase,
+        not est.on_ground,
+    )
 
 
 def scaled_rates(gains: Gains, scale: float) -> Gains:
@@ -301,26 +328,7 @@ class SimRun:
             p, v, rpy = tr.p, tr.v, tr.rpy
         else:
             p, v, rpy = pl.truth_pose()
-        mx, my, mz = sp.modes
-        pos = AxisMode.POSITION
-        self._rows.append(
-            (
-                t,
-                p,
-                v,
-                rpy,
-                sp.p.copy(),
-                sp.yaw,
-                (mx is pos, my is pos, mz is pos),
-                cmd.thrust,
-                cmd.diag.gamma,
-                cmd.diag.d_gamma,
-                float(cmd.diag.e_a[2]),
-                est.p.copy(),
-                len(self.plan.phases) - 1,
-                not est.on_ground,
-            )
-        )
+        self._rows.append(trace_row(t, p, v, rpy, est, sp, cmd, len(self.plan.phases) - 1))
         if rec is not None:
             self.stage = "recorder"
             imu = pl.drain_imu()

@@ -82,9 +82,9 @@ def serve(args: argparse.Namespace) -> int:
     print("TMDC Console: starting (the URL follows once it answers) ...", flush=True)
     import uvicorn
 
+    from ..assembly import ConsoleConfig, create_app
     from ..profiles import load_profile
     from ..vehicle import load_vehicle
-    from .app import ConsoleConfig, create_app
     from .connection_gate import ConnectionGate, gated_http_protocol
     from .fd_limit import raise_fd_limit
     from .guard import GuardPolicy, is_loopback, new_token

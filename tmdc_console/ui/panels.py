@@ -31,7 +31,6 @@ import viser
 from ..core import PRESETS
 from ..live.session import ALIGNS, SPEEDS, Session
 from ..scenarios.model import SCENARIO_DIR
-from ..server.credentials import download_path
 from ..sweep.jobs import JobRunner
 from ..vehicle import VEHICLE_DIR
 from .gains_tab import GainsTab
@@ -82,12 +81,12 @@ class ConsoleUI:
         server: viser.ViserServer,
         session: Session,
         jobs: JobRunner | None = None,
-        sign_link: Callable[[str], str] | None = None,
+        download_link: Callable[[str], str] | None = None,
     ) -> None:
-        """``sign_link``: turns a download path into a link a plain browser click may follow (the
-        console's signed links in token mode; None: the path as it is)."""
+        """``download_link(name)``: the link to recording ``name``'s file that a plain browser
+        click may follow (the web server's route, signed in token mode); None: no links."""
         self.server, self.session, self.jobs = server, session, jobs
-        self.sign_link = sign_link or (lambda path: path)
+        self.download_link = download_link
         self.views: dict[int, TabView] = {}
         self._lock = threading.Lock()
         self._running = False
@@ -108,7 +107,7 @@ class ConsoleUI:
             v.stop()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        view = TabView(client, self.session, self.jobs, self.sign_link)
+        view = TabView(client, self.session, self.jobs, self.download_link)
         with self._lock:
             self.views[client.client_id] = view
         view.start()
@@ -134,9 +133,13 @@ class TabView:
     """The GUI, 3D scene and plots of one browser tab, and the pump that feeds them."""
 
     def __init__(
-        self, client: viser.ClientHandle, session: Session, jobs: JobRunner | None, sign_link: Callable[[str], str]
+        self,
+        client: viser.ClientHandle,
+        session: Session,
+        jobs: JobRunner | None,
+        download_link: Callable[[str], str] | None,
     ) -> None:
-        self.sign_link = sign_link
+        self.download_link = download_link
         self.client, self.gui, self.session, self.jobs = client, client.gui, session, jobs
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -616,8 +619,9 @@ class TabView:
         lines = ["**Recordings** (ROS 2 MCAP: opens in Foxglove, PlotJuggler, rosbags)"]
         for r in recs:
             mark = " *(recording now)*" if cur is not None and r["path"] == str(cur.parent) else ""
-            href = self.sign_link(download_path(r["name"]))
-            lines.append(f"- [{text(r['name'])}]({href}) — {r['size_mb']:.1f} MB{mark}")
+            name = text(r["name"])
+            link = f"[{name}]({self.download_link(r['name'])})" if self.download_link is not None else name
+            lines.append(f"- {link} — {r['size_mb']:.1f} MB{mark}")
         self.logs_md.content = md("\n".join(lines))
 
     # ---- the MAVLink link ---------------------------------------------------------------------------

@@ -1,0 +1,104 @@
+"""The console put together: the live session, the jobs runner, the viser UI and the HTTP app,
+from one :class:`ConsoleConfig`. The one place that knows every part; no part imports it."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import threading
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fastapi import FastAPI
+
+from .core import Gains
+from .isolated import ChildLimits
+from .live.session import Session
+from .profiles import user_profiles_dir
+from .server import viser_page, viser_proxy
+from .server.app import REPO_ROOT, create_api
+from .server.credentials import Credentials, download_path
+from .server.guard import GuardPolicy
+from .sweep.jobs import JobRunner
+from .vehicle import DEFAULT_VEHICLE
+
+
+@dataclass
+class ConsoleConfig:
+    """How to run the console. ``token`` None means no token (loopback only); ``host`` is the
+    bind address; ``allowed_hosts`` / ``allowed_origins`` widen the Host and Origin checks."""
+
+    vehicle: str = DEFAULT_VEHICLE
+    preset: str = "tmdc"
+    gains: Gains | None = None
+    speed: float = 1.0
+    workspace: str = "open"
+    logs_dir: Path = field(default_factory=lambda: REPO_ROOT / "logs")
+    profiles_dir: Path = field(default_factory=user_profiles_dir)
+    record: bool = True
+    token: str | None = None
+    host: str = "127.0.0.1"
+    allowed_hosts: tuple[str, ...] = ()
+    allowed_origins: tuple[str, ...] = ()
+    ui: bool = True
+    link: str | None = None  # fly a MAVLink vehicle (dry run) instead of the simulator
+    #: memory and time a flight-log import or a recording's recovery may take (in its own process)
+    import_limits: ChildLimits = field(default_factory=ChildLimits)
+
+
+def create_app(config: ConsoleConfig | None = None) -> FastAPI:
+    """The console: the live session, the jobs runner, the viser UI and the HTTP app, built
+    together; the session starts (and everything stops) with the app's lifespan."""
+    cfg = config or ConsoleConfig()
+    credentials = Credentials()  # tickets and signed links of this process (token mode)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        from .recording.catalogue import recover_at_start
+
+        app.state.recovered = recover_at_start(cfg.logs_dir, cfg.import_limits)  # recordings a killed console left unfinished
+        sess = Session(
+            vehicle=cfg.vehicle,
+            preset=cfg.preset,
+            gains=cfg.gains,
+            logs_dir=cfg.logs_dir,
+            profiles_dir=cfg.profiles_dir,
+            record=cfg.record,
+            speed=cfg.speed,
+            workspace=cfg.workspace,
+            link=cfg.link,
+            import_limits=cfg.import_limits,
+        )
+        app.state.session = sess
+        jobs = JobRunner(cfg.logs_dir)
+        app.state.jobs = jobs
+        app.state.token = cfg.token
+        app.state.credentials = credentials
+        server = ui = None
+        if cfg.ui:
+            # unpack viser's page off the start-up path (about 0.1 s): the URL is printed sooner
+            threading.Thread(target=viser_page.viser_page, name="viser-page", daemon=True).start()
+            server, app.state.viser_secret = viser_proxy.start_internal_server()
+            app.state.viser = server
+            app.state.viser_port = server.get_port()
+            from .ui.panels import ConsoleUI
+
+            sign = credentials.sign if cfg.token else str
+            ui = ConsoleUI(server, sess, jobs, download_link=lambda name: sign(download_path(name)))
+        app.state.ui = ui
+        sess.start()
+        if ui is not None:
+            ui.start()
+        try:
+            yield
+        finally:
+            if ui is not None:
+                ui.stop()
+            jobs.close()
+            sess.stop()
+            if server is not None:
+                with contextlib.redirect_stdout(io.StringIO()):  # viser says goodbye on stdout
+                    server.stop()
+
+    return create_api(lifespan, GuardPolicy.build(cfg.token, cfg.host, cfg.allowed_hosts, cfg.allowed_origins), credentials)
