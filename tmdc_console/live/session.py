@@ -32,7 +32,6 @@ import shutil
 import statistics
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
@@ -54,6 +53,7 @@ from . import references as refs
 from .commands import CancelledByKill, CommandQueue
 from .comparison import ALIGNS, PREVIOUS, Comparison
 from .gain_book import GainBook
+from .loop import LoopThread, Pace
 from .pilot import ManualPilot
 from .runs import Run, build_run
 from .safety import LoopHealth, Safety
@@ -87,8 +87,7 @@ class Session:
     ) -> None:
         self.logs_dir = Path(logs_dir)
         self.record = record
-        self.speed = speed
-        self.paused = False
+        self.pace = Pace(speed=speed)
         self.vehicle: VehicleSpec = load_vehicle(vehicle)
         self.workspace = workspace
         #: a MAVLink link (URL or profile) to fly instead of the simulator; None = simulation
@@ -101,7 +100,6 @@ class Session:
         #: sim time of the latest arming (flight time counts from it); None before the first
         self.armed_at: float | None = None
         self._was_armed = False
-        self.pacing_errors: deque[float] = deque(maxlen=2000)
         self.recording_dir: Path | None = None
         self._listeners: list[Callable[[str], None]] = []
         self.book = GainBook(
@@ -116,16 +114,14 @@ class Session:
         self.steps = TuningSteps(self.telemetry, self._notify)
         self.compare = Comparison(self.logs_dir, import_limits or ChildLimits(), self._notify)
         self.safety = Safety()
-        self._step_budget = 0.0
         self._stop = threading.Event()
         self._wake = threading.Event()  # set by submit: the loop stops waiting and drains
         self._commands: CommandQueue[Session] = CommandQueue(self._wake)
         self._scenario: Scenario | None = None
-        self._stage = ""  # what the loop thread is doing outside a run's step
-        self._cycles = 0
         self._fault_status_at = 0.0
+        self.loop = LoopThread(self, lambda: self.run, self.pace, self._stop, self._wake, lambda: self.supervisor.beat())
         self.supervisor = Supervisor(
-            self._loop,
+            self.loop.run_until_stopped,
             self._stop,
             name="tmdc-loop",
             on_death=self._loop_died,
@@ -168,6 +164,15 @@ class Session:
         return self.book.preset
 
     @property
+    def speed(self) -> float:
+        """x real time (set it with :meth:`set_speed`)."""
+        return self.pace.speed
+
+    @property
+    def paused(self) -> bool:
+        return self.pace.paused
+
+    @property
     def killed(self) -> dict[str, Any] | None:
         """The last KILL (t s plant time, wall time, reason) while it holds, else None."""
         return self.safety.killed
@@ -190,81 +195,28 @@ class Session:
         fut = self._commands.put(fn, self.safety.generation)
         return fut.result(timeout=timeout) if wait else fut
 
-    def _drain(self) -> None:
+    # ---- what the loop thread calls (the Ticker of .loop) ------------------------------------------
+    def drain(self) -> None:
         self._commands.drain(self, self.safety.generation, self._command_started, self._command_done)
 
     def _command_started(self) -> None:
-        self._stage = "command"
+        self.loop.stage = "command"
 
     def _command_done(self) -> None:
-        self._stage = ""
+        self.loop.stage = ""
         self.supervisor.beat()
 
-    def _loop(self) -> None:
-        """Ticks paced to the wall clock; a tick that raises is a fault, never the end."""
-        next_wall = time.perf_counter()
-        while not self._stop.is_set():
-            self.supervisor.beat()
-            self._cycles += 1
-            try:
-                next_wall = self._cycle(next_wall)
-            except Exception as exc:
-                run = self.run
-                stage = run.stage or self._stage or "loop"
-                run.stage = self._stage = ""
-                self._fault(exc, stage)
-                self._wake.wait(0.01)  # a fault on every tick must not spin the CPU
-                self._wake.clear()
-                next_wall = time.perf_counter()
+    def blocked(self) -> bool:
+        return self.run.crash_reason is not None or (self._scenario is not None and self.run.finished)
 
-    def _cycle(self, next_wall: float) -> float:
-        """One pass of the loop: commands, then a tick (or a wait); returns the next tick's
-        wall time (perf_counter s)."""
-        self._drain()
-        self._apply_kill()
-        run = self.run
-        if not run.caps.paced:
-            # a companion computer: woken by each new state sample from the vehicle (its IMU
-            # stream), so a set point leaves within a fraction of a millisecond of the state
-            # it was computed from; commands are applied between those ticks as in simulation
-            if run.wait_tick(0.05):
-                self._tick()
-            else:
-                self._refresh_status()
-            return next_wall
-        blocked = run.crash_reason is not None or (self._scenario is not None and run.finished)
-        if (self.paused and self._step_budget <= 0) or blocked:
-            self._refresh_status()
-            self._wake.wait(0.05)
-            self._wake.clear()
-            return time.perf_counter()
-        self._tick()
-        dt = run.last_step_dt
-        if self.paused:
-            self._step_budget -= dt
-            return next_wall
-        next_wall += dt / self.speed
-        now = time.perf_counter()
-        if now - next_wall > 0.25:  # fell behind (slow machine, debugger): do not spiral
-            return now
-        # sleep most of the way (waking early for commands, so a slider applies on the very
-        # next tick), then spin the last 0.8 ms for an exact tick
-        while True:
-            left = next_wall - time.perf_counter()
-            if left <= 0:
-                break
-            if left > 0.001:
-                if self._wake.wait(left - 0.0008):
-                    self._wake.clear()
-                    self._drain()
-        self.pacing_errors.append(time.perf_counter() - next_wall)
-        return next_wall
+    def idle(self) -> None:
+        self._refresh_status()
 
-    def _tick(self) -> None:
+    def tick(self) -> None:
         """One controller call (a fault here propagates: the loop counts it), then its
         telemetry (a fault there is counted, the flight goes on)."""
         run = self.run
-        self._stage = "tick"
+        self.loop.stage = "tick"
         with self.safety.lock:
             new = self._apply_kill_locked()
             # a scenario flies armed unless killed; a manual flight is armed by the pilot
@@ -273,14 +225,14 @@ class Session:
             self._add_event("kill", {"reason": new["reason"]}, "KILL", new["t"])
         cmd = run.step()
         self.safety.tick_ok()
-        self._stage = "telemetry"
+        self.loop.stage = "telemetry"
         try:
             self._publish(run, cmd)
         except Exception as exc:
-            self._fault(exc, "telemetry")
+            self.fault(exc, "telemetry")
         if int(run.time * 80) % 8 == 0:
             self._refresh_status()
-        self._stage = ""
+        self.loop.stage = ""
 
     def _publish(self, run: Run, cmd: Any) -> None:
         """The tick's telemetry row, 3D scene and (every 0.1 s) status."""
@@ -397,7 +349,7 @@ class Session:
                 raise
         else:  # built first: if that fails, the flight in force goes on untouched
             self._new_run(sc, seed).close()
-        self.paused = False
+        self.pace.paused = False
         self._notify("reset")
 
     # ---- the event timeline and the flight clock (loop thread) ----------------------------------
@@ -472,7 +424,7 @@ class Session:
         log.warning("motors off (%s) at t = %.2f s", reason, killed["t"])
         return killed
 
-    def _apply_kill(self) -> None:
+    def apply_kill(self) -> None:
         with self.safety.lock:
             new = self._apply_kill_locked()
         if new is not None:  # on the timeline (and so on the plots), outside the kill's lock
@@ -500,7 +452,7 @@ class Session:
     # ---- faults, the safe state and the supervisor's reports ---------------------------------
     def _where(self) -> str:
         """The stage the loop thread is in now (for a stuck loop's report)."""
-        stage = self._stage
+        stage = self.loop.stage
         if stage == "tick":
             return self.run.stage or "tick"
         return stage or "idle"
@@ -508,7 +460,7 @@ class Session:
     def _health(self) -> LoopHealth:
         return LoopHealth(restarts=self.supervisor.restarts, stuck_since=self.supervisor.stuck_since)
 
-    def _fault(self, exc: Exception, stage: str) -> None:
+    def fault(self, exc: Exception, stage: str) -> None:
         """Loop thread: a tick (or its telemetry) raised. Reported; the loop goes on; a control
         stage failing FAULT_TICKS times in a row puts the flight in the safe state."""
         unsafe = self.safety.fault(exc, stage, self.run)
@@ -556,7 +508,7 @@ class Session:
         self.safety.loop_note = f"control loop was stuck for {seconds:.1f} s, running again"
 
     def _loop_view(self, state: str | None = None, **extra: Any) -> dict[str, Any]:
-        return self.safety.loop_view(self._health(), self._cycles, state, **extra)
+        return self.safety.loop_view(self._health(), self.loop.cycles, state, **extra)
 
     def _alert(self) -> str | None:
         return self.safety.alert(self._health(), self.run.recorder_error)
@@ -584,12 +536,12 @@ class Session:
             raise ValueError("a vehicle on a link flies in real time (x1)")
         if speed not in speeds:
             raise ValueError(f"speed must be one of {', '.join(f'x{s:g}' for s in speeds)}, got {speed!r}")
-        self.speed = speed
+        self.pace.speed = speed
 
     def pause(self, on: bool) -> None:
         if on and not self.run.caps.can_pause:
             raise ValueError("a vehicle on a link cannot be paused (its offboard failsafe would trigger): land, or KILL")
-        self.paused = on
+        self.pace.paused = on
         self._refresh_status()  # the status says so (and shows the time it stopped at) before the caller reads it
 
     def single_step(self, seconds: float = 0.1) -> None:
@@ -598,8 +550,8 @@ class Session:
             raise ValueError("a vehicle on a link cannot be single-stepped")
         if not 0 < seconds <= 10:
             raise ValueError(f"a single step must be 0 .. 10 s, got {seconds!r}")
-        self.paused = True
-        self._step_budget = seconds
+        self.pace.paused = True
+        self.pace.step_budget = seconds
 
     def inject(self, kind: str, params: dict[str, Any]) -> Event:
         """Apply a scenario event now (validated exactly as in scenario files)."""
@@ -626,7 +578,7 @@ class Session:
     # ---- views (any thread; they read snapshots) -----------------------------------------------
     def _refresh_status(self) -> None:
         run = self.run
-        pe = list(self.pacing_errors)
+        pe = list(self.pace.errors)
         crash = run.crash_reason
         motors = self.motors_on
         self.status = {
