@@ -118,7 +118,7 @@ def test_named_references_are_kept_across_a_restart_and_compared_side_by_side(cl
     wait_for(lambda: (lambda e: e if e["kind"] == "push" and not e["open"] else None)(events(client)[-1]), timeout=60)
     client.put("/api/references/align", json={"align": "last event"})
     ab = client.get("/api/references/ab").json()
-    assert ab["A"].startswith("'paper push'") and ab["B"].startswith("live:") and "1 gains off" in ab["B"]
+    assert ab["A"].startswith("'paper push'") and ab["B"].startswith("live:") and "1 gain off" in ab["B"]
     assert ab["aligned"] == "A's last push on B's" and ab["shift_s"] > 0
     peak = next(r for r in ab["rows"] if r["metric"] == "last push: peak z (m)")
     assert peak["A"] is not None and peak["B"] is not None and peak["A"] != peak["B"]

@@ -37,10 +37,37 @@ class _Burst:
 
 @dataclass
 class _UndoStep:
-    """The gains before a change, and the preset when the change switched it (else None)."""
+    """The gains before a change, the preset when the change switched it (else None), and the
+    profile they came from."""
 
     gains: Gains
     preset: str | None
+    profile: Profile | None = None
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A profile as loaded: its name and the gains it set."""
+
+    name: str
+    gains: Gains
+
+
+def gains_label(in_force: dict[str, Any]) -> str:
+    """What flew, in a few words: ``profile heavy``, ``profile heavy, 2 gains edited``, ``paper
+    gains`` or ``3 gains off the paper's (alpha_z 1.4, ...)`` -- from :meth:`GainBook.in_force`."""
+    off = in_force.get("off_paper") or {}
+    if in_force.get("profile"):
+        edited = in_force.get("edited") or 0
+        return f"profile {in_force['profile']}" + (f", {edited} gain{'s' if edited != 1 else ''} edited" if edited else "")
+    if not off:
+        return "paper gains"
+    shown = ", ".join(
+        f"{k.split('.', 1)[-1]} {v:g}" if not isinstance(v, bool) else f"{k.split('.', 1)[-1]} {v}"
+        for k, v in list(off.items())[:3]
+    )
+    more = f" +{len(off) - 3}" if len(off) > 3 else ""
+    return f"{len(off)} gain{'s' if len(off) != 1 else ''} off the paper's ({shown}{more})"
 
 
 class GainBook:
@@ -67,6 +94,8 @@ class GainBook:
         self._timeline = timeline
         self._add_event = add_event
         self._notify = notify
+        #: the profile the gains were loaded from (they may have been edited since), or None
+        self.profile: Profile | None = None
         self._undo: list[_UndoStep] = []
         self._burst: _Burst | None = None  # the gesture the newest change belongs to
         self._quiet = False  # inside a profile load: its gains and preset are one event
@@ -74,6 +103,18 @@ class GainBook:
     @property
     def can_undo(self) -> bool:
         return bool(self._undo)
+
+    def in_force(self) -> dict[str, Any]:
+        """The gains flying now, as each event records them: the preset, the profile they were
+        loaded from (None: none) and how many of its gains were edited since, and every gain
+        off the paper's table (key -> value)."""
+        prof = self.profile
+        return {
+            "preset": self.preset,
+            "profile": prof.name if prof is not None else None,
+            "edited": len(self.gains.diff(prof.gains)) if prof is not None else 0,
+            "off_paper": {k: v for k, (_, v) in self.gains.diff().items()},
+        }
 
     def _event(self, kind: str, params: dict[str, Any], label: str) -> None:
         if not self._quiet:
@@ -100,6 +141,10 @@ class GainBook:
             return {}
         self._run().set_gains(gains)  # first: a refusal (a rate scale in force) changes nothing
         now = time.time()
+        before, self.gains = self.gains, gains  # in force before its event: the event records it
+        profile_before = self.profile
+        if not gains.diff():
+            self.profile = None  # back on the paper's table: no profile flies any more
         b = self._burst
         timeline = self._timeline()
         going_on = (
@@ -121,18 +166,17 @@ class GainBook:
             total = gains.diff(b.before)
             b.event.params = {"changed": {k: list(v) for k, v in total.items()}, "note": note}
             b.event.label = describe_gains(total, note)
+            b.event.gains = self.in_force()
             self._notify("event")
         else:
             if not self._quiet:  # a profile load pushes its own single undo step
-                self._push_undo(_UndoStep(self.gains, None))
-            before = self.gains
+                self._push_undo(_UndoStep(before, None, profile_before))
             self._event(
                 "gains", {"changed": {k: list(v) for k, v in changed.items()}, "note": note}, describe_gains(changed, note)
             )
             last = timeline.last()
             started = burst is not None and last is not None and last.kind == "gains" and self._undo[-1].gains is before
             self._burst = _Burst(burst, before, last, now) if started else None
-        self.gains = gains
         self.last_gain_change = {
             "keys": list(changed),
             "requested_wall": requested_wall or now,
@@ -159,6 +203,7 @@ class GainBook:
         self._undo.pop()
         changed = step.gains.diff(self.gains)
         self.gains = step.gains
+        self.profile = step.profile
         label = describe_gains(changed, "undo")
         if step.preset is not None and step.preset != self.preset:
             self._quiet = True
@@ -223,7 +268,7 @@ class GainBook:
         on the timeline and one undo step, which restores the gains and the preset before it."""
         preview = self.profile_preview(path, name)
         gains, _ = load_profile(path)
-        old_gains, old_preset = self.gains, self.preset
+        old_gains, old_preset, old_profile = self.gains, self.preset, self.profile
         self._quiet = True
         try:
             changed = self.set_gains(gains, note=note or f"profile {path}")
@@ -231,8 +276,9 @@ class GainBook:
                 self.set_preset(preview["preset"])
         finally:
             self._quiet = False
+        self.profile = Profile(preview["name"], gains)
         if changed or self.preset != old_preset:
-            self._push_undo(_UndoStep(old_gains, old_preset if self.preset != old_preset else None))
+            self._push_undo(_UndoStep(old_gains, old_preset if self.preset != old_preset else None, old_profile))
         label = f"profile {preview['name']}: " + (
             "the paper's table" if preview["identical_to_paper"] else f"{len(preview['from_paper'])} gains off the paper's"
         )
@@ -251,3 +297,48 @@ def describe_gains(changed: dict[str, tuple[Any, Any]], note: str) -> str:
     parts = [f"{k} {a:g} -> {b:g}" if not isinstance(a, bool) else f"{k} {a} -> {b}" for k, (a, b) in list(changed.items())[:3]]
     more = f" (+{len(changed) - 3} more)" if len(changed) > 3 else ""
     return ", ".join(parts) + more + (f" [{note}]" if note and note not in ("slider", "api") else "")
+
+
+def gains_flown(segments: list[tuple[float, dict[str, Any] | None]], t_end: float) -> dict[str, Any]:
+    """What gains a flight flew, from ``segments`` -- (sim time s, :meth:`GainBook.in_force`)
+    at its start and at each of its events, oldest first -- up to ``t_end``: the seconds it
+    flew, the profiles and presets it used, and for each gain it flew off the paper's table the
+    values it took and for how long (s)."""
+    known = [(t, g) for t, g in segments if g is not None and t <= t_end]
+    off: dict[str, dict[str, Any]] = {}
+    profiles: list[str] = []
+    presets: list[str] = []
+    for (t, g), nxt in zip(known, [*known[1:], (t_end, None)], strict=True):
+        seconds = max(nxt[0] - t, 0.0)
+        if g.get("profile") and g["profile"] not in profiles:
+            profiles.append(g["profile"])
+        if g.get("preset") and g["preset"] not in presets:
+            presets.append(g["preset"])
+        for k, v in (g.get("off_paper") or {}).items():
+            entry = off.setdefault(k, {"values": [], "seconds": 0.0})
+            if v not in entry["values"]:
+                entry["values"].append(v)
+            entry["seconds"] += seconds
+    start = known[0][0] if known else t_end
+    return {"seconds": max(t_end - start, 0.0), "profiles": profiles, "presets": presets, "off_paper": off}
+
+
+def flown_label(flown: dict[str, Any]) -> str:
+    """``paper gains`` or ``alpha_z 1.4-1.49 for 70 of 95 s, ...``: what :func:`gains_flown` found."""
+    off = flown.get("off_paper") or {}
+    prof = ", ".join(f"profile {p}" for p in flown.get("profiles") or [])
+    if not off:
+        return prof or "paper gains"
+    parts = []
+    for k, e in list(off.items())[:2]:
+        vals = [v for v in e["values"] if not isinstance(v, bool)]
+        span = (
+            f"{min(vals):g}"
+            if vals and min(vals) == max(vals)
+            else f"{min(vals):g}-{max(vals):g}"
+            if vals
+            else str(e["values"][-1])
+        )
+        parts.append(f"{k.split('.', 1)[-1]} {span} for {e['seconds']:.0f} of {flown.get('seconds', 0.0):.0f} s")
+    more = f" +{len(off) - 2} more" if len(off) > 2 else ""
+    return (prof + "; " if prof else "") + ", ".join(parts) + more

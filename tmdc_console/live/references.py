@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .gain_book import flown_label
 from .telemetry import INDEX
 
 #: what a reference holds for the plots (the telemetry field names; all but t_flight optional)
@@ -60,14 +61,19 @@ class Reference:
         m = self.meta
         if self.kind == "log":
             return f"log {m.get('file', self.name)}"
-        gains = m.get("gains_changed") or {}
-        g = (
-            "paper gains"
-            if not gains
-            else ", ".join(f"{k.split('.', 1)[1]} {v:g}" if not isinstance(v, bool) else k for k, v in list(gains.items())[:3])
-        )
-        if len(gains) > 3:
-            g += f" +{len(gains) - 3}"
+        if m.get("gains_flown") is not None:  # what flew over the whole flight, not only at its end
+            g = flown_label(m["gains_flown"])
+        else:  # kept before flights recorded that: the gains at the moment it was kept
+            gains = m.get("gains_changed") or {}
+            g = (
+                "paper gains"
+                if not gains
+                else ", ".join(
+                    f"{k.split('.', 1)[1]} {v:g}" if not isinstance(v, bool) else k for k, v in list(gains.items())[:3]
+                )
+            )
+            if len(gains) > 3:
+                g += f" +{len(gains) - 3}"
         start = max(float(self.t[0]), 0.0) if m.get("armed_at") is not None else float(self.t[0]) if self.t.size else 0.0
         span = f"{start:.0f}-{self.t[-1]:.0f} s" if self.t.size else "empty"
         return f"'{self.name}': {m.get('scenario', '?')} flight of {m.get('flight_started', '?')}, {m.get('preset', '?')}, {g}; flight time {span}; kept {m.get('kept', '?')}"

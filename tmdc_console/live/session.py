@@ -51,8 +51,8 @@ from ..scenarios.model import MAX_DURATION, Event
 from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
 from . import references as refs
 from .commands import CancelledByKill, CommandQueue
-from .comparison import ALIGNS, PREVIOUS, Comparison
-from .gain_book import GainBook
+from .comparison import AB_WINDOW_S, ALIGNS, PREVIOUS, Comparison
+from .gain_book import GainBook, gains_flown, gains_label
 from .loop import LoopThread, Pace
 from .pilot import ManualPilot
 from .runs import Run, build_run
@@ -300,6 +300,8 @@ class Session:
         self.telemetry.clear()
         self._run_started = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
         self.timeline = Timeline()
+        #: (sim time s, the gains in force) when this flight began
+        self._start_gains = (run.time, self.book.in_force())
         self.armed_at = None
         self._was_armed = False
         self.steps.clear()
@@ -360,7 +362,7 @@ class Session:
     def _add_event(self, kind: str, params: dict[str, Any], label: str, t: float | None = None) -> None:
         t = self.run.time if t is None else t
         self._track_arming(t)  # an arming in the same command (take off) starts the flight clock first
-        self.timeline.add(self.telemetry, kind, t, self.flight_time(t), params, label)
+        self.timeline.add(self.telemetry, kind, t, self.flight_time(t), params, label, gains=self.book.in_force())
         self._notify("event")
 
     def _on_setpoint(self, what: str) -> None:
@@ -636,10 +638,19 @@ class Session:
             "preset": self.preset,
             "presets_flown": sorted({p for p in presets if p}),
             "gains_changed": {k: v[1] for k, v in self.gains.diff().items()},
+            "gains_flown": self._gains_flown(rows),
             "armed_at": self.armed_at,
             "sim_t": float(rows[-1, INDEX["t"]]),
         }
         return self.compare.keep(name, rows, self.armed_at, meta, self._metrics_snapshot(), select)
+
+    def _gains_flown(self, rows: np.ndarray) -> dict[str, Any]:
+        """The gains this flight flew over the telemetry ``rows`` (from arming, if it armed)."""
+        t0 = self.armed_at if self.armed_at is not None else float(rows[0, INDEX["t"]])
+        segments = [self._start_gains] + [(e.t, e.gains) for e in list(self.timeline.events)]
+        before = [seg for seg in segments if seg[0] <= t0]
+        at_t0 = (t0, before[-1][1] if before else self._start_gains[1])
+        return gains_flown([at_t0] + [seg for seg in segments if seg[0] > t0], float(rows[-1, INDEX["t"]]))
 
     def _metrics_snapshot(self) -> dict[str, Any]:
         return metrics_snapshot(self.live_metrics(), self.timeline)
@@ -649,13 +660,18 @@ class Session:
         return self.compare.shift(self.timeline.as_list())
 
     def ab_metrics(self) -> dict[str, Any]:
-        """A and B side by side (see :meth:`Comparison.ab_metrics`), B being this flight."""
-        label = (
-            f"live: {self.status.get('scenario', '')} flight, {self.preset}, "
-            + (f"{len(self.gains.diff())} gains off the paper's" if self.gains.diff() else "paper gains")
-            + (f", flight time {self.flight_time(self.run.time):.0f} s" if self.armed_at is not None else ", not armed yet")
+        """A and B side by side, like with like (see :meth:`Comparison.ab_metrics`), B being
+        this flight under the gains in force."""
+        gains = self.book.in_force()
+        label = f"live: {self.status.get('scenario', '')} flight, {self.preset}, {gains_label(gains)}" + (
+            f", flight time {self.flight_time(self.run.time):.0f} s" if self.armed_at is not None else ", not armed yet"
         )
-        return self.compare.ab_metrics(self._metrics_snapshot(), label)
+        b = None
+        if self.armed_at is not None:
+            rows = self.telemetry.window(AB_WINDOW_S + 1.0)
+            rows = rows[rows[:, INDEX["t"]] >= self.armed_at]
+            b = refs.from_rows("B", rows, self.armed_at, {}, {}) if rows.shape[0] >= 2 else None
+        return self.compare.ab_metrics(b, self.timeline.as_list(), gains, label)
 
 
 def _describe_event(kind: str, params: dict[str, Any]) -> str:

@@ -49,6 +49,9 @@ class TimelineEvent:
     recovery_z_s: float | None = None
     recovery_xy_s: float | None = None
     recovered: bool = False
+    #: the gains flying when it happened (for a gain change: after it): preset, profile, edits
+    #: and the gains off the paper's table (see GainBook.in_force)
+    gains: dict[str, Any] | None = None
 
     @property
     def tuning(self) -> bool:
@@ -65,11 +68,19 @@ class Timeline:
         self.events: list[TimelineEvent] = []
 
     def add(
-        self, ring: TelemetryRing, kind: str, t: float, t_flight: float | None, params: dict[str, Any], label: str = ""
+        self,
+        ring: TelemetryRing,
+        kind: str,
+        t: float,
+        t_flight: float | None,
+        params: dict[str, Any],
+        label: str = "",
+        gains: dict[str, Any] | None = None,
     ) -> TimelineEvent:
-        """A new event at sim time ``t``: the open one is measured up to ``t`` and frozen."""
+        """A new event at sim time ``t``, with the ``gains`` in force: the open one is measured
+        up to ``t`` and frozen."""
         self._close_open(ring, t, f"next event: {label or kind}")
-        ev = TimelineEvent(kind=kind, t=t, t_flight=t_flight, params=params, label=label or kind)
+        ev = TimelineEvent(kind=kind, t=t, t_flight=t_flight, params=params, label=label or kind, gains=gains)
         self.events.append(ev)
         del self.events[:-KEEP]
         return ev
