@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from tmdc_console.core import specs
+from tmdc_console.ui.plots import PLOTS
 
 from .browser import ARGS, CHROMIUM, PLOTTED_JS, VIEW_STORAGE_KEY
 
@@ -158,12 +159,14 @@ def pick_option(page, label: str, option: str) -> None:  # noqa: ANN001
 
 def fresh_plots(page, flight_t: float) -> list[dict] | None:  # noqa: ANN001
     """The page's charts if every one has data up to within 1.5 s of ``flight_t`` and every
-    series has finite values; None otherwise."""
+    data series has finite values (the event markers' series are NaN but at events); None
+    otherwise."""
     plots = page.evaluate(PLOTTED_JS)
-    if len(plots) < 6:
+    if len(plots) < len(PLOTS):
         return None
     for p in plots:
-        if p["x_last"] is None or abs(p["x_last"] - flight_t) > 1.5 or min(p["finite"][1:]) < 10:
+        data = [f for lab, f in zip(p["labels"][1:], p["finite"][1:], strict=True) if not lab.startswith("events:")]
+        if p["x_last"] is None or abs(p["x_last"] - flight_t) > 1.5 or min(data) < 10:
             return None
     return plots
 
@@ -274,6 +277,19 @@ def test_console_in_a_real_browser(console):
             )
             assert 0.03 < dip < 0.2
             assert abs(z[-1] - 0.5) < 0.03
+            # the push is a vertical line on every plot, in the disturbances' colour
+            marked = wait_for(
+                lambda: (
+                    lambda ps: (
+                        ps
+                        if len(ps) == len(PLOTS) and all(p["finite"][p["labels"].index("events: disturbance")] >= 2 for p in ps)
+                        else None
+                    )
+                )(page.evaluate(PLOTTED_JS)),
+                30,
+                "the push marked on every plot",
+            )
+            print(f"push marked on {len(marked)} plots")
 
             # a grasp at the jaw: the payload appears in the gripper (payload-green pixels on
             # the canvas, seen from the side camera)
@@ -298,13 +314,13 @@ def test_console_in_a_real_browser(console):
             page.get_by_role("button", name="Keep this flight as A/B reference").click()
             wait_for(lambda: (api(base, "/api/references")["active"] or {}).get("name") == "A1", 20, "A1 as the reference")
             plots = wait_for(
-                lambda: (
-                    lambda ps: ps if ps and all(any(lab.startswith("A ") for lab in p["labels"]) for p in ps[:-1]) else None
-                )(page.evaluate(PLOTTED_JS)),
+                lambda: (lambda ps: ps if ps and all(any(lab.startswith("A ") for lab in p["labels"]) for p in ps) else None)(
+                    page.evaluate(PLOTTED_JS)
+                ),
                 30,
                 "A's series on every plot",
             )
-            for p in plots[:-1]:  # all but the events chart
+            for p in plots:
                 a_cols = [i for i, lab in enumerate(p["labels"]) if lab.startswith("A ")]
                 assert a_cols and all(p["finite"][i] > 10 for i in a_cols), p
             page.get_by_role("tab", name="Metrics").click()

@@ -4,6 +4,8 @@ until the data leaves it, so the axis does not jump every frame).
 
 x is flight time (s since arming; the sim clock before the first arming). The A series (a kept
 flight or a flight log) is drawn at B's x minus the alignment shift, NaN where A has no data.
+Events are vertical lines on every plot, one colour per class of event (named in the legend,
+which shows the class when the cursor is on a line), as PlotJuggler and Flight Review draw them.
 """
 
 from __future__ import annotations
@@ -18,21 +20,20 @@ import viser.uplot as uplot
 
 from ..live.session import Session
 from ..live.telemetry import INDEX
+from ..live.timeline import TUNING_KINDS
 
 #: points per series sent to the page (the window is decimated to this)
 PLOT_POINTS = 240
 A_DASH = (5.0, 3.0)
-#: event kinds on the events chart, with their level and colour
-EVENT_LEVELS = (
-    ("grasp", "#2ca02c"),
-    ("release", "#bcbd22"),
-    ("push", "#d62728"),
-    ("fan", "#1f77b4"),
-    ("gusts", "#17becf"),
-    ("tuning", "#9467bd"),
-    ("kill", "#111111"),
-    ("other", "#7f7f7f"),
+#: the classes of event marked on every plot: legend label, colour, the kinds in it (a kind in
+#: none is marked with the last class)
+MARKS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("events: payload", "#2ca02c", ("grasp", "release")),
+    ("events: disturbance", "#d62728", ("push", "fan", "gusts", "battery", "rates", "sensor")),
+    ("events: tuning", "#9467bd", TUNING_KINDS),
+    ("events: KILL, fault", "#111111", ("kill", "error")),
 )
+MARK_DASH = (2.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,6 @@ class LivePlots:
         self.with_ref: bool | None = None
         self.window = 20.0
         self.frozen = False
-        self.events_handle: Any = None
 
     def _make(self, with_ref: bool) -> None:
         """Drop every chart; each is made again on its next frame (with or without A's series)."""
@@ -145,22 +145,11 @@ class LivePlots:
         series = [uplot.Series(label="t (s)")] + [uplot.Series(label=lab, stroke=c, width=1.5) for lab, c, _ in p.series]
         if self.with_ref:
             series += [uplot.Series(label=f"A {k}", stroke=A_COLOURS.get(k, "#999999"), width=1.5, dash=A_DASH) for k in p.ref]
+        series += [uplot.Series(label=lab, stroke=c, width=1.0, dash=MARK_DASH, spanGaps=False) for lab, c, _ in MARKS]
         ctx = self.tab if self.tab is not None else contextlib.nullcontext()
         with ctx:
-            h = self._uplot(p.name, series, p.y_label, p.height, 10 + i, yr)
+            h = self._uplot(p.name, series, p.y_label, p.height, 10 + i, yr, x_label=i == len(PLOTS) - 1)
         self.handles[p.name], self.ranges[p.name] = h, yr
-        return h
-
-    def _events_chart(self) -> Any:
-        h = self.handles.get("events")
-        if h is None:
-            levels = [uplot.Series(label="t (s)")] + [
-                uplot.Series(label=f"{k} ({i + 1})", stroke=c, width=1.5) for i, (k, c) in enumerate(EVENT_LEVELS)
-            ]
-            ctx = self.tab if self.tab is not None else contextlib.nullcontext()
-            with ctx:
-                h = self._uplot("events", levels, "event", 105, 20, (0.0, len(EVENT_LEVELS) + 0.5), x_label=True)
-            self.handles["events"] = h
         return h
 
     def _uplot(self, name: str, series: list, y_label: str, height: int, order: float, yr: tuple, x_label: bool = False) -> Any:
@@ -194,6 +183,8 @@ class LivePlots:
         x = t - session.armed_at if session.armed_at is not None else t
         live = live_series(rows)
         shift = session.reference_shift()[0] if has_ref else 0.0
+        t0 = session.armed_at if session.armed_at is not None else 0.0
+        marks = [(te - t0, kind) for te, kind, _ in session.events_log if x[0] <= te - t0 <= x[-1]]
         for p in PLOTS:
             ys = [live[k] for _, _, k in p.series]
             if has_ref:
@@ -208,20 +199,36 @@ class LivePlots:
             both = np.concatenate([y[np.isfinite(y)] for y in ys] or [np.zeros(1)])
             lo, hi = (float(both.min()), float(both.max())) if both.size else (math.nan, math.nan)
             yr = y_range(lo, hi, self.ranges.get(p.name), p.min_span)
-            self._chart(PLOTS.index(p), p, yr).data = (x, *ys)
-        self._events_chart().data = (x, *event_marks(t, session.events_log))
+            self._chart(PLOTS.index(p), p, yr).data = with_marks(x, ys, marks, yr)
 
 
-def event_marks(t: np.ndarray, events: list[tuple[float, str, dict]]) -> list[np.ndarray]:
-    """One step series per kind of event on the plots' time axis: a kind's level (1, 2, ...)
-    for 0.5 s from each event of that kind, zero otherwise. Tuning actions share one level."""
-    marks = [np.zeros_like(t) for _ in EVENT_LEVELS]
-    kinds = [k for k, _ in EVENT_LEVELS]
-    for te, kind, _ in events:
-        k = "tuning" if kind in ("gains", "preset", "profile", "setpoint") else kind
-        i = kinds.index(k) if k in kinds else len(kinds) - 1
-        marks[i][(t >= te) & (t < te + 0.5)] = i + 1
-    return marks
+def mark_class(kind: str) -> int:
+    """The index in :data:`MARKS` of the class an event kind is marked with."""
+    return next((i for i, (_, _, kinds) in enumerate(MARKS) if kind in kinds), len(MARKS) - 1)
 
 
-__all__ = ["EVENT_LEVELS", "PLOTS", "LivePlots", "PlotSpec", "event_marks", "live_series", "nice_step", "y_range"]
+def with_marks(
+    x: np.ndarray, ys: list[np.ndarray], marks: list[tuple[float, str]], yr: tuple[float, float]
+) -> tuple[np.ndarray, ...]:
+    """A chart's data with each event drawn as a vertical line across ``yr``: three x samples
+    at the event's time (s, on the plots' x) -- the line's foot and head in its class's series
+    and a gap after -- the other series read there by linear interpolation, so their lines run
+    on unbroken. Returns (x, *ys, *one series per class of :data:`MARKS`)."""
+    n = len(MARKS)
+    if not marks:
+        empty = np.full_like(x, np.nan)
+        return (x, *ys, *([empty] * n))
+    xm = np.repeat(np.array([m[0] for m in marks], float), 3)
+    order = np.argsort(np.concatenate([x, xm]), kind="stable")  # a mark's three samples stay in order
+    out = [np.concatenate([x, xm])[order]]
+    out += [np.concatenate([y, np.interp(xm, x, y)])[order] for y in ys]
+    foot_head = np.tile([yr[0], yr[1], np.nan], len(marks))
+    cls = np.repeat([mark_class(k) for _, k in marks], 3)
+    for c in range(n):
+        col = np.full(x.size + xm.size, np.nan)
+        col[x.size :] = np.where(cls == c, foot_head, np.nan)
+        out.append(col[order])
+    return tuple(out)
+
+
+__all__ = ["MARKS", "PLOTS", "LivePlots", "PlotSpec", "live_series", "mark_class", "nice_step", "with_marks", "y_range"]
