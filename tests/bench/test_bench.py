@@ -11,9 +11,9 @@ import json
 
 import pytest
 
-from tmdc_console.bench.cases import REPO_ROOT, resolve_gains
 from tmdc_console.bench.experiments import CONTROLLERS, LABELS
 from tmdc_console.cli import main as cli
+from tmdc_console.flights.case import REPO_ROOT, resolve_gains
 from tmdc_console.loop.headless import run_headless
 from tmdc_console.profiles import load_profile
 

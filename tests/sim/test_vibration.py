@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from tmdc_console.bench.cases import Case, crashed, metric_value, run_case
 from tmdc_console.bench.experiments import scenario_variant
 from tmdc_console.estimation.vibration import RotorVibration
+from tmdc_console.flights.case import Case, crashed, metric_value, run_case
 from tmdc_console.loop.runner import SimRun
 from tmdc_console.scenarios import scenario_from_mapping
 from tmdc_console.scenarios.model import ScenarioError

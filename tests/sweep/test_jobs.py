@@ -12,7 +12,7 @@ import yaml
 
 from tests.server.clients import local_client
 from tmdc_console.assembly import ConsoleConfig, create_app
-from tmdc_console.sweep.batch import MAX_BATCH
+from tmdc_console.flights.batch import MAX_BATCH
 
 from .conftest import sweep_spec, tune_panel
 

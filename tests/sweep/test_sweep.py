@@ -66,7 +66,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_cases(short_sce
     def interrupted(cases, workers, progress=True, desc="", on_row=None):  # noqa: ANN001
         # the user hits Ctrl-C after two runs
         for i, c in enumerate(cases[:2]):
-            from tmdc_console.bench.cases import run_case
+            from tmdc_console.flights.case import run_case
 
             on_row(i, run_case(c))
             flown.append(c.tag)

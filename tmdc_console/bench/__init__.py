@@ -1,7 +1,9 @@
 """The paper's experiments as a benchmark: every controller, the same vehicle, the same seeds.
 
-- :mod:`.cases` -- a run as plain data (:class:`Case`) and its result row; metric paths.
-- :mod:`.runner` -- :func:`run_cases`: many cases on a process pool with a progress bar.
+Its runs are :mod:`tmdc_console.flights`' cases (a run as plain data and its result row; metric
+paths), flown by :func:`~tmdc_console.flights.pool.run_cases` on a process pool -- what the
+sweeps fly too. ``Case``, ``metric_value``, ``run_case`` and ``run_cases`` are named here as well.
+
 - :mod:`.experiments` -- the rows of the benchmark, declared as data.
 - :mod:`.tuner` -- :func:`tune`: equal-budget, chatter-constrained search per controller.
 - :mod:`.report` -- tables (markdown), results JSON and the figures.
@@ -14,15 +16,15 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
-    from .cases import Case, metric_value, run_case
-    from .runner import run_cases
+    from ..flights.case import Case, metric_value, run_case
+    from ..flights.pool import run_cases
     from .tuner import SPACES, ChatterConstrainedRmse, Score, TuneResult, tune, tune_many
 
 __getattr__, __dir__ = lazy_exports(
     __name__,
     {
-        **dict.fromkeys(("Case", "metric_value", "run_case"), ".cases"),
-        "run_cases": ".runner",
+        **dict.fromkeys(("Case", "metric_value", "run_case"), "..flights.case"),
+        "run_cases": "..flights.pool",
         **dict.fromkeys(("SPACES", "ChatterConstrainedRmse", "Score", "TuneResult", "tune", "tune_many"), ".tuner"),
     },
 )

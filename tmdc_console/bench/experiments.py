@@ -4,7 +4,7 @@ Each *row* is one scenario (a shipped file, or a variant built as a mapping) flo
 listed controller with every listed gain set ("paper": the paper's table and the documented
 DA/MI/GT defaults; "tuned": the profile the equal-budget tuner wrote) on the row's seeds.
 Each row lists the *metrics* read from every run (paths of
-:func:`~tmdc_console.bench.cases.metric_value`) and, where the paper has one, its real-flight
+:func:`~tmdc_console.flights.case.metric_value`) and, where the paper has one, its real-flight
 number. ``quick`` rows make up the 2-minute smoke version (seed 0 only).
 
 Seeds 0-9 are evaluation seeds; the tuner uses 100 and 101, which no row flies.

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .cases import crashed, metric_value
+from ..flights.case import crashed, metric_value
 from .experiments import CONTROLLERS, DERIVED, LABELS, PLOT_SEED, PLOT_WINDOW, PLOTS, model_overrides
 
 FAIL = "crash"

@@ -26,13 +26,13 @@ from typing import Any
 
 from .. import __version__
 from ..core import Gains
+from ..flights.case import REPO_ROOT, Case
+from ..flights.pool import run_cases
 from ..loop.headless import git_commit
 from ..profiles import load_profile, save_profile
 from . import experiments as X
 from . import report as R
-from .cases import REPO_ROOT, Case
 from .readme_table import readme_tables
-from .runner import run_cases
 from .tuner import CHATTER_LIMITS, SPACES, TUNE_SCENARIO, TUNE_SCENARIO_QUICK, ChatterConstrainedRmse, tune_many
 
 FULL_BUDGET = 24  # trials per controller

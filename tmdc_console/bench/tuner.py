@@ -31,10 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from ..core import Gains, spec
-from .cases import Case, crashed, metric_value
+from ..core import Gains
+from ..core.gains import round_to_step
+from ..flights.case import Case, crashed, metric_value
+from ..flights.pool import Runner, run_cases
 from .experiments import TUNING_SEEDS
-from .runner import Runner, run_cases
 
 #: the same limits for every controller: std of the per-call (80 Hz) change of the thrust
 #: command (%) and of the roll*/pitch* commands (deg) in quiet hover. Calibrated on the paper's
@@ -157,16 +158,6 @@ class ChatterConstrainedRmse:
 
 
 # ---- sampling -------------------------------------------------------------------------------------
-def round_to_step(key: str, value: float, lo: float, hi: float) -> float:
-    """``value`` on the gain's declared slider step, inside [lo, hi] (so the console can set it exactly)."""
-    st = spec(key).step or 0.0
-    if st > 0:
-        value = round(round(value / st) * st, 10)
-        lo_s, hi_s = math.ceil(lo / st - 1e-9) * st, math.floor(hi / st + 1e-9) * st
-        value = min(max(value, round(lo_s, 10)), round(hi_s, 10))
-    return float(value)
-
-
 def _to_unit(p: Mapping[str, Any], v: float) -> float:
     if p["log"]:
         return (math.log(max(v, 1e-12)) - math.log(p["lo"])) / (math.log(p["hi"]) - math.log(p["lo"]))

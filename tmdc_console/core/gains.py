@@ -358,6 +358,16 @@ def spec(key: str) -> GainSpec:
     return _spec(block, cls, name)
 
 
+def round_to_step(key: str, value: float, lo: float, hi: float) -> float:
+    """``value`` on the gain's declared slider step, inside [lo, hi] (so the console can set it exactly)."""
+    st = spec(key).step or 0.0
+    if st > 0:
+        value = round(round(value / st) * st, 10)
+        lo_s, hi_s = math.ceil(lo / st - 1e-9) * st, math.floor(hi / st + 1e-9) * st
+        value = min(max(value, round(lo_s, 10)), round(hi_s, 10))
+    return float(value)
+
+
 def _describe(exc: ValidationError, block: str) -> str:
     parts = []
     for err in exc.errors():

@@ -1,6 +1,6 @@
 """Sweeps, robustness maps and auto-tuning over the simulator: many seeded runs of one scenario
-(or a suite), on a local process pool or on a Ray cluster, reusing the benchmark's cases and
-runner."""
+(or a suite), on a local process pool or on a Ray cluster, flying the benchmark's cases
+(:mod:`tmdc_console.flights`)."""
 
 from typing import TYPE_CHECKING
 

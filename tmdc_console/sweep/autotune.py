@@ -33,12 +33,12 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..bench.cases import Case, crashed, metric_value, resolve_gains
-from ..bench.tuner import round_to_step
 from ..core import PRESETS, Gains, spec
+from ..core.gains import round_to_step
 from ..datafiles import describe_validation, read_yaml, resolve_data_file
+from ..flights.case import Case, crashed, metric_value, resolve_gains
 from ..profiles import save_profile
-from .jobs import write_progress
+from .progress import write_progress
 from .run import Runner, local_runner
 from .spec import SWEEP_DIR, Parameter, SweepError, gain_keys
 
@@ -109,7 +109,7 @@ class TuneSpec(_M):
         for b in self.blocks:
             if b not in block_names():
                 raise ValueError(f"blocks: unknown block {b!r}")
-        from ..bench.cases import metric_value as mv
+        from ..flights.case import metric_value as mv
 
         probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
         for m in self.cost.metrics:

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from ..bench.cases import Case, resolve_gains
 from ..datafiles import read_yaml
+from ..flights.case import Case, resolve_gains
 from ..scenarios.model import ScenarioError, resolve_scenario_path
 from .spec import SCENARIO_PARAMETERS, SweepError, SweepSpec, gain_keys
 

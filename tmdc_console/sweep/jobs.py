@@ -9,7 +9,6 @@ started again (its finished cases are in ``cases.jsonl``).
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import signal
@@ -24,24 +23,10 @@ from typing import Any
 import yaml
 
 from ..datafiles import parse_yaml
+from .progress import PROGRESS_FILE, read_progress
 from .spec import SWEEP_DIR, SweepError
 
-PROGRESS_FILE = "progress.json"
 LOG_FILE = "job.log"
-
-
-def write_progress(out: Path, done: int, total: int, stage: str) -> None:
-    """Runs finished of the planned total, and what is running now (written atomically)."""
-    tmp = out / (PROGRESS_FILE + ".tmp")
-    tmp.write_text(json.dumps({"done": done, "total": total, "stage": stage, "t": time.time()}), encoding="utf-8")
-    os.replace(tmp, out / PROGRESS_FILE)
-
-
-def read_progress(out: Path) -> dict[str, Any] | None:
-    try:
-        return json.loads((out / PROGRESS_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The same sweep on a Ray cluster: one Ray task per case, the same rows, the same order.
 
 Ray is an optional extra (``pip install 'tmdc-console[ray]'``): nothing else imports it. Each
-task runs :func:`~tmdc_console.bench.cases.run_case` on a worker, so the cluster's nodes need
+task runs :func:`~tmdc_console.flights.case.run_case` on a worker, so the cluster's nodes need
 the project installed (a shared checkout or the same wheel) -- the case itself is plain data.
 """
 
@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from ..bench.cases import Case, run_case
+from ..flights.case import Case, run_case
 from .spec import SweepError
 
 

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..bench.cases import Case, crashed, metric_value
-from ..bench.runner import run_cases
+from ..flights.case import Case, crashed, metric_value
+from ..flights.pool import run_cases
 from .cases import build_cases, case_key
-from .jobs import write_progress
+from .progress import write_progress
 from .spec import SweepSpec
 
 Runner = Callable[..., list[dict[str, Any]]]
@@ -31,9 +31,9 @@ def local_runner(
     cases: Sequence[Case], workers: int, progress: bool = True, desc: str = "sweep", on_row=None
 ) -> list[dict[str, Any]]:  # noqa: ANN001
     """Local processes; cases that share a vehicle and workspace fly several vehicles per
-    PyBullet world, each world kept full (:mod:`.batch`: the same rows as one by one). While
+    PyBullet world, each world kept full (:mod:`tmdc_console.flights.batch`: the same rows as one by one). While
     the last cases fly, the core a finished worker leaves warms the plotting for the maps."""
-    from .batch import world_size
+    from ..flights.batch import world_size
 
     return run_cases(
         cases, workers=workers, progress=progress, desc=desc, on_row=on_row,

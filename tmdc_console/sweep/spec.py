@@ -15,7 +15,7 @@
       push.force: {values: [10, 15, 20]}               # every push's magnitude (N), its direction kept
       wind.rms: {values: [0, 0.4, 0.8]}                # gusts from t = 0 (N per horizontal axis)
       battery.factor: {values: [1.0, 0.8]}             # thrust for the same command
-    metrics:                               # name: path (see bench.cases.metric_value)
+    metrics:                               # name: path (see flights.case.metric_value)
       hover_rmse_z: phase:hover:0:rmse_z
       push_peak_z: event:push:*:peak_z
     maps:                                  # two parameters -> a heat map of a metric
@@ -160,7 +160,7 @@ class SweepSpec(_M):
                 raise ValueError(f"parameters.{name}: give values or a range, not scale (it is not a gain)")
             if len(gain_keys(name)) > 1 and not p.relative:
                 raise ValueError(f"parameters.{name}: a pattern matching several gains needs scale (factors), not values")
-        from ..bench.cases import metric_value
+        from ..flights.case import metric_value
 
         probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
         for mname, path in self.metrics.items():

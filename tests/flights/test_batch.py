@@ -12,11 +12,11 @@ import signal
 
 import pytest
 
-from tmdc_console.bench.cases import Case, CaseFlight, run_case
-from tmdc_console.bench.runner import run_cases
+from tmdc_console.flights.batch import ListSource, batch_key, fly_stream, grouped, run_batch
+from tmdc_console.flights.case import Case, CaseFlight, run_case
+from tmdc_console.flights.pool import run_cases
 from tmdc_console.plants.pybullet_plant import PyBulletPlant, PyBulletWorld, Workspace
 from tmdc_console.plants.quiet_pybullet import pb
-from tmdc_console.sweep.batch import ListSource, batch_key, fly_stream, grouped, run_batch
 from tmdc_console.vehicle import load_vehicle
 
 pytestmark = pytest.mark.slow

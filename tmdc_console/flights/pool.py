@@ -2,8 +2,8 @@
 
     rows = run_cases(cases, workers=2)
 
-``cases`` are :class:`~tmdc_console.bench.cases.Case` objects (or their dicts); each row is
-the plain-data result of :func:`~tmdc_console.bench.cases.run_case`. Runs are independent
+``cases`` are :class:`~tmdc_console.flights.case.Case` objects (or their dicts); each row is
+the plain-data result of :func:`~tmdc_console.flights.case.run_case`. Runs are independent
 and deterministic in their seed, so the rows do not depend on ``workers`` or on the order in
 which the pool finishes them. The longest scenarios are started first so the last minutes
 are not spent waiting on one long run. Any other runner (a cluster, Ray) only has to honour
@@ -23,7 +23,8 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from ..loop.runner import expected_duration
-from .cases import Case, error_row, resolve_scenario
+from .batch import ListSource, fly_stream, grouped
+from .case import Case, error_row, resolve_scenario
 
 Runner = Callable[[Sequence[Case], int], list[dict[str, Any]]]
 
@@ -67,7 +68,6 @@ class _PipeSource:
 
 def _serve(conn: Connection, niceness: int, size: int) -> None:
     """A worker process: fly what the parent sends, send each row back as its run ends."""
-    from ..sweep.batch import fly_stream
 
     _init_worker(niceness)
     fly_stream(_PipeSource(conn), lambda i, row: conn.send((i, row)), size)
@@ -230,11 +230,10 @@ def run_cases(
     workers: processes (1 runs in this process, no pool). niceness: added to each worker's
     nice value. progress: a tqdm bar on stderr. on_row(index, row) is called as rows arrive.
     batch: fly up to this many cases that share a vehicle and workspace together in one
-    PyBullet world (:mod:`tmdc_console.sweep.batch`; the same rows, less PyBullet per step).
+    PyBullet world (:mod:`.batch`; the same rows, less PyBullet per step).
     on_idle(): called once, in this process, when the last cases fly and a worker's core is
     free (a sweep warms its plotting there).
     """
-    from ..sweep.batch import ListSource, fly_stream, grouped
 
     cs = [c if isinstance(c, Case) else Case.from_dict(c) for c in cases]
     rows: list[dict[str, Any] | None] = [None] * len(cs)

@@ -113,7 +113,7 @@ def error_row(case: Case, error: str) -> dict[str, Any]:
 class CaseFlight:
     """One case being flown: its run, the commanded tilt it keeps, and its result row.
 
-    :func:`run_case` flies one alone; a sweep's batch (:mod:`tmdc_console.sweep.batch`) flies
+    :func:`run_case` flies one alone; a batch (:mod:`.batch`) flies
     several in one PyBullet ``world``, stepping them together -- the same runs either way.
     """
 

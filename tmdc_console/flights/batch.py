@@ -1,4 +1,4 @@
-"""A sweep's cases flown several at a time in one PyBullet world, stepped together.
+"""Cases flown several at a time in one PyBullet world, stepped together.
 
 Cases that share a vehicle file and a workspace fly in one world: each vehicle in a collision
 group of its own (see :class:`~tmdc_console.plants.pybullet_plant.PyBulletWorld`), so they
@@ -8,8 +8,8 @@ lockstep (:func:`~tmdc_console.plants.dynamics.lockstep`).
 
 A world stays full (:func:`fly_stream`): when a run ends its vehicle leaves, and the next case
 joins at once, so a worker never idles on the slowest run of a fixed batch. The rows are those
-:func:`~tmdc_console.bench.cases.run_case` gives for each case alone, to the last bit, whoever
-shares the world and whenever they join (``tests/sweep/test_batch.py``).
+:func:`~tmdc_console.flights.case.run_case` gives for each case alone, to the last bit, whoever
+shares the world and whenever they join (``tests/flights/test_batch.py``).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from ..bench.cases import Case, CaseFlight, error_row, resolve_scenario, run_case
 from ..vehicle import DEFAULT_VEHICLE, load_vehicle
+from .case import Case, CaseFlight, error_row, resolve_scenario, run_case
 
 MAX_BATCH = 8  # vehicles per world
 

@@ -1,0 +1,26 @@
+"""A sweep's or auto-tune's ``progress.json``: runs finished of the planned total, and what is
+running now. The command line writes it as runs finish; the console's jobs read it."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+PROGRESS_FILE = "progress.json"
+
+
+def write_progress(out: Path, done: int, total: int, stage: str) -> None:
+    """Runs finished of the planned total, and what is running now (written atomically)."""
+    tmp = out / (PROGRESS_FILE + ".tmp")
+    tmp.write_text(json.dumps({"done": done, "total": total, "stage": stage, "t": time.time()}), encoding="utf-8")
+    os.replace(tmp, out / PROGRESS_FILE)
+
+
+def read_progress(out: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads((out / PROGRESS_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
