@@ -129,3 +129,50 @@ def test_the_tune_tab_runs_and_cancels_a_shipped_spec(console):
     panel._cancel(None)  # noqa: SLF001
     assert job_state(console, job["id"])["state"] == "cancelled"
     assert "cancelled at" in panel.job_md.content and "Run resumes" in panel.job_md.content
+
+
+@pytest.mark.parametrize("kind", ["sweep", "autotune"])
+def test_a_spec_is_resolved_and_read_once_on_its_way_into_a_job(kind, short_scenario, tmp_path, monkeypatch):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from tmdc_console import datafiles
+    from tmdc_console.sweep import jobs
+
+    path = tmp_path / f"once_{kind}.yaml"
+    if kind == "sweep":
+        spec = sweep_spec(short_scenario, name="once")
+    else:
+        spec = {"name": "once", "suite": [short_scenario], "space": {"tmaf.alpha_z": {"range": [0.2, 2.0]}}, "trials": 2}
+    path.write_text(yaml.safe_dump(spec))
+    reads, resolved, started = [], [], []
+    real_read, real_resolve = Path.read_text, datafiles.resolve_data_file
+
+    def read_text(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        if self == path:
+            reads.append(self)
+        return real_read(self, *args, **kwargs)
+
+    def resolve(name_or_path, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        found = real_resolve(name_or_path, *args, **kwargs)
+        resolved.append(found)
+        return found
+
+    class Finished:
+        pid, returncode = 0, 0
+
+        def poll(self) -> int:
+            return 0
+
+    monkeypatch.setattr(Path, "read_text", read_text)
+    for mod in [m for name, m in sys.modules.items() if name.startswith("tmdc_console")]:
+        if getattr(mod, "resolve_data_file", None) is real_resolve:  # wherever a module took it from
+            monkeypatch.setattr(mod, "resolve_data_file", resolve)
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: started.append(cmd) or Finished())
+    job = jobs.JobRunner(tmp_path / "logs").start(str(path))
+    assert reads == [path] and [p for p in resolved if p == path] == [path]
+    assert job.spec.kind == kind and job.out == tmp_path / "logs" / ("sweeps" if kind == "sweep" else "autotune") / "once"
+    cmd = started[0]
+    assert cmd[cmd.index("tmdc_console.cli") + 1 :][:2] == [kind, str(path)]
+    assert job.spec.runs == (4 if kind == "sweep" else 2 * 2 + 2 * 3)

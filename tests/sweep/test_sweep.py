@@ -133,8 +133,8 @@ def test_a_scenario_parameter_needs_its_event(short_scenario, tmp_path):
 
 def test_shipped_specs_load():
     from tmdc_console.sweep import load_sweep
-    from tmdc_console.sweep.autotune import load_tune
     from tmdc_console.sweep.cases import build_cases
+    from tmdc_console.sweep.spec import load_tune
 
     assert len(build_cases(load_sweep("paper_ablation"))) > 100
     assert load_tune("tune_tmdc_z").trials >= 10

@@ -1,26 +1,9 @@
 """Auto-tune: search gains (Optuna's TPE) to minimise a declared cost over a scenario suite,
 then report the best gains as a profile with before/after metrics on held-out seeds.
 
-    name: tune_tmaf_z
-    controller: tmdc
-    base: null                         # a gain profile to start from (default: the paper's)
-    suite: [hover_push, grasp_centre]
-    space:                             # gains searched, absolute ranges
-      tmaf.alpha_z: {range: [0.2, 2.0], log: true}
-      tmaf.beta_z: {range: [0.0, 0.08]}
-    blocks: []                         # or: every z gain of these blocks, base/3 .. 3 x base (log)
-    cost:
-      metrics: [event:push:*:peak_z, event:grasp:*:peak_z]
-      reduce: max                      # worst case over the suite (max) or its mean
-      crash_penalty: 1.0               # what a crashed run costs (in the metrics' unit)
-      chatter_limit: 0.5               # % tick-to-tick hover thrust std; above it the run costs
-      chatter_penalty: 1.0             #   this much more (a tuner otherwise rides the edge)
-    seeds: {tune: [100, 101], holdout: [0, 1, 2]}
-    trials: 24
-    sampler_seed: 0
-
-Every trial is a set of ordinary cases (suite x tuning seeds) flown by the sweep's runner, so
-the same spec tunes on the local pool or on a Ray cluster.
+The spec (:class:`~.spec.TuneSpec`, its YAML in :mod:`.spec`) names the suite, the space, the
+cost and the seeds. Every trial is a set of ordinary cases (suite x tuning seeds) flown by the
+sweep's runner, so the same spec tunes on the local pool or on a Ray cluster.
 """
 
 from __future__ import annotations
@@ -31,123 +14,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..core import PRESETS, Gains, spec
 from ..core.gains import round_to_step
-from ..datafiles import describe_validation, read_yaml, resolve_data_file
 from ..flights.case import Case, crashed, metric_value, resolve_gains
 from ..profiles import save_profile
 from .progress import write_progress
 from .run import Runner, local_runner
-from .spec import SWEEP_DIR, Parameter, SweepError, gain_keys
-
-
-class _M(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class Cost(_M):
-    metrics: list[str] = ["event:push:*:peak_z", "event:grasp:*:peak_z"]
-    reduce: str = Field("max", pattern="^(max|mean)$")
-    crash_penalty: float = Field(1.0, ge=0)
-    chatter_limit: float | None = Field(0.5, gt=0)
-    chatter_penalty: float = Field(1.0, ge=0)
-
-
-class Seeds(_M):
-    tune: list[int] = [100, 101]
-    holdout: list[int] = [0, 1, 2]
-
-    @model_validator(mode="after")
-    def _apart(self) -> Seeds:
-        if not self.tune or not self.holdout:
-            raise ValueError("seeds: give tune and holdout seeds")
-        if set(self.tune) & set(self.holdout):
-            raise ValueError(
-                f"seeds: the held-out seeds must not be tuning seeds (both have {sorted(set(self.tune) & set(self.holdout))})"
-            )
-        return self
-
-
-class TuneSpec(_M):
-    name: str
-    description: str = ""
-    controller: str = "tmdc"
-    base: str | None = None
-    vehicle: str | None = None
-    suite: list[str]
-    space: dict[str, Parameter] = Field(default_factory=dict)
-    blocks: list[str] = []
-    cost: Cost = Cost()
-    seeds: Seeds = Seeds()
-    trials: int = Field(24, ge=1, le=10_000)
-    sampler_seed: int = 0
-    max_time: float = Field(300.0, gt=0)
-    source: str = Field("", exclude=True)
-
-    @model_validator(mode="after")
-    def _check(self) -> TuneSpec:
-        if self.controller not in PRESETS:
-            raise ValueError(f"controller: unknown {self.controller!r} (known: {', '.join(PRESETS)})")
-        if not self.suite:
-            raise ValueError("suite: give at least one scenario")
-        if not self.space and not self.blocks:
-            raise ValueError("space: give the gains to search (or blocks)")
-        for name, p in self.space.items():
-            keys = gain_keys(name)
-            if not keys or len(keys) > 1:
-                raise ValueError(f"space.{name}: give one declared gain per entry")
-            if p.range is None:
-                raise ValueError(f"space.{name}: give a range [low, high]")
-            s = spec(name)
-            lo, hi = p.range
-            if lo < s.min or hi > s.max:
-                raise ValueError(f"space.{name}: range {list(p.range)} leaves the declared {s.min:g} .. {s.max:g} {s.unit}")
-        from ..core.gains import block_names
-
-        for b in self.blocks:
-            if b not in block_names():
-                raise ValueError(f"blocks: unknown block {b!r}")
-        from ..flights.case import metric_value as mv
-
-        probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
-        for m in self.cost.metrics:
-            try:
-                mv(probe, m)
-            except ValueError as exc:
-                raise ValueError(f"cost.metrics: {exc}") from None
-        return self
-
-    def search_space(self, base: Gains) -> dict[str, tuple[float, float, bool]]:
-        """key -> (low, high, log) for every searched gain."""
-        out = {k: (*p.range, p.log) for k, p in self.space.items()}  # type: ignore[misc]
-        for b in self.blocks:
-            for s in (s for s in _block_specs(b) if s.key not in out):
-                v = float(base.get(s.key))
-                if v > 0:
-                    out[s.key] = (max(s.min, v / 3), min(s.max, v * 3), True)
-                else:
-                    out[s.key] = (s.min, min(s.max, s.min + 20 * (s.step or 0.01)), False)
-        return out
-
-
-def _block_specs(block: str) -> list:
-    from ..core import specs
-
-    # z-axis gains (and the unsuffixed ones): what a vertical suite can tell apart
-    return [s for s in specs() if s.block == block and s.kind == "gain" and s.name[-2:] not in ("_x", "_y")]
-
-
-def load_tune(name_or_path: str | Path) -> TuneSpec:
-    path = resolve_data_file(name_or_path, SWEEP_DIR, "tuning", SweepError)
-    data = read_yaml(path, SweepError)
-    if not isinstance(data, dict):
-        raise SweepError(f"{path}: a tuning spec must be a mapping")
-    try:
-        return TuneSpec(**data, source=str(path))
-    except ValidationError as exc:
-        raise SweepError(f"{path}: {describe_validation(exc)}") from None
+from .spec import Cost, SweepError, TuneSpec
 
 
 def suite_cost(rows: list[dict[str, Any]], cost: Cost) -> tuple[float, dict[str, Any]]:
@@ -192,12 +65,6 @@ def _cases(ts: TuneSpec, overrides: dict[str, float], seeds: list[int]) -> list[
     ]
 
 
-def tune_runs(ts: TuneSpec) -> int:
-    """Flights an auto-tune makes: every trial over the suite x tuning seeds, then base and best
-    over the suite x held-out seeds."""
-    return ts.trials * len(ts.suite) * len(ts.seeds.tune) + 2 * len(ts.suite) * len(ts.seeds.holdout)
-
-
 def autotune(
     ts: TuneSpec, out: Path, workers: int = 2, runner: Runner = local_runner, progress: bool = True, save_as: Path | None = None
 ) -> dict[str, Any]:
@@ -214,7 +81,7 @@ def autotune(
     start = {k: min(max(float(base.get(k)), lo), hi) for k, (lo, hi, _) in space.items()}
     study.enqueue_trial(start)  # trial 0: where the user starts
     history = []
-    total, done = tune_runs(ts), 0
+    total, done = ts.runs, 0
     for n in range(ts.trials):
         write_progress(out, done, total, f"trial {n + 1}/{ts.trials}")
         trial = study.ask()

@@ -22,7 +22,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from .spec import load_sweep
 
     spec = load_sweep(args.spec)
-    out = Path(args.out or Path("logs") / "sweeps" / spec.name)
+    out = Path(args.out or Path("logs") / spec.folder / spec.name)
     res = run_sweep(spec, out, workers=args.workers, runner=_runner(args), progress=not args.quiet)
     crashes = sum(1 for r in res["table"] if r["crash"])
     print(f"{spec.name}: {res['total']} cases ({res['ran']} flown now, {res['skipped']} already done), {crashes} crashed")
@@ -32,10 +32,11 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _autotune(args: argparse.Namespace) -> int:
-    from .autotune import autotune, load_tune
+    from .autotune import autotune
+    from .spec import load_tune
 
     ts = load_tune(args.spec)
-    out = Path(args.out or Path("logs") / "autotune" / ts.name)
+    out = Path(args.out or Path("logs") / ts.folder / ts.name)
     save = Path(args.save_profile) if args.save_profile else None
     rep = autotune(ts, out, workers=args.workers, runner=_runner(args), progress=not args.quiet, save_as=save)
     h = rep["holdout"]

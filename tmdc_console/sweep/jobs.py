@@ -20,11 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from ..datafiles import parse_yaml
 from .progress import PROGRESS_FILE, read_progress
-from .spec import SWEEP_DIR, SweepError
+from .spec import RESULT_FOLDERS, SWEEP_DIR, SweepError, TuneSpec, load_spec
 
 LOG_FILE = "job.log"
 
@@ -33,33 +30,33 @@ LOG_FILE = "job.log"
 class SpecInfo:
     """A sweep or auto-tune spec as the console lists it. runs: how many flights it plans."""
 
-    kind: str  # "sweep" or "autotune"
+    kind: str  # "sweep" or "autotune": the command that runs it
     name: str
     path: Path
     description: str
     runs: int
+
+    @property
+    def folder(self) -> str:
+        """Where under the logs folder its results go (as the command line puts them)."""
+        return RESULT_FOLDERS[self.kind]
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "name": self.name, "path": str(self.path), "description": self.description, "runs": self.runs}
 
 
 def inspect_spec(name_or_path: str | Path) -> SpecInfo:
-    """Load and validate a spec (a name in sim/sweeps/ or a file); SweepError names what is wrong."""
-    from ..datafiles import resolve_data_file
-    from .autotune import load_tune, tune_runs
-    from .cases import build_cases
-    from .spec import load_sweep
+    """Load and validate a spec (a name in sim/sweeps/ or a file, read once); SweepError names
+    what is wrong. A sweep's cases are built here too: a scenario parameter without its event is
+    refused now, not in the job's log."""
+    from .cases import build_cases  # the flights' modules load when a spec is first inspected
 
-    path = resolve_data_file(name_or_path, SWEEP_DIR, "sweep", SweepError)
-    try:
-        data = parse_yaml(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise SweepError(f"{path}: {exc}") from exc
-    if isinstance(data, dict) and "suite" in data:  # an auto-tune names a scenario suite
-        ts = load_tune(path)
-        return SpecInfo("autotune", ts.name, path, ts.description or f"auto-tune {ts.controller}", tune_runs(ts))
-    spec = load_sweep(path)
-    return SpecInfo("sweep", spec.name, path, spec.description or "", len(build_cases(spec)))
+    spec = load_spec(name_or_path)
+    if isinstance(spec, TuneSpec):
+        description, runs = spec.description or f"auto-tune {spec.controller}", spec.runs
+    else:
+        description, runs = spec.description, len(build_cases(spec))
+    return SpecInfo(spec.kind, spec.name, Path(spec.source), description, runs)
 
 
 def shipped_specs() -> list[SpecInfo]:
@@ -145,7 +142,7 @@ class JobRunner:
             busy = self.running()
             if busy is not None:
                 raise JobBusy(f"{busy.spec.kind} {busy.spec.name!r} is still running; cancel it or wait")
-            out = self.logs_dir / ("sweeps" if info.kind == "sweep" else "autotune") / info.name
+            out = self.logs_dir / info.folder / info.name
             out.mkdir(parents=True, exist_ok=True)
             (out / PROGRESS_FILE).unlink(missing_ok=True)
             cmd = [sys.executable, "-m", "tmdc_console.cli", info.kind, str(info.path), "--out", str(out)]

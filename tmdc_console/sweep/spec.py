@@ -1,4 +1,6 @@
-"""Sweep specifications (YAML): which parameters to vary, how, over which seeds and controllers.
+"""Sweep and auto-tune specifications (YAML), and the one loader that reads either.
+
+A sweep: which parameters to vary, how, over which seeds and controllers.
 
     name: alpha_vs_rates
     scenario: hover_push                  # a shipped name or a file
@@ -21,7 +23,30 @@
     maps:                                  # two parameters -> a heat map of a metric
       - {x: tmaf.alpha_z, y: rates.scale, metric: push_peak_z, controller: tmdc}
 
-Errors name the file and the key (an unknown parameter, an empty range, a bad metric path).
+An auto-tune (a file with a ``suite``) searches gains to minimise a cost over a scenario suite:
+
+    name: tune_tmaf_z
+    controller: tmdc
+    base: null                         # a gain profile to start from (default: the paper's)
+    suite: [hover_push, grasp_centre]
+    space:                             # gains searched, absolute ranges
+      tmaf.alpha_z: {range: [0.2, 2.0], log: true}
+      tmaf.beta_z: {range: [0.0, 0.08]}
+    blocks: []                         # or: every z gain of these blocks, base/3 .. 3 x base (log)
+    cost:
+      metrics: [event:push:*:peak_z, event:grasp:*:peak_z]
+      reduce: max                      # worst case over the suite (max) or its mean
+      crash_penalty: 1.0               # what a crashed run costs (in the metrics' unit)
+      chatter_limit: 0.5               # % tick-to-tick hover thrust std; above it the run costs
+      chatter_penalty: 1.0             #   this much more (a tuner otherwise rides the edge)
+    seeds: {tune: [100, 101], holdout: [0, 1, 2]}
+    trials: 24
+    sampler_seed: 0
+
+A spec file is resolved and read once (:func:`load_spec`) and comes back typed by its kind: a
+:class:`SweepSpec` or a :class:`TuneSpec` (:data:`Spec`), each saying its ``kind`` and the
+``folder`` of its results. Errors name the file and the key (an unknown parameter, an empty
+range, a bad metric path).
 """
 
 from __future__ import annotations
@@ -29,12 +54,12 @@ from __future__ import annotations
 import fnmatch
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..core import PRESETS, GainError, spec, specs
+from ..core import PRESETS, GainError, Gains, spec, specs
 from ..datafiles import describe_validation, read_yaml, resolve_data_file
 
 SWEEP_DIR = Path(__file__).resolve().parent.parent.parent / "sim" / "sweeps"
@@ -125,6 +150,9 @@ class HeatMap(_M):
 
 
 class SweepSpec(_M):
+    kind: ClassVar[Literal["sweep"]] = "sweep"
+    folder: ClassVar[str] = "sweeps"  # its results: logs/sweeps/NAME
+
     name: str
     description: str = ""
     scenario: str
@@ -201,6 +229,107 @@ def gain_keys(name: str) -> list[str]:
     return [name]
 
 
+class Cost(_M):
+    metrics: list[str] = ["event:push:*:peak_z", "event:grasp:*:peak_z"]
+    reduce: str = Field("max", pattern="^(max|mean)$")
+    crash_penalty: float = Field(1.0, ge=0)
+    chatter_limit: float | None = Field(0.5, gt=0)
+    chatter_penalty: float = Field(1.0, ge=0)
+
+
+class Seeds(_M):
+    tune: list[int] = [100, 101]
+    holdout: list[int] = [0, 1, 2]
+
+    @model_validator(mode="after")
+    def _apart(self) -> Seeds:
+        if not self.tune or not self.holdout:
+            raise ValueError("seeds: give tune and holdout seeds")
+        if set(self.tune) & set(self.holdout):
+            raise ValueError(
+                f"seeds: the held-out seeds must not be tuning seeds (both have {sorted(set(self.tune) & set(self.holdout))})"
+            )
+        return self
+
+
+class TuneSpec(_M):
+    kind: ClassVar[Literal["autotune"]] = "autotune"
+    folder: ClassVar[str] = "autotune"  # its results: logs/autotune/NAME
+
+    name: str
+    description: str = ""
+    controller: str = "tmdc"
+    base: str | None = None
+    vehicle: str | None = None
+    suite: list[str]
+    space: dict[str, Parameter] = Field(default_factory=dict)
+    blocks: list[str] = []
+    cost: Cost = Cost()
+    seeds: Seeds = Seeds()
+    trials: int = Field(24, ge=1, le=10_000)
+    sampler_seed: int = 0
+    max_time: float = Field(300.0, gt=0)
+    source: str = Field("", exclude=True)
+
+    @model_validator(mode="after")
+    def _check(self) -> TuneSpec:
+        if self.controller not in PRESETS:
+            raise ValueError(f"controller: unknown {self.controller!r} (known: {', '.join(PRESETS)})")
+        if not self.suite:
+            raise ValueError("suite: give at least one scenario")
+        if not self.space and not self.blocks:
+            raise ValueError("space: give the gains to search (or blocks)")
+        for name, p in self.space.items():
+            keys = gain_keys(name)
+            if not keys or len(keys) > 1:
+                raise ValueError(f"space.{name}: give one declared gain per entry")
+            if p.range is None:
+                raise ValueError(f"space.{name}: give a range [low, high]")
+            s = spec(name)
+            lo, hi = p.range
+            if lo < s.min or hi > s.max:
+                raise ValueError(f"space.{name}: range {list(p.range)} leaves the declared {s.min:g} .. {s.max:g} {s.unit}")
+        from ..core.gains import block_names
+
+        for b in self.blocks:
+            if b not in block_names():
+                raise ValueError(f"blocks: unknown block {b!r}")
+        from ..flights.case import metric_value as mv
+
+        probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
+        for m in self.cost.metrics:
+            try:
+                mv(probe, m)
+            except ValueError as exc:
+                raise ValueError(f"cost.metrics: {exc}") from None
+        return self
+
+    @property
+    def runs(self) -> int:
+        """Flights it makes: every trial over the suite x tuning seeds, then base and best over
+        the suite x held-out seeds."""
+        return self.trials * len(self.suite) * len(self.seeds.tune) + 2 * len(self.suite) * len(self.seeds.holdout)
+
+    def search_space(self, base: Gains) -> dict[str, tuple[float, float, bool]]:
+        """key -> (low, high, log) for every searched gain."""
+        out = {k: (*p.range, p.log) for k, p in self.space.items()}  # type: ignore[misc]
+        for b in self.blocks:
+            for s in (s for s in _block_specs(b) if s.key not in out):
+                v = float(base.get(s.key))
+                if v > 0:
+                    out[s.key] = (max(s.min, v / 3), min(s.max, v * 3), True)
+                else:
+                    out[s.key] = (s.min, min(s.max, s.min + 20 * (s.step or 0.01)), False)
+        return out
+
+
+def _block_specs(block: str) -> list:
+    from ..core import specs
+
+    # z-axis gains (and the unsuffixed ones): what a vertical suite can tell apart
+    return [s for s in specs() if s.block == block and s.kind == "gain" and s.name[-2:] not in ("_x", "_y")]
+
+
 def sweep_from_mapping(data: Any, source: str = "<sweep>") -> SweepSpec:
     if not isinstance(data, dict):
         raise SweepError(f"{source}: a sweep spec must be a mapping, got {type(data).__name__}")
@@ -212,6 +341,47 @@ def sweep_from_mapping(data: Any, source: str = "<sweep>") -> SweepSpec:
         raise SweepError(f"{source}: {exc}") from None
 
 
+def tune_from_mapping(data: Any, source: str = "<tuning>") -> TuneSpec:
+    if not isinstance(data, dict):
+        raise SweepError(f"{source}: a tuning spec must be a mapping")
+    try:
+        return TuneSpec(**data, source=source)
+    except ValidationError as exc:
+        raise SweepError(f"{source}: {describe_validation(exc)}") from None
+
+
+#: a spec by its kind; ``spec.kind`` tells them apart
+Spec = SweepSpec | TuneSpec
+
+#: kind -> the folder under logs/ its results go to
+RESULT_FOLDERS = {s.kind: s.folder for s in (SweepSpec, TuneSpec)}
+
+
+def read_spec_file(name_or_path: str | Path, what: str = "sweep") -> tuple[Path, Any]:
+    """The file a spec name or path stands for (in sim/sweeps/ or as given), and its parsed
+    YAML: the one place a spec file is resolved and read."""
+    path = resolve_data_file(name_or_path, SWEEP_DIR, what, SweepError)
+    return path, read_yaml(path, SweepError)
+
+
+def spec_from_mapping(data: Any, source: str = "<spec>") -> Spec:
+    """A tuning spec when the mapping names a scenario ``suite``, else a sweep spec."""
+    if isinstance(data, dict) and "suite" in data:
+        return tune_from_mapping(data, source)
+    return sweep_from_mapping(data, source)
+
+
+def load_spec(name_or_path: str | Path) -> Spec:
+    """A sweep or tuning spec, read once, typed by its kind."""
+    path, data = read_spec_file(name_or_path)
+    return spec_from_mapping(data, str(path))
+
+
 def load_sweep(name_or_path: str | Path) -> SweepSpec:
-    path = resolve_data_file(name_or_path, SWEEP_DIR, "sweep", SweepError)
-    return sweep_from_mapping(read_yaml(path, SweepError), str(path))
+    path, data = read_spec_file(name_or_path, "sweep")
+    return sweep_from_mapping(data, str(path))
+
+
+def load_tune(name_or_path: str | Path) -> TuneSpec:
+    path, data = read_spec_file(name_or_path, "tuning")
+    return tune_from_mapping(data, str(path))
