@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .experiments import CONTROLLERS, LABELS
-from .report import FAIL, _paper_ref, fmt, md_gains, md_lambda, md_rates, md_tuning
+from .markdown import FAIL, fmt, md_gains, md_lambda, md_rates, md_tuning, paper_ref
 
 
 def _pair(cells: Mapping[str, Any], ctrl: str, unit: str) -> str:
@@ -54,11 +54,11 @@ def headline_table(doc: Mapping[str, Any]) -> str:
                 continue
             if m["unit"] != "m" and m["id"] != "chatter_thrust":
                 continue
-            cells = [f"{m['label']} ({m['unit']})", *[_paper_ref(m["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
+            cells = [f"{m['label']} ({m['unit']})", *[paper_ref(m["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
             cells += [_pair(m["cells"], c, m["unit"]) for c in CONTROLLERS]
             lines.append("| " + " | ".join(cells) + " |")
     for d in doc.get("derived", []):
-        cells = [f"{d['label']} ({d['unit']})", *[_paper_ref(d["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
+        cells = [f"{d['label']} ({d['unit']})", *[paper_ref(d["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
         cells += [_pair(d["cells"], c, d["unit"]) for c in CONTROLLERS]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

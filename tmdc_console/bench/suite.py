@@ -31,7 +31,7 @@ from ..flights.pool import run_cases
 from ..loop.headless import git_commit
 from ..profiles import load_profile, save_profile
 from . import experiments as X
-from . import report as R
+from . import figures, markdown, results_json, stats
 from .readme_table import readme_tables
 from .tuner import CHATTER_LIMITS, SPACES, TUNE_SCENARIO, TUNE_SCENARIO_QUICK, ChatterConstrainedRmse, tune_many
 
@@ -235,10 +235,10 @@ def write_outputs(raw: dict[str, Any], out_dir: str | Path) -> dict[str, Any]:
     objective = ChatterConstrainedRmse()
     tuning_cpu, eval_wall, workers = raw["tuning_cpu"], raw["eval_wall"], raw["workers"]
     specs = X.rows_for(quick)
-    res_rows = R.assemble(specs, jobs, rows)
-    derived = R.derived_lines(res_rows)
-    rank = R.rankings(res_rows)
-    fails = R.failures(jobs, rows)
+    res_rows = stats.assemble(specs, jobs, rows)
+    derived = stats.derived_lines(res_rows)
+    rank = stats.rankings(res_rows)
+    fails = stats.failures(jobs, rows)
     distinct = {id(r): r for r in rows}
     eval_cpu = sum(r["cpu_s"] for r in distinct.values())
     sim_s = sum((r.get("metrics") or {}).get("duration_s", 0.0) for r in distinct.values())
@@ -289,19 +289,19 @@ def write_outputs(raw: dict[str, Any], out_dir: str | Path) -> dict[str, Any]:
     }
     # ---- figures and files ----
     traces = {(j["row"], j["controller"], j["gain_set"]): r["trace"] for j, r in zip(jobs, rows, strict=True) if r.get("trace")}
-    figs = R.plot_traces(traces, out_dir, X.GAIN_SETS)
+    figs = figures.plot_traces(traces, out_dir, X.GAIN_SETS)
     for f in (
-        R.plot_ablations(res_rows, rank, out_dir),
-        R.plot_summary(res_rows, out_dir, X.GAIN_SETS),
-        R.plot_tuning(tuning, out_dir),
+        figures.plot_ablations(res_rows, rank, out_dir),
+        figures.plot_summary(res_rows, out_dir, X.GAIN_SETS),
+        figures.plot_tuning(tuning, out_dir),
     ):
         if f is not None:
             figs.append(f)
     doc["meta"]["figures"] = [p.name for p in figs]
     doc["meta"]["wall_s"] = raw["wall_s_runs"] + (time.perf_counter() - t_write)
     doc["meta"]["cpu_s"] = raw["cpu_parent"] + eval_cpu + tuning_cpu
-    R.write_json(doc, out_dir / "results.json")
-    R.write_markdown(doc, out_dir / "results.md")
+    results_json.write_json(doc, out_dir / "results.json")
+    markdown.write_markdown(doc, out_dir / "results.md")
     (out_dir / "readme_table.md").write_text(readme_tables(doc), encoding="utf-8")
     doc["meta"]["out_dir"] = str(out_dir)
     return doc
