@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..core import Gains
+from ..jsonio import plain
 from ..profiles import load_profile
 from ..scenarios import Scenario, load_scenario, scenario_from_mapping
 from ..vehicle import DEFAULT_VEHICLE, load_vehicle
@@ -163,7 +164,7 @@ class CaseFlight:
                     trace = run.trace()
                     result = RunResult(run.metrics(trace), trace, run.plan)
                     metrics = result.metrics.as_dict()
-                    row["metrics"] = _jsonable(metrics)
+                    row["metrics"] = plain(metrics)
                     row["extra"] = trace_extras(result.trace, metrics, np.array(self.roll), np.array(self.pitch))
                     if case.keep_trace:
                         row["trace"] = _small_trace(result.trace, result.plan.fired)
@@ -195,18 +196,6 @@ def run_case(case: Case | Mapping[str, Any]) -> dict[str, Any]:
     row["cpu_s"] = time.process_time() - c0
     row["wall_s"] = time.perf_counter() - t0
     return row
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _std_diff(x: np.ndarray) -> float | None:

@@ -18,6 +18,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from ..jsonio import json_default
+
 LOGS_DIR = Path(__file__).resolve().parent.parent.parent / "logs"
 
 
@@ -126,7 +128,7 @@ def _fly(args: argparse.Namespace) -> int:
     summary["status"] = result.status.as_dict()
     if result.world is not None:
         summary["world"] = result.world
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str), encoding="utf-8")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default), encoding="utf-8")
     st = result.status
     print(
         f"ended: {result.reason}; state {st.state.value}; vehicle {st.vehicle_mode} {'armed' if st.vehicle_armed else 'disarmed'}"

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..jsonio import json_default
 from .gain_book import flown_label
 from .telemetry import INDEX
 
@@ -180,7 +181,7 @@ class ReferenceStore:
         tmp.replace(npz)
         doc = {"name": ref.name, "kind": ref.kind, "meta": ref.meta, "metrics": ref.metrics}
         tmpj = js.with_suffix(".json.tmp")
-        tmpj.write_text(json.dumps(doc, indent=1, default=_jsonable), encoding="utf-8")
+        tmpj.write_text(json.dumps(doc, indent=1, default=json_default), encoding="utf-8")
         tmpj.replace(js)
 
     def load(self, name: str) -> Reference:
@@ -214,14 +215,6 @@ class ReferenceStore:
 
 def now_label() -> str:
     return datetime.now().strftime("%Y-%m-%d %H:%M:%S")
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    return str(obj)
 
 
 __all__ = ["DISTURBANCES", "SERIES", "Reference", "ReferenceStore", "from_rows", "from_trace", "last_event", "now_label"]

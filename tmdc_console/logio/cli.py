@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..jsonio import json_default
 from .errors import LogError
 
 
@@ -60,7 +61,7 @@ def _info(args: argparse.Namespace) -> int:
     log = _load(args, all_topics=True)
     rows = [t.as_dict() for t in log.topics]
     if args.json:
-        print(json.dumps({"topics": rows, **log.summary()}, indent=2, default=str))
+        print(json.dumps({"topics": rows, **log.summary()}, indent=2, default=json_default))
         return 0
     print(f"{log.path}: {log.format}, {log.duration:.2f} s, {log.message_count} messages, {len(rows)} topics")
     print(f"clock: {log.clock}")

@@ -20,20 +20,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..analysis.plots import label_empty, plot_run  # noqa: E402
+from ..jsonio import json_default  # noqa: E402
 from .loader import grid  # noqa: E402
 from .model import FlightLog  # noqa: E402
 from .trace import log_metrics, to_trace  # noqa: E402
 
 PHASE_COLOURS = {"ground": "0.85", "takeoff": "tab:green", "hover": "tab:blue", "move": "tab:orange", "land": "tab:red"}
 DISTURBANCES = ("grasp", "release", "push", "touchdown")
-
-
-def _json(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray | np.generic):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    return str(obj)
 
 
 def plot_log(log: FlightLog, path: Path) -> Path:
@@ -119,7 +112,7 @@ def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
     metrics = log_metrics(log).as_dict()
     doc = {"log": log.summary(), "metrics": metrics, "topics": [t.as_dict() for t in log.topics]}
     with _Staging(out) as tmp:
-        (tmp / "metrics.json").write_text(json.dumps(doc, indent=2, default=_json), encoding="utf-8")
+        (tmp / "metrics.json").write_text(json.dumps(doc, indent=2, default=json_default), encoding="utf-8")
         plot_log(log, tmp / "log.png")
         events = [(e.t, e.kind) for e in log.events if e.kind in DISTURBANCES]
         plot_run(to_trace(log), events, tmp / "run.png", f"{log.path.name}: runner view (set point = logged or phase target)")
@@ -158,7 +151,7 @@ def write_compare(result: Any, log: FlightLog, out: Path | str) -> dict[str, Pat
     """compare.json, compare.png (log vs simulation, aligned) and compare.html in ``out``."""
     out = Path(out)
     with _Staging(out) as tmp:
-        (tmp / "compare.json").write_text(json.dumps(result.as_dict(), indent=2, default=_json), encoding="utf-8")
+        (tmp / "compare.json").write_text(json.dumps(result.as_dict(), indent=2, default=json_default), encoding="utf-8")
         events = [(e.t, e.kind) for e in log.events if e.kind in ("grasp", "release", "push")]
         plot_run(
             result.log_trace,
@@ -182,7 +175,7 @@ def write_replay(result: Any, log: FlightLog, out: Path | str) -> dict[str, Path
     """replay.json and replay.png (logged vs replayed command) in ``out``."""
     out = Path(out)
     with _Staging(out) as tmp:
-        (tmp / "replay.json").write_text(json.dumps(result.as_dict(), indent=2, default=_json), encoding="utf-8")
+        (tmp / "replay.json").write_text(json.dumps(result.as_dict(), indent=2, default=json_default), encoding="utf-8")
         names = [n for n in ("thrust", "roll", "pitch") if n in result.logged]
         fig, axes = plt.subplots(len(names), 1, figsize=(11, 3 * len(names)), sharex=True, constrained_layout=True, squeeze=False)
         for ax, name in zip(axes[:, 0], names, strict=True):

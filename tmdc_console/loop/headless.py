@@ -16,6 +16,7 @@ from typing import Any
 
 from .. import __version__
 from ..core import Gains
+from ..jsonio import json_default
 from ..profiles import load_profile
 from ..recording import Recorder
 from ..scenarios import Scenario, load_scenario
@@ -142,7 +143,7 @@ def run_headless(
     if out_dir is not None:
         doc = {"provenance": info, "metrics": result.metrics.as_dict()}
         mpath = out_dir / "metrics.json"
-        mpath.write_text(json.dumps(doc, indent=2, default=_jsonable), encoding="utf-8")
+        mpath.write_text(json.dumps(doc, indent=2, default=json_default), encoding="utf-8")
         result.files["metrics"] = mpath
         if recorder is not None:
             result.files["recording"] = out_dir / "recording"
@@ -154,14 +155,6 @@ def run_headless(
 
             result.files["plot"] = plot_run(result.trace, events, out_dir / "run.png", title)
     return result
-
-
-def _jsonable(obj: Any) -> Any:
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def summary_lines(result: RunResult) -> list[str]:

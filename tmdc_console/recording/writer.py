@@ -24,8 +24,6 @@ against rosbags' own serializer when it is built and falls back to it on any dif
 from __future__ import annotations
 
 import copy
-import dataclasses
-import enum
 import functools
 import json
 import math
@@ -45,6 +43,7 @@ from .. import __version__
 from ..core.frames import euler_to_quat_wxyz, quat_to_matrix
 from ..core.gains import GRAVITY, Gains
 from ..core.types import Command, Estimate, Setpoint
+from ..jsonio import json_default
 from ..plants.base import TruthState
 from .bagfolder import bag_metadata, write_metadata_yaml
 from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
@@ -338,24 +337,9 @@ def _xyz(v: Any) -> list | tuple:
     return v if t is tuple else v.tolist() if t is np.ndarray else [float(x) for x in v]
 
 
-def _jsonable(obj: Any) -> Any:
-    """``json.dumps`` fallback for what provenance dicts typically hold."""
-    if isinstance(obj, np.generic | np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, set | frozenset):
-        return sorted(obj, key=str)
-    if isinstance(obj, enum.Enum):
-        return obj.value
-    if hasattr(obj, "model_dump"):  # pydantic, e.g. Gains
-        return obj.model_dump()
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return dataclasses.asdict(obj)
-    return str(obj)  # Path, datetime, ...
-
-
 def to_json(obj: Any) -> str:
     """JSON text of ``obj``; numpy, sets, enums, pydantic models, dataclasses, paths are converted."""
-    return json.dumps(obj, default=_jsonable)
+    return json.dumps(obj, default=json_default)
 
 
 def specific_force_body(a_world: Any, quat: Any) -> np.ndarray:

@@ -6,11 +6,9 @@ What it serves -- the live session, the jobs, the viser UI -- is built by
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from contextlib import AbstractAsyncContextManager
 from pathlib import Path
-from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
@@ -19,6 +17,7 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
+from ..jsonio import plain
 from . import viser_proxy
 from .credentials import Credentials
 from .docs_pages import mount_docs
@@ -29,16 +28,6 @@ log = logging.getLogger(__name__)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 WEB_DIR = REPO_ROOT / "web"
-
-
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return repr(obj)
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
 
 
 def create_api(
@@ -83,7 +72,7 @@ def create_api(
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         # FastAPI echoes the refused input, and a NaN or inf input is not valid JSON itself
-        return JSONResponse(status_code=422, content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
+        return JSONResponse(status_code=422, content={"detail": plain(jsonable_encoder(exc.errors()), repr)})
 
     app.mount("/web", StaticFiles(directory=WEB_DIR), name="web")
     app.add_middleware(RequestGuard, policy=policy, credentials=credentials)

@@ -22,6 +22,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ..jsonio import json_default
+
 log = logging.getLogger(__name__)
 
 REQUEST = b"KILL\n"
@@ -158,7 +160,7 @@ class KillSocket:
 
 
 def _line(obj: dict[str, Any]) -> bytes:
-    return json.dumps(obj, default=str).encode() + b"\n"
+    return json.dumps(obj, default=json_default).encode() + b"\n"
 
 
 def _read_line(conn: socket.socket, limit: int = 256) -> bytes:

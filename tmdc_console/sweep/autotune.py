@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core.gains import round_to_step
 from ..flights.case import Case, crashed, metric_value, resolve_gains
+from ..jsonio import json_default
 from ..profiles import save_profile
 from .progress import write_progress
 from .run import Runner, local_runner
@@ -125,7 +126,7 @@ def autotune(
         "holdout": {"before": before, "after": after, "before_detail": bd, "after_detail": ad},
         "profile": str(profile),
     }
-    (out / "autotune.json").write_text(json.dumps(report, indent=1, default=str), encoding="utf-8")
+    (out / "autotune.json").write_text(json.dumps(report, indent=1, default=json_default), encoding="utf-8")
     report["plot"] = str(_plot(history, before, after, out))
     write_progress(out, total, total, "done")
     return report

@@ -20,6 +20,7 @@ import yaml
 
 from ..flights.case import Case, crashed, metric_value
 from ..flights.pool import run_cases
+from ..jsonio import json_default
 from .cases import build_cases, case_key
 from .progress import write_progress
 from .spec import SweepSpec
@@ -97,7 +98,7 @@ def run_sweep(
             nonlocal n_done
             k, p, c = todo[i]
             item = {"key": k, "point": p, "controller": c.controller, "seed": c.seed, "row": _strip(row)}
-            f.write(json.dumps(item, default=_json_default) + "\n")
+            f.write(json.dumps(item, default=json_default) + "\n")
             f.flush()
             done[k] = item
             n_done += 1
@@ -118,12 +119,6 @@ def run_sweep(
 
 def _strip(row: dict[str, Any]) -> dict[str, Any]:
     return {k: row.get(k) for k in ("ok", "error", "metrics", "extra", "cpu_s", "wall_s")}
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(type(o).__name__)
 
 
 def _table_row(spec: SweepSpec, item: dict[str, Any]) -> dict[str, Any]:
@@ -153,7 +148,7 @@ def write_table(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict
             w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
     json_path = out / "results.json"
     json_path.write_text(
-        json.dumps({"spec": spec.model_dump(mode="json"), "rows": table}, indent=1, default=_json_default), encoding="utf-8"
+        json.dumps({"spec": spec.model_dump(mode="json"), "rows": table}, indent=1, default=json_default), encoding="utf-8"
     )
     return {"csv": csv_path, "json": json_path}
 
