@@ -19,7 +19,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "tmdc_console"
 
 #: json.dumps calls that keep ``default=str``: identities hashed from a case's text, which a
 #: change of encoding would change (and with them the keys of the cases a sweep already flew)
-KEYS = {("sweep/cases.py", "case_key"), ("bench/suite.py", "_key")}
+KEYS = {("sweep/design.py", "case_key"), ("bench/suite.py", "_key")}
 
 
 class Colour(enum.Enum):

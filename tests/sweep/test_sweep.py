@@ -133,7 +133,7 @@ def test_a_scenario_parameter_needs_its_event(short_scenario, tmp_path):
 
 def test_shipped_specs_load():
     from tmdc_console.sweep import load_sweep
-    from tmdc_console.sweep.cases import build_cases
+    from tmdc_console.sweep.design import build_cases
     from tmdc_console.sweep.spec import load_tune
 
     assert len(build_cases(load_sweep("paper_ablation"))) > 100

@@ -21,7 +21,7 @@ import yaml
 from ..flights.case import Case, crashed, metric_value
 from ..flights.pool import run_cases
 from ..jsonio import json_default
-from .cases import build_cases, case_key
+from .design import build_cases, case_key
 from .progress import write_progress
 from .spec import SweepSpec
 

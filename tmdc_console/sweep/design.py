@@ -1,4 +1,5 @@
-"""A sweep spec -> the benchmark's plain-data cases: one per design point, controller and seed."""
+"""A sweep's design: its points (grid, random or one at a time) and, for each point, controller
+and seed, the plain-data case the flights fly (:class:`~tmdc_console.flights.case.Case`)."""
 
 from __future__ import annotations
 
