@@ -17,10 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "tmdc_console"
 LAZY_CIRCLES: dict[tuple[str, str], str] = {}
 
 #: circles between subpackages that stand today, each to be untangled in its own part; a new one fails
-KNOWN_PACKAGE_CIRCLES = (
-    {"tmdc_console.logio", "tmdc_console.loop", "tmdc_console.recording"},
-    {"tmdc_console.server", "tmdc_console.ui"},
-)
+KNOWN_PACKAGE_CIRCLES = ({"tmdc_console.logio", "tmdc_console.loop", "tmdc_console.recording"},)
 
 #: subpackage -> subpackages it must never import (directly or through an in-function import)
 BELOW = {

@@ -1,6 +1,6 @@
 """The house rules between the console's floors, read from the source: the live session knows no
-web framework, the UI knows no web server, only the assembly (and the command line that starts
-it) knows every part; and the row types the loops build agree with what reads them."""
+web framework, the UI knows no web server, only the assembly (started by ``tmdc_console.serve``)
+knows every part; and the row types the loops build agree with what reads them."""
 
 from __future__ import annotations
 
@@ -59,9 +59,8 @@ def test_the_ui_imports_the_live_session_never_the_web_server():
     assert offenders("ui", ("fastapi", "tmdc_console.server", "tmdc_console.assembly")) == {}
 
 
-def test_only_the_command_line_starts_the_assembly():
-    found = {f: n for f, n in offenders("server", ("tmdc_console.ui", "tmdc_console.assembly")).items()}
-    assert set(found) <= {"tmdc_console/server/cli.py"}, found
+def test_the_web_server_knows_neither_the_ui_nor_the_assembly():
+    assert offenders("server", ("tmdc_console.ui", "tmdc_console.assembly", "tmdc_console.serve")) == {}
 
 
 def test_a_trace_row_has_the_traces_fields_in_its_order():

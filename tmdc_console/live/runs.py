@@ -1,17 +1,16 @@
 """The one interface the live session flies: a :class:`Run` -- the simulator or a vehicle on a
-MAVLink link -- and the factory that builds the right one.
+MAVLink link -- and what each kind can do.
 
 Everything the session does differently for a kind of plant is asked of the run (what it can
 do, :class:`Capabilities`) or done by it (arm, KILL, the safe state, what the 3D view shows):
-nothing above this interface checks which kind it has. A new kind of plant is a new class
-here that implements :class:`Run`, and a branch in :func:`build_run`.
+nothing above this interface checks which kind it has. A new kind of plant is a class that
+implements :class:`Run`, and a branch in :func:`~.run_factory.build_run`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol
 
 from ..analysis.metrics import Trace
@@ -19,9 +18,7 @@ from ..core import Gains
 from ..core.types import Command, Estimate, Setpoint
 from ..plants.base import TruthState
 from ..recording import Recorder
-from ..scenarios.model import Event, Scenario
-from ..vehicle import VehicleSpec
-from .pilot import ManualPilot
+from ..scenarios.model import Event
 
 
 @dataclass(frozen=True)
@@ -152,28 +149,3 @@ class Run(Protocol):
     def trace(self) -> Trace: ...
 
     def close(self) -> None: ...
-
-
-def build_run(
-    link: str | None,
-    scenario: Scenario,
-    manual: bool,
-    vehicle: VehicleSpec,
-    preset: str,
-    gains: Gains,
-    seed: int,
-    folder: Path | None,
-    run_info: dict[str, Any],
-    pilot: ManualPilot,
-    trace_window: float,
-) -> Run:
-    """The run for ``link`` (a MAVLink URL or profile name) or, with None, the simulator flying
-    ``scenario`` -- with the console's ``pilot`` when ``manual``. ``folder``: where it records
-    (None: no recording)."""
-    if link is not None:
-        from .link_run import LinkRun
-
-        return LinkRun(link, preset, gains, folder, run_info, pilot, trace_window=trace_window)
-    from .sim_run import ConsoleSimRun
-
-    return ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, run_info, pilot, trace_window)

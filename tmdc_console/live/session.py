@@ -55,7 +55,8 @@ from .comparison import AB_WINDOW_S, ALIGNS, PREVIOUS, Comparison
 from .gain_book import GainBook, gains_flown, gains_label
 from .loop import LoopThread, Pace
 from .pilot import ManualPilot
-from .runs import Run, build_run
+from .run_factory import build_run
+from .runs import Run
 from .safety import LoopHealth, Safety
 from .sim_run import SPEEDS
 from .steps import AXES, StepResult, TuningSteps

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..core.preset_names import PRESET_NAMES
+from .core.preset_names import PRESET_NAMES
 
 DEFAULT_PORT = 8000
 
@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def kill(args: argparse.Namespace) -> int:
     """``tmdc-console kill``: KILL over the console's Unix socket; exit 0 once the motors are off."""
-    from .kill_socket import KillSocketError, send_kill
+    from .server.kill_socket import KillSocketError, send_kill
 
     answer = send_kill(args.port)
     if "error" in answer:
@@ -82,14 +82,14 @@ def serve(args: argparse.Namespace) -> int:
     print("TMDC Console: starting (the URL follows once it answers) ...", flush=True)
     import uvicorn
 
-    from ..assembly import ConsoleConfig, create_app
-    from ..profiles import load_profile
-    from ..vehicle import load_vehicle
-    from .connection_gate import ConnectionGate, gated_http_protocol
-    from .fd_limit import raise_fd_limit
-    from .guard import GuardPolicy, is_loopback, new_token
-    from .kill_socket import KillSocket, KillSocketError
-    from .kill_switch import kill_now
+    from .assembly import ConsoleConfig, create_app
+    from .profiles import load_profile
+    from .server.connection_gate import ConnectionGate, gated_http_protocol
+    from .server.fd_limit import raise_fd_limit
+    from .server.guard import GuardPolicy, is_loopback, new_token
+    from .server.kill_socket import KillSocket, KillSocketError
+    from .server.kill_switch import kill_now
+    from .vehicle import load_vehicle
 
     nofile = raise_fd_limit()  # every connection is a file descriptor: the usual 1,024 is few
 
