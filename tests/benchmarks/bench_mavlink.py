@@ -133,7 +133,7 @@ def run(kind: str, mode: str, hover: float) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="bench-mav-"))
     try:
         v_url, c_url = links(kind, tmp, g)
-        g.start([sys.executable, "-m", "tmdc_console.hil.vehicle", "--link", v_url, "--mode", mode], tmp / "vehicle.log")
+        g.start([sys.executable, "-m", "tmdc_console.testvehicle", "--link", v_url, "--mode", mode], tmp / "vehicle.log")
         prof = resolve_profile(c_url, hil={} if mode == "hil" else None)
         pl = MavlinkPlant(prof, world=HilWorld(HilOptions()) if mode == "hil" else None)
         try:

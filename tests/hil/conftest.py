@@ -81,7 +81,7 @@ def procs(tmp_path):
             return pr
 
         def vehicle(self, link: str, *extra: str, name: str = "vehicle") -> Proc:
-            return self.start([sys.executable, "-m", "tmdc_console.hil.vehicle", "--link", link, *extra], name)
+            return self.start([sys.executable, "-m", "tmdc_console.testvehicle", "--link", link, *extra], name)
 
     ps = _Procs()
     yield ps

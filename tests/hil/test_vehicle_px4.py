@@ -11,7 +11,7 @@ import pytest
 
 from tmdc_console.hil import px4
 from tmdc_console.hil.link import MavLink
-from tmdc_console.hil.params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, encode
+from tmdc_console.testvehicle.params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, encode
 
 from .conftest import free_port
 
@@ -169,7 +169,7 @@ def test_parameters_and_status_messages_like_px4(script):
 
 
 def encode_int(v: int) -> float:
-    from tmdc_console.hil.params import Param
+    from tmdc_console.testvehicle.params import Param
 
     return encode(Param("X", v, 0, 10, "", True))
 

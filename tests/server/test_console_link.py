@@ -21,7 +21,7 @@ def vehicle(tmp_path_factory):
 
     port = free_port()
     root = tmp_path_factory.mktemp("vehicle")
-    proc = Proc([sys.executable, "-m", "tmdc_console.hil.vehicle", "--link", f"udpin:127.0.0.1:{port}"], root / "vehicle.log")
+    proc = Proc([sys.executable, "-m", "tmdc_console.testvehicle", "--link", f"udpin:127.0.0.1:{port}"], root / "vehicle.log")
     try:
         yield port
     finally:

@@ -8,7 +8,8 @@
 - :class:`HilWorld` -- HIL simulation: the PyBullet vehicle as a flight controller's world.
 - :class:`HilSession` -- a headless flight of a scenario through the link (``tmdc-console hil fly``).
 - :class:`TlogReplay` -- a recorded ``session.tlog`` as a plant.
-- ``python -m tmdc_console.hil.vehicle`` -- the PX4-style test vehicle.
+- the PX4-style test vehicle at the other end of the link is not part of this package:
+  :mod:`tmdc_console.testvehicle` (``python -m tmdc_console.testvehicle``, ``tmdc-console hil vehicle``).
 
 NED/FRD <-> ENU/FLU conversions live only in :mod:`.frames`.
 """

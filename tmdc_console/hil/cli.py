@@ -182,13 +182,13 @@ def _kill(args: argparse.Namespace) -> int:
 
 
 def _vehicle_arguments(p: argparse.ArgumentParser) -> None:
-    from .vehicle import add_arguments  # noqa: PLC0415
+    from ..testvehicle.cli import add_arguments  # noqa: PLC0415
 
     add_arguments(p)
 
 
 def _vehicle(args: argparse.Namespace) -> int:
-    from .vehicle import run  # noqa: PLC0415
+    from ..testvehicle.cli import run  # noqa: PLC0415
 
     return run(args)
 

@@ -1,6 +1,6 @@
 """A PX4-style flight controller on a MAVLink link, for tests that need no hardware.
 
-``python -m tmdc_console.hil.vehicle --link URL [--mode sim|hil]`` (or ``tmdc-console hil
+``python -m tmdc_console.testvehicle --link URL [--mode sim|hil]`` (or ``tmdc-console hil
 vehicle``). No PX4 or ArduPilot SITL runs here, so this follows the MAVLink message definitions
 (common.xml) and PX4's own rules (its commander and navigator source, its parameter reference);
 what was checked against what, and what still differs from PX4, is in the README's HIL section.
@@ -40,7 +40,7 @@ and navigator; :mod:`.commander`, :mod:`.navigator`, :mod:`.params`):
 
 No message kills the process: a handler that fails is logged and counted (``hdl_err``).
 
-It obeys one GCS only (:mod:`.peer`): on ``udpin`` the first that heartbeats (a GCS or
+It obeys one GCS only (:mod:`tmdc_console.hil.peer`): on ``udpin`` the first that heartbeats (a GCS or
 companion HEARTBEAT, not an autopilot's), or the one ``--gcs HOST:PORT`` names; ``--gcs-system``
 narrows it to one system id (behind a router every system shares the router's address). Frames
 from anyone else are dropped unread and counted (``strangers``), and it never sends them
@@ -59,46 +59,36 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
-import sys
 import time
 import traceback
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..core.frames import euler_to_matrix, euler_to_quat, quat_to_euler, wrap_angle
-from ..core.gains import GRAVITY
-from ..estimation.vibration import RotorVibration
-from ..plants.flight_controller import FlightController
-from ..plants.pybullet_plant import PyBulletPlant
-from ..vehicle import VehicleSpec, load_vehicle
-from . import px4
-from . import vehicle_messages as msgs
-from .commander import LOSS_PARAM, RES_ACCEPTED, RES_DENIED, RES_TEMP_REJECTED, RES_UNSUPPORTED, Commander, Result
-from .frames import (
+from ..hil import px4
+from ..hil.frames import (
     enu_to_ned,
     euler_enu_to_ned,
     flu_to_frd,
-    frd_to_flu,
     geodetic_to_ned,
     mag_frd,
     ned_to_enu,
     pressure_hpa,
     quat_enu_flu_to_ned_frd,
-    quat_mul,
     quat_ned_frd_to_enu_flu,
 )
-from .link import MavLink
+from ..hil.link import MavLink
+from ..hil.peer import PeerRule
+from ..hil.profile import load_key
+from ..vehicle import load_vehicle
+from . import messages as msgs
+from .backends import HilBackend, SimBackend
+from .commander import LOSS_PARAM, RES_ACCEPTED, RES_DENIED, RES_TEMP_REJECTED, RES_UNSUPPORTED, Commander, Result
+from .messages import Battery
 from .navigator import Navigator, Target
 from .params import Params, param_name
 from .params import encode as param_encode
-from .peer import PeerRule
-from .profile import load_key, parse_peer
-from .sensors import ImuModel
-from .vehicle_messages import Battery
-from .world import OPEN_WORLD
 
 MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4 = 2, 12
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
@@ -108,7 +98,6 @@ CMD_TERMINATE, CMD_REPOSITION, CMD_ARM = 185, 192, 400
 CMD_SET_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES = 511, 512, 520
 INT32_MAX = 2**31 - 1
 HOME = (47.397742, 8.545594, 488.0)  # the local origin, PX4 SITL's default home (Zurich)
-CRASH_QUIET = 1.0  # s: a crash of the same kind within this of the last one is the same contact
 
 #: default stream rates (Hz), like PX4's "onboard" MAVLink mode; 0 = off until requested
 DEFAULT_STREAMS = {
@@ -140,192 +129,6 @@ def _num(x: float) -> float | None:
     return float(x) if isinstance(x, int | float) and math.isfinite(x) else None
 
 
-@dataclass
-class VState:
-    """The vehicle's own estimate, ENU/FLU: position m, velocity m/s, ZYX rad, rates rad/s,
-    plus the latest accelerometer / gyro (body FRD) for the IMU streams."""
-
-    p: np.ndarray
-    v: np.ndarray
-    rpy: tuple[float, float, float]
-    omega: np.ndarray
-    f_frd: np.ndarray
-    gyro_frd: np.ndarray
-
-
-# ---- backends ----------------------------------------------------------------------------------
-class SimBackend:
-    """Own PyBullet vehicle; its emulated flight controller takes the attitude set points."""
-
-    hil = False
-
-    def __init__(self, spec: VehicleSpec, seed: int) -> None:
-        self.spec = spec
-        # PX4 SITL's world: no ceiling, no walls, no workspace bounds (only the ground)
-        self.plant = PyBulletPlant(spec, workspace=OPEN_WORLD, seed=seed)
-        self.plant.fc.armed = False
-        vib = RotorVibration.for_vehicle(spec, np.random.default_rng((seed, 101)))  # own stream: noise unchanged
-        self.imu = ImuModel(np.random.default_rng(seed + 101), vibration=vib)
-        self.rng = np.random.default_rng(seed + 202)
-        self._t0: float | None = None
-        self._f = np.array([0.0, 0.0, -GRAVITY])
-        self._g = np.zeros(3)
-        self.crashes: list[str] = []
-        self._crash_last: dict[str, float] = {}  # kind -> plant time it was last seen
-
-    def step(self, now: float) -> None:
-        """Physics up to the wall clock; after a stall (SIGSTOP, a busy machine) resume without
-        catching up, as a real vehicle's physics would not have paused."""
-        pl = self.plant
-        if self._t0 is None:
-            self._t0 = now
-        if pl.crash is not None:  # a hard touchdown: report it, but time goes on
-            kind = pl.crash.reason.split(" at ")[0]
-            last = self._crash_last.get(kind)
-            if last is None or pl.time - last > CRASH_QUIET:  # one text per contact, not one per 5 ms check
-                self.crashes.append(pl.crash.reason)
-            self._crash_last[kind] = pl.time
-            pl.crash = None
-        n = int((now - self._t0 - pl.time) / pl.dt)
-        if n > 100:
-            self._t0 = now - pl.time
-            n = 1
-        if n > 0:
-            pl.advance(pl.time + n * pl.dt)
-
-    def state(self) -> VState:
-        tr = self.plant.truth()
-        x = self.plant.ekf.x
-        rpy = tuple(float(a + n) for a, n in zip(tr.rpy, self.rng.normal(0.0, 0.003, 3), strict=True))
-        return VState(x[0:3].copy(), x[3:6].copy(), rpy, tr.omega + self.rng.normal(0.0, 0.005, 3), self._f, self._g)
-
-    def sample_imu(self) -> None:
-        """A new IMU sample (delta-velocity mean since the last one), for HIGHRES_IMU."""
-        self.imu.vibration.amplitude = self.plant.vibration.amplitude  # the file's, or a sensor event's
-        self._f, self._g = self.imu.sample(self.plant.truth())
-
-    def set_attitude(self, thrust: float, roll: float, pitch: float, yaw_rate: float) -> None:
-        self.plant.fc.set_command(thrust, roll, pitch, yaw_rate)
-
-    def set_armed(self, armed: bool) -> None:
-        fc = self.plant.fc
-        if armed and not fc.armed:
-            fc.reset()  # fresh integrators at every arming (reset() arms the emulated FC)
-        fc.armed = armed
-        if not armed:
-            fc.set_command(0.0, 0.0, 0.0, 0.0)
-
-    def push(self, force_enu: np.ndarray, duration: float) -> bool:
-        self.plant.push(tuple(float(x) for x in force_enu), duration)
-        return True
-
-    def rotor_thrust(self) -> list[float]:
-        return list(self.plant.rotor_thrust)
-
-    def close(self) -> None:
-        self.plant.close()
-
-
-class HilBackend:
-    """No physics: the flight controller runs on the console's HIL sensor stream."""
-
-    hil = True
-
-    def __init__(self, spec: VehicleSpec) -> None:
-        self.spec = spec
-        self.fc = FlightController(spec)
-        self.fc.armed = False
-        self.f_max = spec.rotors.max_thrust
-        self.q: np.ndarray | None = None  # ENU/FLU attitude, propagated with the gyro between HIL_STATE_QUATERNION
-        self.p: np.ndarray | None = None
-        self.v = np.zeros(3)
-        self.home: tuple[float, float, float] | None = None
-        self._f = np.array([0.0, 0.0, -GRAVITY])
-        self._g = np.zeros(3)
-        self._t_us: int | None = None
-        self.sensor_rx = 0
-        self.sensor_gaps = 0
-        self._period_us: int | None = None
-        self._controls = [0.0] * 16
-
-    def step(self, now: float) -> None:
-        pass  # driven by HIL_SENSOR
-
-    def on_state(self, m: Any) -> None:
-        q = np.asarray(m.attitude_quaternion, dtype=float)
-        if not (abs(m.lat) <= 900_000_000 and abs(m.lon) <= 1_800_000_000) or not np.all(np.isfinite(q)):
-            return  # not a state: keep the last one
-        nq = float(np.linalg.norm(q))
-        if nq < 0.5:
-            return
-        lat, lon, alt = m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3
-        if self.home is None:
-            self.home = (lat, lon, alt)  # local origin where the simulation starts (at rest)
-        self.p = ned_to_enu(geodetic_to_ned(lat, lon, alt, self.home))
-        self.v = ned_to_enu((m.vx * 0.01, m.vy * 0.01, m.vz * 0.01))
-        self.q = quat_ned_frd_to_enu_flu(q / nq)
-
-    def on_sensor(self, m: Any) -> tuple[int, list[float]]:
-        """One flight-controller iteration; returns (time_usec, controls[16]) to answer with."""
-        self.sensor_rx += 1
-        t_us = m.time_usec
-        if self._t_us is not None:
-            d = t_us - self._t_us
-            if self._period_us is None or 0 < d < self._period_us:
-                self._period_us = d
-            if self._period_us and d > 1.5 * self._period_us:
-                self.sensor_gaps += round(d / self._period_us) - 1
-        dt = 0.004 if self._t_us is None else min(max((t_us - self._t_us) * 1e-6, 5e-4), 0.02)
-        self._t_us = t_us
-        f, g = np.array([m.xacc, m.yacc, m.zacc], dtype=float), np.array([m.xgyro, m.ygyro, m.zgyro], dtype=float)
-        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
-            return t_us, list(self._controls)  # answer (lockstep waits for it) with the last outputs
-        self._f, self._g = f, g
-        omega = frd_to_flu(self._g)
-        if self.q is not None:  # attitude propagation with the gyro (body rates, FLU)
-            half = 0.5 * dt * omega
-            dq = np.array([1.0, half[0], half[1], half[2]])
-            q = quat_mul(self.q, dq)
-            self.q = q / np.linalg.norm(q)
-        controls = [0.0] * 16
-        if self.q is not None and self.fc.armed:
-            roll, pitch, _ = quat_to_euler(self.q)
-            self.fc.dt = dt
-            motors = self.fc.step(roll, pitch, tuple(omega), self.fc.setpoint[0] > 10.0)
-            for i, f_i in enumerate(motors):
-                controls[i] = min(max(f_i / self.f_max, 0.0), 1.0)
-        self._controls = controls
-        return t_us, controls
-
-    def state(self) -> VState | None:
-        if self.q is None or self.p is None:
-            return None
-        return VState(self.p.copy(), self.v.copy(), quat_to_euler(self.q), frd_to_flu(self._g), self._f, self._g)
-
-    def sample_imu(self) -> None:
-        pass  # HIGHRES_IMU forwards the latest HIL_SENSOR
-
-    def set_attitude(self, thrust: float, roll: float, pitch: float, yaw_rate: float) -> None:
-        self.fc.set_command(thrust, roll, pitch, yaw_rate)
-
-    def set_armed(self, armed: bool) -> None:
-        if armed and not self.fc.armed:
-            self.fc.reset()
-        self.fc.armed = armed
-        if not armed:
-            self.fc.set_command(0.0, 0.0, 0.0, 0.0)
-
-    def push(self, force_enu: np.ndarray, duration: float) -> bool:
-        return False  # the world (and its physics) is the console's
-
-    def rotor_thrust(self) -> list[float]:
-        return [c * self.f_max for c in self._controls[:4]]
-
-    def close(self) -> None:
-        pass
-
-
-# ---- the vehicle process -----------------------------------------------------------------------
 class TestVehicle:
     """The MAVLink side: telemetry, commands, parameters, set points, HIL, hooks."""
 
@@ -845,63 +648,3 @@ class TestVehicle:
 
 def _quat(rpy: tuple[float, float, float]) -> np.ndarray:
     return euler_to_quat(*rpy)
-
-
-def _gcs_address(text: str) -> tuple[str, int]:
-    try:
-        return parse_peer(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def build_parser(prog: str = "python -m tmdc_console.hil.vehicle") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="A PX4-style MAVLink test vehicle (no hardware needed).")
-    add_arguments(p)
-    return p
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--link", required=True, help="link URL: udpin:/udpout:/tcp:/tcpin:HOST:PORT or /dev/ttyX")
-    p.add_argument(
-        "--mode", choices=("sim", "hil"), default="sim", help="sim: fly its own PyBullet vehicle; hil: run on HIL_SENSOR"
-    )
-    p.add_argument("--baud", type=int, default=921600)
-    p.add_argument("--sysid", type=int, default=1)
-    p.add_argument(
-        "--vehicle", default="paper_quad", help="vehicle file (sim: what flies; hil: what the attitude loop is tuned for)"
-    )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--signing-key", default=None, help="MAVLink 2 signing key file (unsigned frames are then refused)")
-    p.add_argument("--offboard-timeout", type=float, default=px4.COM_OF_LOSS_T, help="COM_OF_LOSS_T (s)")
-    p.add_argument("--loss-action", choices=("AUTO.LAND", "AUTO.LOITER", "DISARM"), default="AUTO.LAND")
-    p.add_argument(
-        "--gcs",
-        type=_gcs_address,
-        default=None,
-        help="udpin: the one GCS address (IPv4:PORT) obeyed (default: the first that heartbeats)",
-    )
-    p.add_argument("--gcs-system", type=int, default=None, help="obey this GCS system id only (default: any at the GCS address)")
-    p.add_argument(
-        "--gcs-timeout", type=float, default=3.0, help="s of silence of a learnt GCS after which another may take over (disarmed)"
-    )
-    p.add_argument("--garbage-hz", type=float, default=0.0, help="test hook: random byte bursts per second on the link")
-
-
-def run(args: argparse.Namespace) -> int:
-    veh = TestVehicle(args)
-
-    def _stop(*_: Any) -> None:
-        veh.running = False
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
-    veh.run()
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    return run(build_parser().parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .frames import enu_to_ned, ned_to_geodetic
+from ..hil.frames import enu_to_ned, ned_to_geodetic
 
 # MAV_SYS_STATUS_SENSOR bits the vehicle has (present = enabled = healthy)
 SENSOR_BITS = (
