@@ -33,7 +33,8 @@ def trace_text(res: HilResult, every: float = 1.0) -> str:
             lines.append(f"{t:6.1f} s z {p[2]:+.3f} z* {zsp:.2f} thrust {thr:5.1f} % {'plan' if live else 'idle'}")
     ev = [f"{t:6.1f} s {k} {p}" for t, k, p in res.events if k != "statustext"]
     phases = [(r.kind, round(r.start, 1), r.end and round(r.end, 1), r.reached and round(r.reached, 1)) for r in res.plan.phases]
-    return "\n".join([*lines, *ev, f"phases {phases}"])
+    crash = [f"world crash: {res.world['crash']}"] if res.world and res.world.get("crash") else []
+    return "\n".join([*lines, *ev, f"phases {phases}", *crash])
 
 
 def assert_good_flight(res: HilResult, z: float = 0.5) -> dict[str, Any]:

@@ -127,7 +127,8 @@ class HilWorld:
     def stats(self) -> dict[str, Any]:
         """Counters: HIL messages sent (``hil_sensor_answerable``: since the vehicle's first
         answer, i.e. after start-up freewheeling), actuator answers (one per sensor sample,
-        by echoed time stamp), lockstep timeouts, simulated time (s)."""
+        by echoed time stamp), lockstep timeouts, simulated time (s), and the crash that ended
+        the flight ("REASON at T s", plant time; None while there is none)."""
         with self._cond:  # one consistent snapshot (the counters move in two threads)
             return self._stats()
 
@@ -143,6 +144,7 @@ class HilWorld:
             "answered": self.matched,
             "lockstep": self.lockstep,
             "lockstep_timeouts": self.lockstep_timeouts,
+            "crash": None if (c := self.plant.crash) is None else f"{c.reason} at {c.t:.3f} s",
         }
 
     # ---- the world loop ----------------------------------------------------------------------
