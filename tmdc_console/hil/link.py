@@ -43,6 +43,7 @@ os.environ.setdefault("MAVLINK20", "1")  # before anything imports pymavlink.mav
 
 from pymavlink.dialects.v20 import common as _common  # noqa: E402
 
+from .clock import SYSTEM_CLOCK, Clock  # noqa: E402
 from .peer import Peer, PeerLock, PeerRule  # noqa: E402
 
 #: seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch
@@ -430,7 +431,7 @@ def read_tlog(path: str | Path, dialect: str = "common") -> list[tuple[float, An
 # ---- the link ----------------------------------------------------------------------------------
 @dataclass
 class Received:
-    """One accepted message, its arrival time (time.monotonic, s) and the peer address."""
+    """One accepted message, its arrival time (the link's clock: time.monotonic, s) and the peer address."""
 
     msg: Any
     t: float
@@ -445,6 +446,8 @@ class MavLink:
 
     ``peer``: whom the link locks to (:class:`~.peer.PeerRule`; default: the address of the
     first HEARTBEAT, any ids). ``local_port``: a udpout link's source port (0: any free one).
+    ``clock``: what :meth:`poll` stamps arrivals with and sleeps on (:mod:`.clock`; the real one
+    by default).
     """
 
     def __init__(
@@ -461,7 +464,9 @@ class MavLink:
         tlog: TlogWriter | None = None,
         peer: PeerRule | None = None,
         local_port: int = 0,
+        clock: Clock = SYSTEM_CLOCK,
     ) -> None:
+        self.clock = clock
         self.url = parse_url(url)
         self.mod = load_dialect(dialect)
         self.transport = open_transport(self.url, baud, local_port)
@@ -536,11 +541,11 @@ class MavLink:
     def poll(self, timeout: float = 0.0) -> list[Received]:
         """Wait up to ``timeout`` s for data, then return every message that can be parsed now."""
         if self.closed:
-            time.sleep(timeout)
+            self.clock.sleep(timeout)
             return []
         fd = self.transport.fileno()
         if fd < 0:  # a TCP client between connection attempts
-            time.sleep(max(0.0, timeout))
+            self.clock.sleep(max(0.0, timeout))
             self.transport.read()
             return []
         try:
@@ -551,7 +556,7 @@ class MavLink:
             return []
         out: list[Received] = []
         chunks = self.transport.read()
-        now = time.monotonic()
+        now = self.clock.monotonic()
         mav = self.mav
         for data, addr in chunks:
             self.rx_bytes += len(data)

@@ -34,7 +34,6 @@ Safety, in order of precedence (each stops everything after it):
 from __future__ import annotations
 
 import threading
-import time
 from collections import Counter, deque
 from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
@@ -47,6 +46,8 @@ from ..core.frames import euler_to_quat, quat_to_euler
 from ..core.types import Command, Estimate
 from ..plants.base import Plant, TruthState
 from . import px4
+from .arming import KILL_REPEAT, MAV_CMD_ARM_DISARM, MAV_CMD_DO_SET_MODE, STREAM_GAP, ArmingSequence, KillRepeat, Seen
+from .clock import SYSTEM_CLOCK, Clock
 from .frames import (
     ned_to_enu,
     quat_enu_flu_to_ned_frd,
@@ -58,18 +59,15 @@ from .profile import LinkProfile, resolve_profile
 from .safety import limit_command
 from .state import STATE_KINDS, StateDecoder
 
-MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS = 0, 5
-MAV_CMD_DO_SET_MODE, MAV_CMD_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL = 176, 400, 511
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, MAV_STATE_ACTIVE = 18, 8, 4
 MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_FRD = 1, 12
 ATTITUDE_TARGET_IGNORE_ROLL_PITCH_RATE = 1 | 2  # roll and pitch rate ignored: attitude + yaw rate + thrust
 MAV_LANDED_STATE = {0: "undefined", 1: "on_ground", 2: "in_air", 3: "takeoff", 4: "landing"}
-STREAM_GAP = 0.5  # s: a pause this long ends the set-point stream (PX4 wants > 2 Hz)
 UNSIGNED_NOTE = (
     "unsigned: any program that can send to this link can try to command the vehicle or feed it "
     "to the console; sign it (profile signing: {key: FILE}, the same key on the vehicle)"
 )
-KILL_REPEAT = (0.0, 0.1, 0.25, 0.5, 1.0)  # s after kill(): force-disarm sent again, in case one is lost
 
 
 class LinkState(StrEnum):
@@ -144,14 +142,6 @@ class LinkStatus:
 
 
 @dataclass
-class _Arming:
-    step: str = "stream"
-    since: float = 0.0
-    last_request: float = -1.0
-    requested_at: float = 0.0
-
-
-@dataclass
 class _Rates:
     last_t: float = 0.0
     last_in: Counter = field(default_factory=Counter)
@@ -165,7 +155,8 @@ class MavlinkPlant(Plant):
 
     Use :meth:`from_profile` (a profile file/name in ``hil/`` or a bare URL). ``world`` (a
     :class:`~.world.HilWorld`) makes this a HIL simulation session: the world feeds the
-    vehicle's sensors and gives :meth:`truth`.
+    vehicle's sensors and gives :meth:`truth`. ``clock``: the monotonic clock and sleep of
+    the plant and its link (:mod:`.clock`; the real one by default).
     """
 
     kind = "mavlink"
@@ -178,9 +169,11 @@ class MavlinkPlant(Plant):
         tlog: str | Path | None = None,
         would_send_tlog: str | Path | None = None,
         world: Any | None = None,
+        clock: Clock = SYSTEM_CLOCK,
     ) -> None:
         self.profile = profile
-        self._t0 = time.monotonic()
+        self._clock = clock
+        self._t0 = clock.monotonic()
         self._lock = threading.RLock()
         self._cond = threading.Condition(self._lock)
         self._dry_run = bool(dry_run)
@@ -202,7 +195,7 @@ class MavlinkPlant(Plant):
         self._last_failsafe: Failsafe | None = None
         self._last_error = ""
         self._statustext = ""
-        self._kill_at: float | None = None
+        self._kills = KillRepeat(KILL_REPEAT)
         self._on_trigger: Any = None
         self._stop = threading.Event()
         self._reset_session()
@@ -218,9 +211,9 @@ class MavlinkPlant(Plant):
     def from_profile(cls, path_or_url: str | Path | LinkProfile, dry_run: bool = True, **kwargs: Any) -> MavlinkPlant:
         """Build from a profile file, a profile name in ``hil/`` or a bare link URL.
 
-        kwargs: ``tlog``, ``would_send_tlog``, ``world``, and any top-level profile key
+        kwargs: ``tlog``, ``would_send_tlog``, ``world``, ``clock``, and any top-level profile key
         (e.g. ``url=...``) to override."""
-        own = {k: kwargs.pop(k) for k in ("tlog", "would_send_tlog", "world") if k in kwargs}
+        own = {k: kwargs.pop(k) for k in ("tlog", "would_send_tlog", "world", "clock") if k in kwargs}
         return cls(resolve_profile(path_or_url, **kwargs), dry_run=dry_run, **own)
 
     # ---- link --------------------------------------------------------------------------------
@@ -244,20 +237,21 @@ class MavlinkPlant(Plant):
             tlog=self._tlog,
             peer=self._peer_rule(),
             local_port=local_port,
+            clock=self._clock,
         )
 
     def _reopen(self, port: int) -> MavLink:
         """A new link, from the same UDP ``port`` when there is one: a vehicle locked to this
         console keeps answering it. The old socket's port is free once the I/O thread's wait on
         it returns (a few ms); after 0.5 s without it, any port."""
-        deadline = time.monotonic() + 0.5
+        deadline = self._clock.monotonic() + 0.5
         while port:
             try:
                 return self._open_link(port)
             except LinkError:
-                if time.monotonic() > deadline:
+                if self._clock.monotonic() > deadline:
                     break
-                time.sleep(0.01)
+                self._clock.sleep(0.01)
         return self._open_link()
 
     def _reset_session(self) -> None:
@@ -273,7 +267,7 @@ class MavlinkPlant(Plant):
         self._next_stream_req = 0.0
         self._seen_seq = 0
         self._est_trigger_t: float | None = None
-        self._arming: _Arming | None = None
+        self._arming: ArmingSequence | None = None
         self._stream_since: float | None = None
         self._last_sent_t: float | None = None
         self._next_hb = 0.0
@@ -301,7 +295,7 @@ class MavlinkPlant(Plant):
     # ---- Plant interface -----------------------------------------------------------------
     @property
     def time(self) -> float:
-        return time.monotonic() - self._t0
+        return self._clock.monotonic() - self._t0
 
     def _mono(self, t: float) -> float:
         return t - self._t0
@@ -325,10 +319,10 @@ class MavlinkPlant(Plant):
     def wait_state(self, timeout: float) -> bool:
         """Wait up to ``timeout`` s for a new sample of the trigger stream (``profile.trigger``,
         the IMU by default: a companion woken by each IMU sample). True if one arrived."""
-        deadline = time.monotonic() + timeout
+        deadline = self._clock.monotonic() + timeout
         with self._cond:
             while self._dec.seq == self._seen_seq and not self._stop.is_set():
-                left = deadline - time.monotonic()
+                left = deadline - self._clock.monotonic()
                 if left <= 0:
                     return False
                 self._cond.wait(left)
@@ -345,7 +339,7 @@ class MavlinkPlant(Plant):
 
     def command(self, cmd: Command) -> None:
         """Hand a TMDC command to the vehicle after the safety checks (module docstring)."""
-        now = time.monotonic()
+        now = self._clock.monotonic()
         with self._lock:
             state = self._state
             if state in (LinkState.FAILSAFE, LinkState.KILLED, LinkState.CLOSED):
@@ -374,7 +368,7 @@ class MavlinkPlant(Plant):
         elif self._would_tlog is not None:
             self._would_tlog.write(msg.pack(self._dry_mav))
             self._dry_mav.seq = (self._dry_mav.seq + 1) % 256
-        done = time.monotonic()
+        done = self._clock.monotonic()
         with self._lock:
             if live:
                 self._setpoints_sent += 1
@@ -466,7 +460,7 @@ class MavlinkPlant(Plant):
                 raise ArmingRefused("no vehicle on the link yet")
             if self._state in (LinkState.ARMING, LinkState.ARMED):
                 return
-            now = time.monotonic()
+            now = self._clock.monotonic()
             age = self._state_age(now)
             if age is None or age > self.profile.safety.link_timeout:
                 raise ArmingRefused("no fresh vehicle state: check the telemetry streams")
@@ -478,7 +472,7 @@ class MavlinkPlant(Plant):
             p = np.zeros(3) if p is None else p
             if not self.profile.safety.geofence.contains(p):
                 raise ArmingRefused("the vehicle is outside the geofence")
-            self._arming = _Arming(step="stream", since=now)
+            self._arming = ArmingSequence(now, self.profile.offboard_warmup, self.profile.arm_timeout)
             self._state = LinkState.ARMING
             self._last_error = ""
             self._event("arming", origin=self._dec.origin.tolist())
@@ -497,8 +491,7 @@ class MavlinkPlant(Plant):
         """Cut the motors now: force-disarm (ARM_DISARM param2 = 21196), repeated, and stop
         streaming. Works in every state, dry run included (a disarm cannot move a vehicle)."""
         with self._lock:
-            self._kill_at = time.monotonic()
-            self._kill_sent = 0
+            self._kills.start(self._clock.monotonic())
             prev = self._state
             self._state = LinkState.KILLED
             self._arming = None
@@ -514,7 +507,7 @@ class MavlinkPlant(Plant):
 
     def _send_kill(self) -> None:
         self._command_long(MAV_CMD_ARM_DISARM, 0.0, float(px4.FORCE_DISARM_MAGIC))
-        self._kill_sent += 1
+        self._kills.sent_one()
 
     def reconnect(self) -> None:
         """Leave failsafe/killed: reopen the link and start over (CONNECTING, then CONNECTED
@@ -526,7 +519,7 @@ class MavlinkPlant(Plant):
             self._link = self._reopen(port)
             self._reset_session()
             self._state = LinkState.CONNECTING
-            self._kill_at = None
+            self._kills.stop()
             self._event("reconnect")
 
     def push(self, force: tuple[float, float, float], duration: float) -> None:
@@ -543,11 +536,11 @@ class MavlinkPlant(Plant):
     def vehicle_stats(self, timeout: float = 2.0) -> dict[str, float]:
         """Ask the test vehicle for its counters (MAV_CMD_USER_2 -> NAMED_VALUE_INT) and return
         the values that arrived after the request (empty if none within ``timeout`` s)."""
-        t_req = time.monotonic()
+        t_req = self._clock.monotonic()
         self._command_long(px4.CMD_TEST_STATS)
         deadline = t_req + timeout
-        while time.monotonic() < deadline:
-            time.sleep(0.05)
+        while self._clock.monotonic() < deadline:
+            self._clock.sleep(0.05)
             with self._lock:
                 fresh = {k: v for k, (v, t) in self._named.items() if t >= t_req}
             if fresh and "hil_gap" in fresh:  # the last value the vehicle sends
@@ -574,7 +567,7 @@ class MavlinkPlant(Plant):
 
     # ---- status ------------------------------------------------------------------------------
     def status(self) -> LinkStatus:
-        now = time.monotonic()
+        now = self._clock.monotonic()
         with self._lock:
             lat = np.fromiter(self._latency, float, len(self._latency))
         # percentiles outside the lock: the I/O thread must never wait for a UI poll
@@ -656,11 +649,11 @@ class MavlinkPlant(Plant):
 
     def wait_until(self, pred: Any, timeout: float) -> bool:
         """Poll ``pred(status)`` every 20 ms for up to ``timeout`` s (tests, CLI)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        deadline = self._clock.monotonic() + timeout
+        while self._clock.monotonic() < deadline:
             if pred(self.status()):
                 return True
-            time.sleep(0.02)
+            self._clock.sleep(0.02)
         return bool(pred(self.status()))
 
     # ---- internals (caller holds the lock unless noted) ---------------------------------------
@@ -705,7 +698,7 @@ class MavlinkPlant(Plant):
                 with self._lock:
                     if self._state not in (LinkState.CONNECTING,):
                         self._failsafe("link_loss", f"link error: {exc}")
-                time.sleep(0.05)
+                self._clock.sleep(0.05)
                 rx = []
             if rx:
                 with self._cond:
@@ -726,7 +719,7 @@ class MavlinkPlant(Plant):
                             self._on_trigger = None
                             self._last_error = f"trigger callback failed: {exc!r}"
             try:
-                self._periodic(time.monotonic())
+                self._periodic(self._clock.monotonic())
             except (LinkError, OSError):
                 pass
 
@@ -798,11 +791,7 @@ class MavlinkPlant(Plant):
             if peer is not None and peer != self._peer_seen:
                 self._peer_seen = peer
                 self._event("peer", peer=str(peer))
-            if (
-                self._kill_at is not None
-                and self._kill_sent < len(KILL_REPEAT)
-                and now - self._kill_at >= KILL_REPEAT[self._kill_sent]
-            ):
+            if self._kills.due(now):
                 self._send_kill()
             if state in (LinkState.CONNECTING, LinkState.CLOSED):
                 self._update_rates(now)
@@ -865,55 +854,27 @@ class MavlinkPlant(Plant):
         self._event("arm_failed", reason=text)
 
     def _arming_step(self, now: float) -> None:
-        a = self._arming
-        pr = self.profile
+        """One step of the arming sequence (:mod:`.arming`): what it asks for is done here."""
         hb = self._hb
-        mode = px4.mode_name(hb.base_mode, hb.custom_mode) if hb is not None else ""
-        armed = bool(hb is not None and hb.base_mode & px4.FLAG_SAFETY_ARMED)
-        if a.step == "stream":
-            streaming = self._last_sent_t is not None and now - self._last_sent_t < STREAM_GAP and self._stream_since is not None
-            if streaming and now - self._stream_since >= pr.offboard_warmup:
-                a.step, a.since, a.last_request = "offboard", now, -1.0
-            elif now - a.since > pr.offboard_warmup + pr.arm_timeout:
-                self._arming_fail("no set points streamed: the control loop is not running")
-            return
-        if a.step == "offboard":
-            if mode == "OFFBOARD":
-                a.step, a.since, a.last_request = "arm", now, -1.0
-                return
-            res = self._ack_after(MAV_CMD_DO_SET_MODE, a.requested_at)
-            if res is not None and res not in (MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS):
-                self._arming_fail(f"offboard refused (MAV_RESULT {res})")
-                return
-            if now - a.since > pr.arm_timeout:
-                self._arming_fail("the vehicle did not switch to offboard")
-                return
-            if now - a.last_request >= 0.5:
-                a.last_request = now
-                a.requested_at = now
-                main, sub = px4.MODES["OFFBOARD"]
-                self._command_long(MAV_CMD_DO_SET_MODE, float(px4.FLAG_CUSTOM_MODE_ENABLED), float(main), float(sub))
-            return
-        if a.step == "arm":
-            if mode != "OFFBOARD":
-                self._arming_fail(f"the vehicle left offboard while arming (now {mode})")
-                return
-            if armed:
-                self._state = LinkState.ARMED
-                self._arming = None
-                self._event("armed")
-                return
-            res = self._ack_after(MAV_CMD_ARM_DISARM, a.requested_at)
-            if res is not None and res not in (MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS):
-                self._arming_fail(f"arming refused (MAV_RESULT {res})")
-                return
-            if now - a.since > pr.arm_timeout:
-                self._arming_fail("the vehicle did not arm")
-                return
-            if now - a.last_request >= 0.5:
-                a.last_request = now
-                a.requested_at = now
-                self._command_long(MAV_CMD_ARM_DISARM, 1.0, 0.0)
+        streaming = self._last_sent_t is not None and now - self._last_sent_t < STREAM_GAP and self._stream_since is not None
+        seen = Seen(
+            streaming_since=self._stream_since if streaming else None,
+            mode=px4.mode_name(hb.base_mode, hb.custom_mode) if hb is not None else "",
+            armed=bool(hb is not None and hb.base_mode & px4.FLAG_SAFETY_ARMED),
+            ack=self._ack_after,
+        )
+        step = self._arming.update(now, seen)
+        if step.failed:
+            self._arming_fail(step.failed)
+        elif step.armed:
+            self._state = LinkState.ARMED
+            self._arming = None
+            self._event("armed")
+        elif step.request == MAV_CMD_DO_SET_MODE:
+            main, sub = px4.MODES["OFFBOARD"]
+            self._command_long(MAV_CMD_DO_SET_MODE, float(px4.FLAG_CUSTOM_MODE_ENABLED), float(main), float(sub))
+        elif step.request == MAV_CMD_ARM_DISARM:
+            self._command_long(MAV_CMD_ARM_DISARM, 1.0, 0.0)
 
     def _watch_armed(self) -> None:
         hb = self._hb

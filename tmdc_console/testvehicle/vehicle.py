@@ -68,6 +68,7 @@ import numpy as np
 
 from ..core.frames import quat_to_euler, wrap_angle
 from ..hil import px4
+from ..hil.clock import SYSTEM_CLOCK, Clock
 from ..hil.frames import ned_to_enu, quat_ned_frd_to_enu_flu
 from ..hil.link import MavLink
 from ..hil.peer import PeerRule
@@ -84,10 +85,12 @@ from .telemetry import DEFAULT_STREAMS, Telemetry
 
 
 class TestVehicle(Commands, Telemetry):
-    """The MAVLink side: telemetry, commands, parameters, set points, HIL, hooks."""
+    """The MAVLink side: telemetry, commands, parameters, set points, HIL, hooks. Its loop, its
+    link and its commander's timers run on ``clock`` (:mod:`tmdc_console.hil.clock`)."""
 
-    def __init__(self, args: argparse.Namespace) -> None:
+    def __init__(self, args: argparse.Namespace, clock: Clock = SYSTEM_CLOCK) -> None:
         self.args = args
+        self.clock = clock
         self.spec = load_vehicle(args.vehicle)
         key = load_key(args.signing_key) if args.signing_key else None
         gcs = PeerRule(args.gcs, args.gcs_system, None, heartbeat="gcs")
@@ -99,6 +102,7 @@ class TestVehicle(Commands, Telemetry):
             signing_key=key,
             signing_link_id=0,
             peer=gcs,
+            clock=clock,
         )
         self.mod = self.link.mod
         self.backend: SimBackend | HilBackend = HilBackend(self.spec) if args.mode == "hil" else SimBackend(self.spec, args.seed)
@@ -109,7 +113,7 @@ class TestVehicle(Commands, Telemetry):
         self.battery = Battery(self.spec.rotors.radius)
         self.home_set = False
         self.offboard_target: Target | None = None  #: a position/velocity offboard set point (else attitude)
-        self.t0 = time.monotonic()
+        self.t0 = self.clock.monotonic()
         self.streams = {k: v for k, v in DEFAULT_STREAMS.items()}
         self.next_t = {k: 0.0 for k in self.streams}
         self.counters = {"sp_rx": 0, "cmd_rx": 0, "crashes": 0, "sp_bad": 0, "hdl_err": 0, "loop_err": 0}
@@ -122,7 +126,7 @@ class TestVehicle(Commands, Telemetry):
         self.running = True
 
     def log(self, **kv: Any) -> None:
-        print(json.dumps({"t": round(time.monotonic() - self.t0, 3), **kv}), flush=True)
+        print(json.dumps({"t": round(self.clock.monotonic() - self.t0, 3), **kv}), flush=True)
 
     def boot_ms(self, now: float) -> int:
         return int((now - self.t0) * 1000) & 0xFFFFFFFF
@@ -143,7 +147,7 @@ class TestVehicle(Commands, Telemetry):
                 if self.link.peer is not peer:
                     peer = self.link.peer
                     self.log(event="gcs", peer=str(peer) if peer is not None else None)
-                now = time.monotonic()
+                now = self.clock.monotonic()
                 try:
                     self.backend.step(now)
                     self.control(now)
@@ -211,7 +215,7 @@ class TestVehicle(Commands, Telemetry):
 
     def text(self, severity: int, text: str, quiet: float = 0.0) -> None:
         """A STATUSTEXT (and a log line); ``quiet`` s: the same text not again within that time."""
-        now = time.monotonic()
+        now = self.clock.monotonic()
         if quiet > 0 and now - self._text_t.get(text, -1e9) < quiet:
             return
         self._text_t[text] = now
