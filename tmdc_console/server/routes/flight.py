@@ -11,6 +11,7 @@ from ...core import PRESETS
 from ...live.session import Session
 from ..deps import SessionDep, StrictBody, run_on_loop
 from ..kill_switch import kill_now
+from ..schemas import KillAnswer, PilotAnswer, PresetAnswer, returns
 
 router = APIRouter(prefix="/api/flight", tags=["flight"])
 
@@ -55,18 +56,18 @@ def _pilot(session: Session, fn) -> dict[str, Any]:  # noqa: ANN001
     }
 
 
-@router.post("/arm", summary="Arm (on a MAVLink link: needs confirm=true and dry run off)")
+@router.post("/arm", **returns(PilotAnswer), summary="Arm (on a MAVLink link: needs confirm=true and dry run off)")
 def arm(session: SessionDep, req: ArmRequest | None = None) -> dict[str, Any]:
     confirm = bool(req and req.confirm)
     return _pilot(session, lambda p: session.arm(confirm=confirm))
 
 
-@router.post("/disarm", summary="Motors off (on the ground)")
+@router.post("/disarm", **returns(PilotAnswer), summary="Motors off (on the ground)")
 def disarm(session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: session.disarm())
 
 
-@router.post("/kill", summary="Motors off at once, in the air too, on any plant: always available")
+@router.post("/kill", **returns(KillAnswer), summary="Motors off at once, in the air too, on any plant: always available")
 async def kill(session: SessionDep) -> dict[str, Any]:
     """Never waits for the control loop: answers (and stops the motors) with the loop busy,
     stuck or restarting. Async on purpose: it runs on the server's event loop at once, with no
@@ -74,32 +75,32 @@ async def kill(session: SessionDep) -> dict[str, Any]:
     return kill_now(session, "KILL from the API")
 
 
-@router.post("/takeoff")
+@router.post("/takeoff", **returns(PilotAnswer))
 def takeoff(req: TakeoffRequest, session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: (session.refuse_if_crashed(), p.arm(), p.takeoff(req.z)))
 
 
-@router.post("/hover")
+@router.post("/hover", **returns(PilotAnswer))
 def hover(session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: p.hover())
 
 
-@router.post("/land")
+@router.post("/land", **returns(PilotAnswer))
 def land(session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: p.land())
 
 
-@router.put("/setpoint", summary="One axis: position (m) or velocity (m/s) mode and set point")
+@router.put("/setpoint", **returns(PilotAnswer), summary="One axis: position (m) or velocity (m/s) mode and set point")
 def setpoint(req: AxisRequest, session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: p.set_axis(req.axis, req.mode, req.value))
 
 
-@router.put("/yaw")
+@router.put("/yaw", **returns(PilotAnswer))
 def yaw(req: YawRequest, session: SessionDep) -> dict[str, Any]:
     return _pilot(session, lambda p: p.set_yaw(req.yaw))
 
 
-@router.put("/preset", summary="Switch controller preset in flight (bumpless)")
+@router.put("/preset", **returns(PresetAnswer), summary="Switch controller preset in flight (bumpless)")
 def preset(req: PresetRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.book.set_preset(req.preset))
     return {"preset": session.preset}

@@ -14,6 +14,7 @@ from ...live.session import Session
 from ...loop.runner import scaled_rates
 from ...profiles import PROFILE_NAME
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
+from ..schemas import GainsApplied, GainSpec, GainsView, ProfileLoaded, ProfilePreview, ProfileSaved, returns
 
 router = APIRouter(prefix="/api/gains", tags=["gains"])
 
@@ -78,18 +79,19 @@ def gains_view(g: Gains) -> dict[str, Any]:
     return {"values": g.nested(), "changed": {k: {"default": a, "value": b} for k, (a, b) in g.diff().items()}}
 
 
-@router.get("", summary="The gains in force, and what differs from the paper's")
+@router.get("", **returns(GainsView), summary="The gains in force, and what differs from the paper's")
 def get_gains(session: SessionDep) -> dict[str, Any]:
     return gains_view(session.gains)
 
 
-@router.get("/schema", summary="Every declared gain: range, step, unit, description, default")
+@router.get("/schema", **returns(list[GainSpec]), summary="Every declared gain: range, step, unit, description, default")
 def gains_schema() -> list[dict[str, Any]]:
     return [s.__dict__ | {"key": s.key} for s in specs()]
 
 
 @router.patch(
     "",
+    **returns(GainsApplied),
     summary="Change any gains (nested blocks or dotted keys); applied on the next tick, bumplessly",
     description='Nested `{"tmaf": {"alpha_z": 0.7}}` and dotted `{"tmaf.alpha_z": 0.7}` (as in the Python API) '
     "are the same request and can be mixed. One undo step.",
@@ -99,7 +101,7 @@ def patch_gains(patch: GainsPatch, session: SessionDep) -> dict[str, Any]:  # ty
     return _apply(session, flat)
 
 
-@router.put("/{key}", summary="Change one gain by its dotted key, e.g. tmaf.alpha_z")
+@router.put("/{key}", **returns(GainsApplied), summary="Change one gain by its dotted key, e.g. tmaf.alpha_z")
 def put_gain(session: SessionDep, body: GainValue, key: str = Path(examples=["tmaf.alpha_z"])) -> dict[str, Any]:
     return _apply(session, {key: body.value})
 
@@ -115,7 +117,7 @@ def _apply(session: Session, flat: dict[str, Any]) -> dict[str, Any]:
     return gains_view(session.gains) | {"applied": {k: v[1] for k, v in changed.items()}}
 
 
-@router.post("/reset", summary="Back to the paper's table (all, or the keys given)")
+@router.post("/reset", **returns(GainsView), summary="Back to the paper's table (all, or the keys given)")
 def reset_gains(session: SessionDep, keys: list[str] | None = None) -> dict[str, Any]:
     if keys:
         try:
@@ -129,7 +131,7 @@ def reset_gains(session: SessionDep, keys: list[str] | None = None) -> dict[str,
     return gains_view(session.gains)
 
 
-@router.post("/undo", summary="Undo the last gain change")
+@router.post("/undo", **returns(GainsView), summary="Undo the last gain change")
 def undo_gains(session: SessionDep) -> dict[str, Any]:
     def undo(s: Session) -> None:
         if not s.book.undo():
@@ -144,7 +146,7 @@ def list_profiles(session: SessionDep) -> list[str]:
     return session.book.profiles()
 
 
-@router.post("/profiles/save", summary="Save the gains in force as a named YAML profile")
+@router.post("/profiles/save", **returns(ProfileSaved), summary="Save the gains in force as a named YAML profile")
 def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
     path = run_on_loop(session, lambda s: s.save_profile(req.name))
     return {"saved": str(path)}
@@ -152,6 +154,7 @@ def save_profile(req: ProfileRequest, session: SessionDep) -> dict[str, str]:
 
 @router.get(
     "/profiles/{name}/diff",
+    **returns(ProfilePreview),
     summary="What loading a profile would change: its gains that differ from those in force, its preset",
 )
 def profile_diff(name: str, session: SessionDep) -> dict[str, Any]:
@@ -161,7 +164,7 @@ def profile_diff(name: str, session: SessionDep) -> dict[str, Any]:
         raise HTTPException(status_code=404, detail=str(exc)) from None
 
 
-@router.post("/profiles/load", summary="Load a named profile and its preset (bumpless; one undo step)")
+@router.post("/profiles/load", **returns(ProfileLoaded), summary="Load a named profile and its preset (bumpless; one undo step)")
 def load_profile(req: ProfileRequest, session: SessionDep) -> dict[str, Any]:
     preview = (
         session.book.profile_preview(session.book.profile_path(req.name), req.name)

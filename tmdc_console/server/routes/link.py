@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import socket
-from typing import Any
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException
 from pydantic import Field
@@ -11,8 +11,12 @@ from pydantic import Field
 from ...hil.link import LinkError, parse_url, serial_device
 from ...hil.profile import HIL_DIR
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
+from ..schemas import LinkStatus, NoLink, PlantAnswer, returns
 
 router = APIRouter(prefix="/api/link", tags=["link"])
+
+#: the link's status, or {} when the console flies the simulator (the command did nothing)
+LinkOrNothing = Annotated[LinkStatus | NoLink, Field(union_mode="left_to_right")]
 
 
 class PlantRequest(StrictBody):
@@ -27,7 +31,9 @@ class DryRunRequest(StrictBody):
     on: bool
 
 
-@router.get("", summary="Link status: connection, vehicle mode and arming, rates, latency, drops, last failsafe")
+@router.get(
+    "", **returns(LinkStatus), summary="Link status: connection, vehicle mode and arming, rates, latency, drops, last failsafe"
+)
 def status(session: SessionDep) -> dict[str, Any]:
     st = session.link_status()
     if st is None:
@@ -69,7 +75,7 @@ def _resolve(host: str) -> None:
         raise LinkError(f"link URL: host {name!r} is not known here (an IPv4 address or a resolvable name)") from None
 
 
-@router.put("", summary="Connect to a vehicle (always in dry run) or go back to the simulator")
+@router.put("", **returns(PlantAnswer), summary="Connect to a vehicle (always in dry run) or go back to the simulator")
 def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
     if req.link is not None:
         check_link(req.link)
@@ -77,13 +83,17 @@ def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
     return {"plant": session.run.caps.kind, "link": session.link_status()}
 
 
-@router.put("/dry_run", summary="Dry run on (nothing leaves) or off (set points may leave after arming)")
+@router.put(
+    "/dry_run", **returns(LinkOrNothing), summary="Dry run on (nothing leaves) or off (set points may leave after arming)"
+)
 def dry_run(req: DryRunRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.set_dry_run(req.on))
     return session.link_status() or {}
 
 
-@router.post("/reconnect", summary="Leave failsafe or kill: reopen the link (nothing streams until the next arm)")
+@router.post(
+    "/reconnect", **returns(LinkOrNothing), summary="Leave failsafe or kill: reopen the link (nothing streams until the next arm)"
+)
 def reconnect(session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.reconnect())
     return session.link_status() or {}

@@ -10,6 +10,7 @@ from pydantic import Field
 
 from ...logio import LogError
 from ..deps import SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
+from ..schemas import Overlay, returns
 
 router = APIRouter(prefix="/api/logs", tags=["logs"])
 
@@ -33,7 +34,7 @@ def resolve(logs_dir: Path, path: str) -> Path:
     return p / "recording" if (p / "recording").is_dir() else p
 
 
-@router.post("/overlay", summary="Import a flight log and overlay it on the live plots")
+@router.post("/overlay", **returns(Overlay), summary="Import a flight log and overlay it on the live plots")
 def load_overlay(req: OverlayRequest, session: SessionDep) -> dict[str, Any]:
     path = resolve(session.logs_dir, req.path)
     try:
@@ -44,13 +45,13 @@ def load_overlay(req: OverlayRequest, session: SessionDep) -> dict[str, Any]:
     return summary
 
 
-@router.put("/overlay/offset", summary="Shift the loaded log in time")
+@router.put("/overlay/offset", **returns(Overlay), summary="Shift the loaded log in time")
 def set_offset(req: OffsetRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.compare.set_overlay_offset(req.offset))
     return session.compare.overlay or {}
 
 
-@router.get("/overlay", summary="The loaded log's summary, metrics and offset")
+@router.get("/overlay", **returns(Overlay), summary="The loaded log's summary, metrics and offset")
 def get_overlay(session: SessionDep) -> dict[str, Any]:
     if session.compare.overlay is None:
         raise HTTPException(status_code=404, detail="no log loaded")

@@ -10,6 +10,7 @@ from pydantic import Field
 
 from ...live.session import ALIGNS
 from ..deps import SessionDep, StrictBody, run_on_loop
+from ..schemas import AbMetrics, References, returns
 
 router = APIRouter(prefix="/api/references", tags=["A/B references"])
 
@@ -39,12 +40,12 @@ def _state(session) -> dict[str, Any]:  # noqa: ANN001
     }
 
 
-@router.get("", summary="Kept references (newest first) and the one shown as A")
+@router.get("", **returns(References), summary="Kept references (newest first) and the one shown as A")
 def list_references(session: SessionDep) -> dict[str, Any]:
     return _state(session)
 
 
-@router.post("", summary="Keep the live flight as a named reference and show it as A")
+@router.post("", **returns(References), summary="Keep the live flight as a named reference and show it as A")
 def keep(req: KeepRequest, session: SessionDep) -> dict[str, Any]:
     try:  # here, not on the loop: writing the file must not delay a tick
         session.keep_reference(req.name)
@@ -53,24 +54,26 @@ def keep(req: KeepRequest, session: SessionDep) -> dict[str, Any]:
     return _state(session)
 
 
-@router.put("/active", summary="Show a kept reference as A (or none)")
+@router.put("/active", **returns(References), summary="Show a kept reference as A (or none)")
 def set_active(req: ActiveRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.compare.select(req.name))
     return _state(session)
 
 
-@router.put("/align", summary="Line A up with B: by flight time, or A's newest disturbance on B's; plus an offset")
+@router.put(
+    "/align", **returns(References), summary="Line A up with B: by flight time, or A's newest disturbance on B's; plus an offset"
+)
 def set_align(req: AlignRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.compare.set_align(req.align, req.offset))
     return _state(session)
 
 
-@router.delete("/{name}", summary="Forget a kept reference")
+@router.delete("/{name}", **returns(References), summary="Forget a kept reference")
 def delete(name: str, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.compare.delete(name))
     return _state(session)
 
 
-@router.get("/ab", summary="A and B side by side: what each is, RMSE, the newest disturbance of each kind")
+@router.get("/ab", **returns(AbMetrics), summary="A and B side by side: what each is, RMSE, the newest disturbance of each kind")
 def ab(session: SessionDep) -> dict[str, Any]:
     return session.ab_metrics()

@@ -12,6 +12,7 @@ from ...core import GainError
 from ...loop.runner import scaled_rates
 from ...scenarios.model import EVENTS
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
+from ..schemas import InjectedEvent, LiveMetrics, StepResult, TimelineEvent, returns
 
 router = APIRouter(prefix="/api", tags=["scenario"])
 
@@ -26,7 +27,11 @@ class TuningStep(StrictBody):
     size: float = Field(allow_inf_nan=False, ge=-1.6, le=1.6, description="m, or rad for yaw")
 
 
-@router.post("/scenario/events", summary="Apply a grasp, release, push, fan, gusts, battery, rates or sensor event now")
+@router.post(
+    "/scenario/events",
+    **returns(InjectedEvent),
+    summary="Apply a grasp, release, push, fan, gusts, battery, rates or sensor event now",
+)
 def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
     try:
         # strict, as JSON: true/false or "1" are not numbers (a scenario file's YAML is read laxly)
@@ -46,6 +51,7 @@ def inject(req: EventRequest, session: SessionDep) -> dict[str, Any]:
 
 @router.get(
     "/scenario/events",
+    **returns(list[TimelineEvent]),
     summary="This flight's events -- disturbances and tuning actions -- with each one's response",
     description="Each event: kind, t (sim clock, s), t_flight (s since arming), params, label, and its response "
     "(peak_z, peak_xy in m; recovery_z_s, recovery_xy_s in s after the event) measured until its window closes "
@@ -55,12 +61,16 @@ def events(session: SessionDep) -> list[dict[str, Any]]:
     return session.timeline.as_list()
 
 
-@router.get("/metrics", summary="Live metrics: recent RMSE, this flight's events with their response, tuning steps")
+@router.get(
+    "/metrics",
+    **returns(LiveMetrics),
+    summary="Live metrics: recent RMSE, this flight's events with their response, tuning steps",
+)
 def metrics(session: SessionDep) -> dict[str, Any]:
     return session.live_metrics()
 
 
-@router.post("/tuning/step", summary="A set-point step whose response is measured after 6 s")
+@router.post("/tuning/step", **returns(StepResult), summary="A set-point step whose response is measured after 6 s")
 def tuning_step(req: TuningStep, session: SessionDep) -> dict[str, Any]:
     res = run_on_loop(session, lambda s: s.tuning_step(req.axis, req.size))
     return res.__dict__

@@ -13,6 +13,7 @@ from ...scenarios import ScenarioError, load_scenario
 from ...scenarios.model import SCENARIO_DIR
 from ...vehicle import VEHICLE_DIR
 from ..deps import NotBool, SessionDep, StrictBody, run_on_loop, unprocessable
+from ..schemas import SessionState, Status, returns
 
 router = APIRouter(prefix="/api", tags=["session"])
 
@@ -34,36 +35,38 @@ class VehicleRequest(StrictBody):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
 
 
-@router.get("/session", summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing")
+@router.get(
+    "/session", **returns(SessionState), summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing"
+)
 async def get_state(session: SessionDep) -> dict[str, Any]:  # a snapshot read: no worker thread needed
     return dict(session.status) | {"last_gain_change": session.book.last_gain_change}
 
 
-@router.post("/session/pause")
+@router.post("/session/pause", **returns(Status))
 def pause(session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.pause(True))
     return session.status | {"paused": True}
 
 
-@router.post("/session/resume")
+@router.post("/session/resume", **returns(Status))
 def resume(session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.pause(False))
     return session.status | {"paused": False}
 
 
-@router.post("/session/step", summary="Advance a little while paused")
+@router.post("/session/step", **returns(Status), summary="Advance a little while paused")
 def single_step(req: StepRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.single_step(req.seconds))
     return session.status
 
 
-@router.put("/session/speed")
+@router.put("/session/speed", **returns(Status))
 def set_speed(req: SpeedRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.set_speed(float(req.speed)))
     return session.status | {"speed": req.speed}
 
 
-@router.post("/session/reset", summary="A new flight: manual, or a scenario file")
+@router.post("/session/reset", **returns(Status), summary="A new flight: manual, or a scenario file")
 def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
     if req.scenario is not None and req.scenario not in scenarios():
         raise unprocessable(["body", "scenario"], f"no scenario named {req.scenario!r}; shipped: {', '.join(scenarios())}")
@@ -76,7 +79,7 @@ def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
     return session.status
 
 
-@router.put("/session/vehicle", summary="Fly another vehicle file (starts a new flight)")
+@router.put("/session/vehicle", **returns(Status), summary="Fly another vehicle file (starts a new flight)")
 def set_vehicle(req: VehicleRequest, session: SessionDep) -> dict[str, Any]:
     if req.name not in vehicles():
         raise unprocessable(["body", "name"], f"no vehicle named {req.name!r}; shipped: {', '.join(vehicles())}")

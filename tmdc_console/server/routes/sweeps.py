@@ -13,6 +13,7 @@ from ...sweep.jobs import JobBusy, shipped_specs
 from ...sweep.results import ResultSet, list_results
 from ...sweep.spec import SweepError
 from ..deps import JobsDep, SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
+from ..schemas import Job, SweepResult, SweepSpec, TunedLoaded, returns
 from .gains import gains_view
 
 router = APIRouter(prefix="/api/sweeps", tags=["sweeps"])
@@ -25,7 +26,7 @@ def _find(session, kind: str, name: str) -> ResultSet:  # noqa: ANN001
     raise HTTPException(status_code=404, detail=f"no {kind} named {name!r} in {session.logs_dir}")
 
 
-@router.get("", summary="Sweeps and auto-tunes found in logs/, newest first")
+@router.get("", **returns(list[SweepResult]), summary="Sweeps and auto-tunes found in logs/, newest first")
 def results(session: SessionDep) -> list[dict[str, Any]]:
     return [rs.to_dict() for rs in list_results(session.logs_dir)]
 
@@ -39,7 +40,7 @@ def figure(kind: str, name: str, image: str, session: SessionDep) -> FileRespons
     raise HTTPException(status_code=404, detail=f"{kind} {name!r} has no figure {image!r}")
 
 
-@router.post("/autotune/{name}/load", summary="Apply an auto-tune's best profile (and its controller)")
+@router.post("/autotune/{name}/load", **returns(TunedLoaded), summary="Apply an auto-tune's best profile (and its controller)")
 def load_tuned(name: str, session: SessionDep) -> dict[str, Any]:
     rs = _find(session, "autotune", name)
     path = rs.folder / "best_profile.yaml"
@@ -57,17 +58,17 @@ class JobRequest(StrictBody):
     )
 
 
-@router.get("/specs", summary="The shipped sweep and auto-tune specs, with how many runs each plans")
+@router.get("/specs", **returns(list[SweepSpec]), summary="The shipped sweep and auto-tune specs, with how many runs each plans")
 def specs() -> list[dict[str, Any]]:
     return [s.to_dict() for s in shipped_specs()]
 
 
-@router.get("/jobs", summary="Jobs started from the console: state, runs done of planned, elapsed time")
+@router.get("/jobs", **returns(list[Job]), summary="Jobs started from the console: state, runs done of planned, elapsed time")
 def jobs(runner: JobsDep) -> list[dict[str, Any]]:
     return [j.to_dict() for j in runner.jobs]
 
 
-@router.post("/jobs", summary="Start a sweep or auto-tune in the background (one at a time; a sweep resumes)")
+@router.post("/jobs", **returns(Job), summary="Start a sweep or auto-tune in the background (one at a time; a sweep resumes)")
 def start_job(body: JobRequest, runner: JobsDep, session: SessionDep) -> dict[str, Any]:
     names = sorted(s.path.stem for s in shipped_specs())
     # a shipped name, or a file in the logs folder: the API reaches no other file (the CLI does)
@@ -80,7 +81,7 @@ def start_job(body: JobRequest, runner: JobsDep, session: SessionDep) -> dict[st
         raise HTTPException(status_code=409, detail=str(exc)) from None
 
 
-@router.delete("/jobs/{job_id}", summary="Cancel a job (a sweep's finished cases are kept for a resume)")
+@router.delete("/jobs/{job_id}", **returns(Job), summary="Cancel a job (a sweep's finished cases are kept for a resume)")
 def cancel_job(job_id: int, runner: JobsDep) -> dict[str, Any]:
     try:
         return runner.cancel(job_id).to_dict()

@@ -15,6 +15,7 @@ from ...live.session import Session
 from ...live.telemetry import FIELDS
 from ...recording.catalogue import list_recordings, recording_file, snapshot
 from ..deps import SessionDep
+from ..schemas import Recording, TelemetryRows, returns
 from ..stream_limits import MAX_TELEMETRY_CLIENTS, drop_slow, refuse, send_within, slots_of
 
 router = APIRouter(prefix="/api", tags=["telemetry"])
@@ -26,7 +27,7 @@ def _rows(rows) -> list[list[float | None]]:  # noqa: ANN001
     return [[None if not math.isfinite(v) else round(float(v), 6) for v in r] for r in rows]
 
 
-@router.get("/telemetry", summary="Rows newer than `since` (sequence numbers), oldest first")
+@router.get("/telemetry", **returns(TelemetryRows), summary="Rows newer than `since` (sequence numbers), oldest first")
 def telemetry(session: SessionDep, since: int = Query(0, ge=0), limit: int = Query(800, ge=1, le=20000)) -> dict[str, Any]:
     seq, rows = session.telemetry.since(since, limit=limit)
     return {"seq": seq, "fields": FIELDS, "rows": _rows(rows)}
@@ -70,7 +71,7 @@ async def _stream(ws: WebSocket, session: Session) -> None:
         await asyncio.sleep(1.0 / STREAM_HZ)
 
 
-@router.get("/recordings", summary="Recorded flights in logs/, newest first")
+@router.get("/recordings", **returns(list[Recording]), summary="Recorded flights in logs/, newest first")
 def recordings(session: SessionDep) -> list[dict[str, Any]]:
     return list_recordings(session.logs_dir)
 

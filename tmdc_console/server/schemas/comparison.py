@@ -1,0 +1,68 @@
+"""The A/B comparison: kept references, the one shown as A, how it is lined up with the live
+flight B, the two side by side, and a flight log loaded as A."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field
+
+from .common import Body, Number
+
+
+class ActiveReference(Body):
+    name: str = Field(description="the reference's name")
+    kind: str = Field(description="flight (a kept flight) or log (an imported flight log)")
+    label: str = Field(description="one line saying what it is")
+    meta: dict[str, Any] = Field(
+        description="a kept flight: kept, flight_started (local times), recording, scenario, vehicle, preset, "
+        "presets_flown, gains_changed, armed_at and sim_t (s, sim clock); a log: file, path"
+    )
+
+
+class KeptReference(Body):
+    name: str = Field(description="the reference's name")
+    kind: str = Field(description="flight or log")
+    meta: dict[str, Any] = Field(description="as for the active one")
+
+
+class References(Body):
+    """The reference shown as A and those kept (newest first)."""
+
+    active: ActiveReference | None = Field(description="A; null when none is shown")
+    align: str = Field(description="'flight time' (both since arming) or 'last event' (A's newest disturbance on B's)")
+    offset: Number = Field(description="s added to A's time (s)")
+    kept: list[KeptReference] = Field(description="kept references, newest first (under logs/references/)")
+
+
+class AbRow(Body):
+    metric: str = Field(description="what is compared, with its unit, e.g. 'RMSE z (m, last 10 s)'")
+    A: Number | None = Field(description="A's value; null when A has none")
+    B: Number | None = Field(description="B's (the live flight's) value; null when it has none")
+
+
+class AbMetrics(Body):
+    """A and B side by side."""
+
+    A: str | None = Field(description="what A is; null without a reference")
+    A_kind: str | None = Field(description="flight or log; null without a reference")
+    B: str = Field(description="what B, the live flight, is")
+    align: str = Field(description="'flight time' or 'last event'")
+    shift_s: Number = Field(description="s subtracted from B's flight time to read A (s)")
+    aligned: str = Field(description="how A was lined up, in words ('' without a reference)")
+    rows: list[AbRow] = Field(
+        description="RMSE x, y, z, max tilt, then the newest disturbance of each kind: peak z, recovery, peak xy"
+    )
+
+
+class Overlay(Body):
+    """The flight log loaded as A."""
+
+    name: str = Field(description="the log's file or folder name")
+    path: str = Field(description="where it is (server path, under logs/)")
+    summary: dict[str, Any] = Field(
+        description="what the importer found: file, format, clock, duration_s (s), messages, roles (topic, type, samples, "
+        "rate_hz per signal), phases (kind, start_s, end_s, target m ENU, reached_s), ..."
+    )
+    metrics: dict[str, Any] = Field(description="the log's metrics (RMSE m, peaks m, recoveries s), as for a headless flight")
+    offset: Number = Field(description="s added to the log's time on the plots (s)")
