@@ -195,12 +195,29 @@ class Capture:
     """Each response FastAPI serialised, beside the untyped serialisation of the same value."""
 
     seen: list[tuple[str, bytes, bytes]] = field(default_factory=list)
+    #: keys a response carried that its model does not declare (where, key)
+    undeclared: list[tuple[str, str]] = field(default_factory=list)
 
     def mismatches(self) -> list[tuple[str, bytes, bytes]]:
         return [(what, got, want) for what, got, want in self.seen if got != want]
 
 
 _ANY = TypeAdapter(Any)
+
+
+def undeclared(value: Any, at: str = "") -> Iterator[str]:
+    """The dotted paths of the keys in ``value`` that no model declares."""
+    if isinstance(value, BaseModel):
+        for key in value.model_extra or {}:
+            yield f"{at}{key}"
+        for name in type(value).model_fields:
+            yield from undeclared(getattr(value, name), f"{at}{name}.")
+    elif isinstance(value, list | tuple):
+        for item in value:
+            yield from undeclared(item, f"{at}[].")
+    elif isinstance(value, dict):
+        for item in value.values():
+            yield from undeclared(item, f"{at}*.")
 
 
 @contextmanager
@@ -216,7 +233,10 @@ def capture() -> Iterator[Capture]:
         value = copy.deepcopy(response_content)
         content = await original(field=field, response_content=value, **kwargs)
         got = content if isinstance(content, bytes) else json.dumps(content).encode()
-        cap.seen.append((str(kwargs.get("endpoint_ctx") or field), got, _ANY.dump_json(value)))
+        where = str(kwargs.get("endpoint_ctx") or field)
+        cap.seen.append((where, got, _ANY.dump_json(value)))
+        validated, _ = field.validate(value, {}, loc=("response",))
+        cap.undeclared += [(where, key) for key in undeclared(validated)]
         return content
 
     fastapi.routing.serialize_response = wrapped
