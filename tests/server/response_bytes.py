@@ -255,13 +255,12 @@ def always_paused() -> Iterator[None]:
     start, reset = Session.start, Session.reset
 
     def paused_start(self: Session) -> None:
-        self.paused = True
-        self._refresh_status()
+        self.pause(True)  # before the loop starts: nothing else touches the session yet
         start(self)
 
     def paused_reset(self: Session, *args: Any, **kwargs: Any) -> None:
         reset(self, *args, **kwargs)
-        self.paused = True  # on the loop thread, inside the reset's command: no tick in between
+        self.pause(True)  # on the loop thread, inside the reset's command: no tick in between
 
     Session.start, Session.reset = paused_start, paused_reset  # type: ignore[method-assign]
     try:
