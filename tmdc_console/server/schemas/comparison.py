@@ -3,7 +3,7 @@ flight B, the two side by side, and a flight log loaded as A."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field
 
@@ -36,22 +36,37 @@ class References(Body):
 
 
 class AbRow(Body):
-    metric: str = Field(description="what is compared, with its unit, e.g. 'RMSE z (m, last 10 s)'")
+    metric: str = Field(description="what is compared, with its unit, e.g. 'RMSE z (m), same 10 s of flight time'")
     A: Number | None = Field(description="A's value; null when A has none")
     B: Number | None = Field(description="B's (the live flight's) value; null when it has none")
+    delta: Number | None = Field(description="B - A, in the row's unit; null unless both have a value")
+    better: Literal["A", "B", "same"] | None = Field(
+        description="the side with the lower value ('same' within 5 %); null unless both have a value"
+    )
+    note: str | None = Field(None, description="only when B's value is not comparable: why (e.g. flown under other gains)")
+
+
+class AbWindows(Body):
+    """The span of flight time each side's RMSE and tilt rows cover (s since arming)."""
+
+    A: list[Number] | None = Field(description="[start, end] on A's flight time (s); null before B is armed")
+    B: list[Number] | None = Field(description="[start, end] on B's flight time (s); null before B is armed")
 
 
 class AbMetrics(Body):
-    """A and B side by side."""
+    """A and B side by side, like with like."""
 
     A: str | None = Field(description="what A is; null without a reference")
     A_kind: str | None = Field(description="flight or log; null without a reference")
+    A_name: str | None = Field(description="A's name; null without a reference")
     B: str = Field(description="what B, the live flight, is")
     align: str = Field(description="'flight time' or 'last event'")
     shift_s: Number = Field(description="s subtracted from B's flight time to read A (s)")
     aligned: str = Field(description="how A was lined up, in words ('' without a reference)")
+    windows: AbWindows = Field(description="the flight-time span the RMSE and tilt rows compare on each side")
     rows: list[AbRow] = Field(
-        description="RMSE x, y, z, max tilt, then the newest disturbance of each kind: peak z, recovery, peak xy"
+        description="RMSE x, y, z and max tilt over the same window, then for each kind of disturbance both have: "
+        "peak z, recovery, peak xy of A's newest against B's newest flown under the gains in force"
     )
 
 

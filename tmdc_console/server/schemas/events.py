@@ -11,6 +11,15 @@ from pydantic import Field
 from .common import Body, Number
 
 
+class GainsInForce(Body):
+    """The gains flying at an event, as the A/B comparison matches them."""
+
+    preset: str = Field(description="the controller preset")
+    profile: str | None = Field(description="the profile they were loaded from; null for none")
+    edited: int = Field(description="how many of the profile's gains were edited since it was loaded")
+    off_paper: dict[str, Any] = Field(description="every gain off the paper's table: dotted key -> value")
+
+
 class TimelineEvent(Body):
     """One event and its response: live while its window is open, then frozen."""
 
@@ -32,6 +41,7 @@ class TimelineEvent(Body):
     recovery_z_s: Number | None = Field(description="s after it until z was back within 2 cm for 1 s (s)")
     recovery_xy_s: Number | None = Field(description="s after it until x, y were back within 2 cm for 1 s (s)")
     recovered: bool = Field(description="back within 2 cm on every axis")
+    gains: GainsInForce | None = Field(description="the gains flying when it happened (for a gain change: after it)")
     tuning: bool = Field(description="a tuning action (gains, preset, profile, setpoint), not a disturbance")
 
 
