@@ -19,7 +19,7 @@ from .response_bytes import capture
 def linked(tmp_path_factory):
     root = tmp_path_factory.mktemp("typed_link")
     port = free_port()
-    proc = Proc([sys.executable, "-m", "tmdc_console.hil.vehicle", "--link", f"udpin:127.0.0.1:{port}"], root / "vehicle.log")
+    proc = Proc([sys.executable, "-m", "tmdc_console.testvehicle", "--link", f"udpin:127.0.0.1:{port}"], root / "vehicle.log")
     try:
         cfg = ConsoleConfig(
             logs_dir=root / "logs", profiles_dir=root / "p", ui=False, record=False, link=f"udpout:127.0.0.1:{port}"
