@@ -293,12 +293,14 @@ class Session:
             raise
         run.on_event = self._on_event
         run.on_fault = self._on_run_fault
+        run.set_motors(scenario is not None)  # a manual flight starts disarmed: its status says so at once
         with self.safety.lock:  # KILL always acts on the run in force
             old = getattr(self, "run", None)
             self.run, self.pilot, self._scenario = run, pilot, scenario
             self.recording_dir = folder / "recording" if folder is not None else None
             self.safety.new_flight()
         self.telemetry.clear()
+        self.scene = SceneState(t=run.time)  # until its first tick, not the last flight's pose
         self._run_started = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
         self.timeline = Timeline()
         #: (sim time s, the gains in force) when this flight began
@@ -353,6 +355,7 @@ class Session:
         else:  # built first: if that fails, the flight in force goes on untouched
             self._new_run(sc, seed).close()
         self.pace.paused = False
+        self._refresh_status()  # the answer to a reset says the flight runs
         self._notify("reset")
 
     # ---- the event timeline and the flight clock (loop thread) ----------------------------------
