@@ -23,7 +23,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -182,7 +182,7 @@ class HilSession:
         self.duration = duration
         self.connect_timeout = connect_timeout
         self.log = log or (lambda *_: None)
-        self._rows: list[tuple] = []
+        self._rows: list[HilSample] = []
         self._events: list[tuple[float, str, dict[str, Any]]] = []
         self.last_estimate: Estimate | None = None
 
@@ -335,7 +335,9 @@ class HilSession:
 
     def _sample(self, t: float, est: Estimate, sp: Setpoint, cmd: Any, live: bool) -> None:
         tr = self.plant.truth()
-        self._rows.append((t, tr.p.copy() if tr is not None else est.p.copy(), est.p.copy(), float(sp.p[2]), cmd.thrust, live))
+        self._rows.append(
+            HilSample(t, tr.p.copy() if tr is not None else est.p.copy(), est.p.copy(), float(sp.p[2]), cmd.thrust, live)
+        )
         rec = self.recorder
         if rec is not None:
             if tr is not None:
@@ -346,26 +348,39 @@ class HilSession:
 
     def _result(self, reason: str) -> HilResult:
         rows = self._rows
-        if rows:
-            cols = list(zip(*rows, strict=True))
-            arrs = [np.array(c) for c in cols]
-        else:
-            arrs = [np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool)]
+        cols = (
+            {f: np.array(c) for f, c in zip(HilSample._fields, zip(*rows, strict=True), strict=True)}
+            if rows
+            else {f: np.zeros((0, 3) if f in ("p", "p_est") else 0) for f in HilSample._fields}
+        )
         world = self.plant.world.stats() if self.plant.world is not None else None
         return HilResult(
             reason=reason,
             status=self.plant.status(),
-            t=arrs[0],
-            p=arrs[1],
-            p_est=arrs[2],
-            z_sp=arrs[3],
-            thrust=arrs[4],
-            live=arrs[5].astype(bool),
+            t=cols["t"],
+            p=cols["p"],
+            p_est=cols["p_est"],
+            z_sp=cols["z_sp"],
+            thrust=cols["thrust"],
+            live=cols["live"].astype(bool),
             plan=self.plan,
             source="truth" if self.plant.world is not None else "estimate",
             events=list(self._events),
             world=world,
         )
+
+
+class HilSample(NamedTuple):
+    """One controller call of a HIL flight: sim time (s), the position shown (m, ENU: the HIL
+    world's truth, else the estimate), the estimate, the z set point (m), the thrust command
+    (%), and whether set points were going out (armed, not dry run)."""
+
+    t: float
+    p: np.ndarray
+    p_est: np.ndarray
+    z_sp: float
+    thrust: float
+    live: bool
 
 
 def wait_for_vehicle(plant: MavlinkPlant, timeout: float) -> bool:
