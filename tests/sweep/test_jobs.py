@@ -5,6 +5,7 @@ specs and a second job are refused with a reason."""
 from __future__ import annotations
 
 import json
+import re
 import time
 
 import pytest
@@ -176,3 +177,33 @@ def test_a_spec_is_resolved_and_read_once_on_its_way_into_a_job(kind, short_scen
     cmd = started[0]
     assert cmd[cmd.index("tmdc_console.cli") + 1 :][:2] == [kind, str(path)]
     assert job.spec.runs == (4 if kind == "sweep" else 2 * 2 + 2 * 3)
+
+
+def test_an_auto_tune_shows_its_best_so_far_and_a_cancelled_one_leaves_it_to_load(console, short_scenario, tmp_path):
+    path = tmp_path / "logs" / "best.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    spec = {"name": "best", "suite": [short_scenario], "space": {"tmaf.alpha_z": {"range": [0.2, 2.0]}}, "trials": 30}
+    path.write_text(yaml.safe_dump(spec))
+    job = console.post("/api/sweeps/jobs", json={"spec": str(path)}).json()
+    assert job["state"] == "running" and "best" not in job  # no trial finished yet
+    st = wait_for(lambda: (lambda s: s if s.get("best") else None)(job_state(console, job["id"])))
+    best = st["best"]
+    assert best["trial"] == 0 and set(best["params"]) == {"tmaf.alpha_z"} and best["cost"] > 0
+    panel = tune_panel(console)
+    panel.refresh_job()
+    assert re.search(r"best so far: trial \d+, cost [0-9.e-]+ — alpha\\_z", panel.job_md.content), panel.job_md.content
+    assert panel.best_button.visible
+    # cancelled mid-search: the best so far stays in its folder, and loads
+    st = console.delete(f"/api/sweeps/jobs/{job['id']}").json()
+    assert st["state"] == "cancelled" and st["done"] < st["total"] and st["best"]["trial"] >= best["trial"]
+    r = console.post(f"/api/sweeps/jobs/{job['id']}/load-best")
+    assert r.status_code == 200, r.text
+    want = st["best"]["params"]["tmaf.alpha_z"]
+    assert abs(console.get("/api/gains").json()["values"]["tmaf"]["alpha_z"] - want) < 1e-9
+    last = console.get("/api/scenario/events").json()[-1]
+    assert last["kind"] == "profile" and last["gains"]["profile"] == "best_so_far"
+    panel.refresh_job()
+    assert "cancelled at" in panel.job_md.content and "best so far" in panel.job_md.content
+    # a sweep has no best gains to load
+    assert console.post("/api/sweeps/jobs/99/load-best").status_code == 404
+    console.post("/api/gains/reset")

@@ -23,6 +23,9 @@ from .progress import write_progress
 from .run import Runner, local_runner
 from .spec import Cost, SweepError, TuneSpec
 
+#: the best trial's gains so far, written after each better trial (kept when a run is cancelled)
+BEST_SO_FAR = "best_so_far.yaml"
+
 
 def suite_cost(rows: list[dict[str, Any]], cost: Cost) -> tuple[float, dict[str, Any]]:
     """The cost of one gain set: per seed, the worst (or mean) metric over the suite, a
@@ -83,8 +86,9 @@ def autotune(
     study.enqueue_trial(start)  # trial 0: where the user starts
     history = []
     total, done = ts.runs, 0
+    best: dict[str, Any] | None = None
     for n in range(ts.trials):
-        write_progress(out, done, total, f"trial {n + 1}/{ts.trials}")
+        write_progress(out, done, total, f"trial {n + 1}/{ts.trials}", best)
         trial = study.ask()
         params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
         overrides = {k: round_to_step(k, v, *space[k][:2]) for k, v in params.items()}
@@ -95,6 +99,13 @@ def autotune(
         history.append(
             {"trial": n, "params": overrides, "cost": c, "crashes": detail["crashes"], "chatter_over": detail["chatter_over"]}
         )
+        if best is None or c < best["cost"]:  # a profile to load now, and what is left if the run is cancelled
+            best = history[-1]
+            save_profile(
+                out / BEST_SO_FAR,
+                base.with_updates(best["params"]),
+                {"name": f"{ts.name} best so far", "preset": ts.controller, "trial": n, "cost": c, "trials_done": n + 1},
+            )
     best = min(history, key=lambda h: h["cost"])
     write_progress(out, done, total, "held-out seeds: base")
     before_rows = runner(_cases(ts, {}, ts.seeds.holdout), workers, progress=progress, desc="held-out: base")

@@ -120,7 +120,7 @@ class Job:
             "elapsed_s": round(end - self.started, 1),
             "out": str(self.out),
             "error": self.error(),
-        }
+        } | ({"best": prog["best"]} if prog.get("best") is not None else {})
 
 
 class JobRunner:

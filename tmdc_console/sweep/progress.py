@@ -12,10 +12,12 @@ from typing import Any
 PROGRESS_FILE = "progress.json"
 
 
-def write_progress(out: Path, done: int, total: int, stage: str) -> None:
-    """Runs finished of the planned total, and what is running now (written atomically)."""
+def write_progress(out: Path, done: int, total: int, stage: str, best: dict[str, Any] | None = None) -> None:
+    """Runs finished of the planned total, and what is running now (written atomically); an
+    auto-tune adds its ``best`` trial so far (trial, cost, params, crashes)."""
     tmp = out / (PROGRESS_FILE + ".tmp")
-    tmp.write_text(json.dumps({"done": done, "total": total, "stage": stage, "t": time.time()}), encoding="utf-8")
+    doc = {"done": done, "total": total, "stage": stage, "t": time.time()} | ({"best": best} if best is not None else {})
+    tmp.write_text(json.dumps(doc), encoding="utf-8")
     os.replace(tmp, out / PROGRESS_FILE)
 
 

@@ -15,6 +15,7 @@ import numpy as np
 import viser
 
 from ..live.session import Session
+from ..sweep.autotune import BEST_SO_FAR
 from ..sweep.jobs import JobBusy, JobRunner, SpecInfo, shipped_specs
 from ..sweep.results import ResultSet, image_label, list_results
 from ..sweep.spec import SweepError
@@ -34,14 +35,24 @@ def job_line(job: dict[str, Any]) -> str:
     """One line of a job's state: runs done of planned, elapsed, and a remaining-time guess."""
     done, total, el = job["done"], max(job["total"], 1), job["elapsed_s"]
     what = f"**{job['kind']} {code(job['name'])}**"
+    best = job.get("best")
+    best_line = (
+        f"  \nbest so far: trial {best['trial'] + 1}, cost {best['cost']:.4g}"
+        + (f", {best['crashes']} crashed" if best.get("crashes") else "")
+        + " — "
+        + text(", ".join(f"{k.split('.', 1)[-1]} {v:g}" for k, v in list(best["params"].items())[:4]))
+        + (f" +{len(best['params']) - 4}" if len(best["params"]) > 4 else "")
+        if best
+        else ""
+    )
     if job["state"] == "running":
         left = f", ~{_clock(el / done * (total - done))} left" if done else ""
-        return f"{what}: {done}/{total} runs ({job['stage']}), {_clock(el)} elapsed{left}"
+        return f"{what}: {done}/{total} runs ({text(job['stage'])}), {_clock(el)} elapsed{left}{best_line}"
     if job["state"] == "failed":
         return f"{what} failed after {_clock(el)}: {text(job['error'])}"
     if job["state"] == "cancelled":
         keep = " (finished cases kept: Run resumes)" if job["kind"] == "sweep" else ""
-        return f"{what} cancelled at {done}/{total} runs{keep}"
+        return f"{what} cancelled at {done}/{total} runs{keep}{best_line}"
     return f"{what} finished: {total} runs in {_clock(el)}"
 
 
@@ -81,6 +92,10 @@ class SweepsPanel:
             run.on_click(lambda ev: self._run(ev) if ev.target.value == "Run" else self._cancel(ev))
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
             self.job_md = gui.add_markdown("")
+            self.best_button = gui.add_button(
+                "Load best so far", visible=False, hint="Apply the running (or cancelled) auto-tune's best gains yet."
+            )
+            self.best_button.on_click(self._load_best_so_far)
         self.results_md = gui.add_markdown("")
         self.result_pick = gui.add_dropdown("Figure", options=(NO_RESULTS,))
         self.result_pick.on_update(lambda ev: self._show_result())
@@ -128,6 +143,7 @@ class SweepsPanel:
         d = job.to_dict()
         self.job_md.content = md(job_line(d))
         running = d["state"] == "running"
+        self.best_button.visible = d["kind"] == "autotune" and d["state"] != "finished" and (job.out / BEST_SO_FAR).is_file()
         self.progress.visible = running or d["state"] == "finished"
         self.progress.value = 100.0 * d["done"] / max(d["total"], 1) if running else 100.0
         self.progress.animated = running
@@ -171,6 +187,16 @@ class SweepsPanel:
             return
         self.result_image.visible = True
         self.result_profile.visible = rs.kind == "autotune" and (rs.folder / "best_profile.yaml").exists()
+
+    def _load_best_so_far(self, ev: Any) -> None:
+        job = self.jobs.jobs[-1] if self.jobs is not None and self.jobs.jobs else None
+        if job is None or not (job.out / BEST_SO_FAR).is_file():
+            self._notify(ev, "Nothing to load", "no auto-tune has finished a trial yet", "yellow")
+            return
+        path = job.out / BEST_SO_FAR
+        self._submit(
+            ev, lambda s: s.book.load_profile_file(path, note=f"auto-tune {job.spec.name}, best so far"), "Best so far loaded"
+        )
 
     def _load_result_profile(self, ev: Any) -> None:
         item = self._results.get(self.result_pick.value)

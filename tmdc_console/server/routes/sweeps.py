@@ -9,6 +9,7 @@ from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
 from pydantic import Field
 
+from ...sweep.autotune import BEST_SO_FAR
 from ...sweep.jobs import JobBusy, shipped_specs
 from ...sweep.results import ResultSet, list_results
 from ...sweep.spec import SweepError
@@ -87,3 +88,22 @@ def cancel_job(job_id: int, runner: JobsDep) -> dict[str, Any]:
         return runner.cancel(job_id).to_dict()
     except KeyError:
         raise HTTPException(status_code=404, detail=f"no job {job_id}") from None
+
+
+@router.post(
+    "/jobs/{job_id}/load-best",
+    **returns(TunedLoaded),
+    summary="Apply an auto-tune job's best gains so far (while it runs, or after it was cancelled)",
+)
+def load_best_so_far(job_id: int, runner: JobsDep, session: SessionDep) -> dict[str, Any]:
+    try:
+        job = runner.get(job_id)
+    except KeyError:
+        raise HTTPException(status_code=404, detail=f"no job {job_id}") from None
+    path = job.out / BEST_SO_FAR
+    if job.spec.kind != "autotune" or not path.is_file():
+        raise HTTPException(
+            status_code=404, detail=f"job {job_id} has no best gains yet (an auto-tune writes them after its first trial)"
+        )
+    run_on_loop(session, lambda s: s.book.load_profile_file(path, note=f"auto-tune {job.spec.name}, best so far"))
+    return {"preset": session.preset, **gains_view(session.gains)}

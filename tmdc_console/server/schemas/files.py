@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import Field
 
 from .common import Body, Number
@@ -65,3 +67,8 @@ class Job(Body):
     elapsed_s: Number = Field(description="time since it started, or its run time once ended (s, to 0.1 s)")
     out: str = Field(description="its output folder (server path)")
     error: str | None = Field(description="the last line it printed, when it failed; null otherwise")
+    best: dict[str, Any] | None = Field(
+        None,
+        description="an auto-tune's best trial so far: trial (from 0), cost, params (gain key -> value), crashes; "
+        "its gains are in best_so_far.yaml in the job's folder (POST /api/sweeps/jobs/{id}/load-best)",
+    )
