@@ -279,6 +279,20 @@ def _small_trace(tr: Any, fired: list) -> dict[str, Any]:
 
 
 # ---- reading a metric out of a row --------------------------------------------------------------
+def metric_unit(path: str) -> str:
+    """The unit of a metric path (see :func:`metric_value`), from its field's name: ``m`` for
+    positions, errors and peaks, ``s`` for times, ``deg``, ``%``; ``share`` for crash_rate."""
+    field = path.rsplit(":", 1)[-1]
+    if field == "crash_rate":
+        return "share of runs"
+    for suffix, unit in (("_s", "s"), ("_deg", "deg"), ("_pct", "%")):
+        if field.endswith(suffix):
+            return unit
+    if field.startswith(("rmse", "peak", "max_err", "err")):
+        return "m"
+    return "-"
+
+
 def metric_value(row: Mapping[str, Any], path: str) -> float | None:
     """One number from a result row, by a path (None when absent, e.g. after a crash).
 

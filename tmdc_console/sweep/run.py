@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..flights.case import Case, crashed, metric_value
+from ..core import GainError, Gains
+from ..flights.case import Case, crashed, metric_unit, metric_value, resolve_gains
 from ..flights.pool import run_cases
 from ..jsonio import json_default
 from .design import build_cases, case_key
@@ -185,7 +186,10 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
                     cell = [r for r in rows if r.get(m.x) == x and r.get(m.y) == y]
                     grid[iy, ix] = _aggregate([r.get(m.metric) for r in cell], [r["crash"] for r in cell], m.metric)
             path = out / "maps" / f"map{i}_{m.metric}_{ctrl}.png"
-            jobs.append((f"map{i}_{ctrl}", path, f"{spec.name}: {m.metric} [{ctrl}]", m.metric, m.x, m.y, xs, ys, grid))
+            base = resolve_gains(spec.gains.get(ctrl))
+            marks = _marks(m.x, m.y, xs, ys, base, from_profile=bool(spec.gains.get(ctrl)))
+            label = f"{m.metric} ({metric_unit(spec.metrics.get(m.metric, m.metric))})"
+            jobs.append((f"map{i}_{ctrl}", path, f"{spec.name}: {m.metric} [{ctrl}]", label, m.x, m.y, xs, ys, grid, marks))
     forked = []
     if len(jobs) > 1 and "fork" in mp.get_all_start_methods():
         ctx = mp.get_context("fork")
@@ -202,13 +206,54 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
     return {job[0]: job[1] for job in jobs}
 
 
-def _draw_map(path: Path, title: str, metric: str, x_name: str, y_name: str, xs: list, ys: list, grid: np.ndarray) -> None:
-    """One heat map of ``grid`` (rows ys, columns xs), each cell labelled with its value."""
+#: what a map's axes take when nobody sweeps them: the scenario parameters' nominal values
+NOMINAL = {"rates.scale": 1.0, "rates.jitter_ms": 0.0, "battery.factor": 1.0}
+
+
+def _nominal(key: str, gains: Gains) -> float | None:
+    """The value of sweep parameter ``key`` under ``gains`` (a gain), or its nominal value (a
+    scenario parameter with one), else None."""
+    if key in NOMINAL:
+        return NOMINAL[key]
+    try:
+        return float(gains.get(key))
+    except GainError:
+        return None
+
+
+def _marks(x: str, y: str, xs: list, ys: list, base: Gains, from_profile: bool) -> list[tuple[str, float, float]]:
+    """Where the paper's gains (and a profile's, when the sweep starts from one) fall on a
+    map: (label, x, y) in the map's cell coordinates, for each that falls inside it."""
+    out = []
+    for label, gains in [("the paper's gains", Gains())] + ([("base profile", base)] if from_profile else []):
+        vx, vy = _nominal(x, gains), _nominal(y, gains)
+        if vx is None or vy is None or not (xs[0] <= vx <= xs[-1] and ys[0] <= vy <= ys[-1]):
+            continue
+        cx = float(np.interp(vx, xs, range(len(xs)))) if len(xs) > 1 else 0.0
+        cy = float(np.interp(vy, ys, range(len(ys)))) if len(ys) > 1 else 0.0
+        if not any(abs(cx - m[1]) < 1e-9 and abs(cy - m[2]) < 1e-9 for m in out):
+            out.append((label, cx, cy))
+    return out
+
+
+def _draw_map(
+    path: Path,
+    title: str,
+    metric: str,
+    x_name: str,
+    y_name: str,
+    xs: list,
+    ys: list,
+    grid: np.ndarray,
+    marks: list[tuple[str, float, float]] = (),
+) -> None:
+    """One heat map of ``grid`` (rows ys, columns xs), each cell labelled with its value, the
+    colour bar with the metric's unit, and ``marks`` (where the paper's gains lie, ...)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(1.2 + 0.9 * len(xs), 1.0 + 0.7 * len(ys)), layout="constrained")
+    fig = Figure(figsize=(max(6.4, 1.6 + 0.9 * len(xs)), max(4.2, 1.2 + 0.7 * len(ys))), layout="constrained")
     ax = fig.subplots()
-    im = ax.imshow(grid, origin="lower", cmap="viridis_r" if metric != "crash_rate" else "Reds", aspect="auto")
+    im = ax.imshow(grid, origin="lower", cmap="viridis_r" if not metric.startswith("crash_rate") else "Reds", aspect="auto")
     ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
     ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
     ax.set_xlabel(x_name)
@@ -220,9 +265,13 @@ def _draw_map(path: Path, title: str, metric: str, x_name: str, y_name: str, xs:
             r, g, b, _ = im.cmap(im.norm(v)) if math.isfinite(v) else (1, 1, 1, 1)
             ink = "k" if 0.3 * r + 0.59 * g + 0.11 * b > 0.5 else "w"
             ax.text(ix, iy, "crash" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", color=ink, fontsize=8)
+    for (label, cx, cy), marker in zip(marks, ("*", "o"), strict=False):
+        ax.plot(cx, cy, marker, ms=16, mfc="none", mec="#d62728", mew=2.0, label=label)
+    if marks:
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2, fontsize=8, frameon=False)
     fig.colorbar(im, ax=ax, label=metric)
     ax.set_title(title)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=110)
 
 
 def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | None:
