@@ -64,6 +64,27 @@ def _run(args: argparse.Namespace) -> int:
     return 1 if result.metrics.crash else 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    import json
+
+    from .live.replay import event_lines, load_replay, replay
+
+    doc = load_replay(args.file)
+    print(
+        f"replaying {doc['vehicle']}, seed {doc['seed']}, {doc['preset']}, {len(doc['script'])} commands, {doc['duration']:.1f} s ..."
+    )
+    result = replay(doc)
+    if args.json:
+        print(json.dumps(result.events, indent=1))
+    else:
+        for line in event_lines(result.events):
+            print(line)
+    for s in result.skipped:
+        print(f"skipped (refused in the console too): {s}")
+    print(f"ended at t = {result.t_end:.3f} s: {result.ended}")
+    return 1 if result.ended != "done" else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .core.preset_names import PRESET_NAMES  # (a tuple; `logs info` does not get here at all)
 
@@ -82,6 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", default=None, help="a gain profile (YAML) applied over the paper's defaults")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("replay", help="fly a console flight again headless, tick for tick (a file from the console's Reproduce)")
+    p.add_argument("file", help="a replay file (the console writes it: Fly tab, Reproduce headless)")
+    p.add_argument("--json", action="store_true", help="print the events as JSON instead of a table")
+    p.set_defaults(func=_replay)
 
     # Subcommands owned by other subpackages register themselves (each module has register(sub)).
     for module in SUBCOMMAND_MODULES:

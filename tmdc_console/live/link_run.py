@@ -171,6 +171,9 @@ class LinkRun:
     def link_status(self) -> dict[str, Any] | None:
         return self.plant.status().as_dict()
 
+    def conditions(self) -> dict[str, Any]:
+        return {"seed": None, "battery": None}  # a real vehicle: no seed; its battery is in the link status
+
     def live_recorder(self) -> Recorder | None:
         return self.recorder.recorder if self.recorder is not None else None  # behind its writer thread
 

@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..core.types import AxisMode, Estimate, Setpoint
 from ..scenarios.engine import PhaseRecord
 from ..scenarios.model import Event
+from .script import Script, ScriptEntry
 
 TAKEOFF_VZ = 0.20  # m/s, the paper's take-off
 LAND_VZ = -0.10  # m/s, the paper's landing
@@ -37,6 +39,8 @@ class ManualPilot:
     #: called with a short description each time the person changes a set point (take-off,
     #: hover, land, an axis, yaw): the session puts it on its event timeline
     on_setpoint: Callable[[str], None] | None = None
+    #: where each command is written down, with the sim time it was applied (a replay's source)
+    script: Script | None = None
 
     def __post_init__(self) -> None:
         self._fired: list[tuple[float, Event]] = []
@@ -51,12 +55,18 @@ class ManualPilot:
     def armed(self) -> bool:
         return self.state != "disarmed"
 
+    def _log(self, what: str, **args: Any) -> None:
+        if self.script is not None:
+            self.script.append(ScriptEntry(self._t, what, args))
+
     def arm(self) -> None:
+        self._log("arm")
         if self.state == "disarmed":
             self._enter("armed")
 
     def disarm(self) -> None:
         """Motors off. In the air this is the kill switch: the vehicle falls."""
+        self._log("disarm")
         self._enter("disarmed")
 
     def takeoff(self, z: float = 0.5) -> None:
@@ -64,6 +74,7 @@ class ManualPilot:
             raise ValueError(f"take-off height must be 0.05 .. 3.0 m, got {z!r}")
         if self.state == "disarmed":
             raise ValueError("arm first: the vehicle is disarmed")
+        self._log("takeoff", z=z)
         self.target_z = z
         x, y = self._here()[:2]
         self.p = [x, y, z]
@@ -75,6 +86,7 @@ class ManualPilot:
         """Hold the current position (position mode on every axis)."""
         if self.state in ("disarmed", "armed"):
             raise ValueError("take off first: the vehicle is on the ground")
+        self._log("hover")
         self.p = list(self._here())
         self.v = [0.0, 0.0, 0.0]
         self.modes = [AxisMode.POSITION] * 3
@@ -83,6 +95,7 @@ class ManualPilot:
     def land(self) -> None:
         if self.state in ("disarmed", "armed"):
             return
+        self._log("land")
         self.p = list(self._here())
         self._enter("landing")
 
@@ -107,6 +120,7 @@ class ManualPilot:
                 raise ValueError(f"{axis} velocity must be within +-1.0 m/s, got {value}")
             self.v[i] = value
             self.p[i] = float(self._here()[i])
+        self._log("set_axis", axis=axis, mode=m.value, value=value)  # refused above: nothing to replay
         self.modes[i] = m
         if self.state == "takeoff":
             self.state = "flying"
@@ -117,6 +131,7 @@ class ManualPilot:
     def set_yaw(self, yaw: float) -> None:
         if not math.isfinite(yaw):
             raise ValueError(f"yaw set point must be a finite number, got {yaw!r}")
+        self._log("set_yaw", yaw=yaw)
         self.yaw = math.remainder(yaw, 2 * math.pi)
         self._sp = None
         self._said(f"yaw* {math.degrees(self.yaw):.0f} deg")

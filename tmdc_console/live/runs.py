@@ -129,6 +129,10 @@ class Run(Protocol):
     def link_status(self) -> dict[str, Any] | None:
         """The link's state, or None without one."""
 
+    def conditions(self) -> dict[str, Any]:
+        """What else decides the flight: ``seed`` (its noise), ``battery`` (thrust for the
+        same command, 1 = full); None where the plant has no such thing."""
+
     def live_recorder(self) -> Recorder | None:
         """The recorder writing this flight now (None: not recording, or it stopped)."""
 

@@ -604,6 +604,7 @@ class Session:
             "thrust": round(run.last_command.thrust, 2) if run.last_command and motors else 0.0,
             "motors": "on" if motors else "off",
             "payloads": [p[0] for p in run.payloads()],
+            **run.conditions(),
             "link": run.link_status(),
             "recording": str(self.recording_dir) if self.recording_dir else None,
             "recording_error": run.recorder_error,

@@ -10,10 +10,11 @@ from ..core import Gains
 from ..loop.runner import SimRun
 from ..plants.base import TruthState
 from ..recording import Recorder
-from ..scenarios.model import Scenario
+from ..scenarios.model import Event, Scenario
 from ..vehicle import VehicleSpec
 from .pilot import ManualPilot
 from .runs import Capabilities, FanView, PayloadView
+from .script import Script, ScriptEntry
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 
@@ -53,7 +54,7 @@ class ConsoleSimRun(SimRun):
         ``folder``/recording unless it is None."""
         recorder = Recorder(folder / "recording", run_info) if folder is not None else None
         try:
-            return cls(
+            run = cls(
                 scenario,
                 vehicle,
                 preset,
@@ -67,6 +68,29 @@ class ConsoleSimRun(SimRun):
             if recorder is not None:
                 recorder.close()
             raise
+        run.start_preset, run.start_gains = preset, gains
+        run.script = pilot.script = []  # one list: the pilot's commands and the run's, in the order applied
+        return run
+
+    #: every command applied to this flight, in order (see .script): what a replay flies
+    script: Script
+    start_preset: str
+    start_gains: Gains
+
+    def _log(self, what: str, **args: Any) -> None:
+        self.script.append(ScriptEntry(self.plant.time, what, args))
+
+    def set_gains(self, gains: Gains) -> None:
+        super().set_gains(gains)  # a refusal raises first: nothing is written down
+        self._log("gains", off_paper={k: v for k, (_, v) in gains.diff().items()})
+
+    def set_preset(self, preset: str) -> None:
+        super().set_preset(preset)
+        self._log("preset", preset=preset)
+
+    def inject(self, ev: Event) -> None:
+        super().inject(ev)
+        self._log("event", kind=ev.kind, params=ev.params.model_dump(mode="json"))
 
     # ---- the Run surface beyond SimRun's -------------------------------------------------------
     @property
@@ -105,6 +129,7 @@ class ConsoleSimRun(SimRun):
 
     def kill(self) -> None:
         self.plant.fc.armed = False  # the motors stop on the next physics step
+        self._log("kill")
 
     def in_safe_state(self, killed: bool) -> bool:
         return killed
@@ -117,6 +142,9 @@ class ConsoleSimRun(SimRun):
 
     def link_status(self) -> dict[str, Any] | None:
         return None
+
+    def conditions(self) -> dict[str, Any]:
+        return {"seed": int(self.seed), "battery": round(float(self.plant.battery_factor), 4)}
 
     def live_recorder(self) -> Recorder | None:
         return self.recorder

@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
+import shlex
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter
 from pydantic import Field
 
+from ...live.replay import write_replay
 from ...live.session import SPEEDS
 from ...loop.runner import check_scenario
 from ...scenarios import ScenarioError, load_scenario
 from ...scenarios.model import SCENARIO_DIR
 from ...vehicle import VEHICLE_DIR
 from ..deps import NotBool, SessionDep, StrictBody, run_on_loop, unprocessable
-from ..schemas import SessionState, Status, returns
+from ..schemas import Reproduction, SessionState, Status, returns
 
 router = APIRouter(prefix="/api", tags=["session"])
 
@@ -95,3 +97,20 @@ def vehicles() -> list[str]:
 @router.get("/scenarios")
 def scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+@router.post(
+    "/session/reproduce",
+    **returns(Reproduction),
+    summary="Write this simulated flight as a replay file: `tmdc-console replay FILE` flies it again headless, tick for tick",
+)
+def reproduce(session: SessionDep) -> dict[str, Any]:
+    folder = session.recording_dir.parent if session.recording_dir is not None else session.logs_dir / "replays"
+    path = run_on_loop(session, lambda s: write_replay(s, folder))  # a link's flight: 409
+    st = session.status
+    return {
+        "path": str(path),
+        "command": f"tmdc-console replay {shlex.quote(str(path))}",
+        "seed": st.get("seed"),
+        "t": st.get("t"),
+    }

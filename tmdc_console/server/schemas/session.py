@@ -112,9 +112,13 @@ class Status(Body):
     crash: str | None = Field(description="why the vehicle crashed; null when it has not")
     z: Number = Field(description="height of the vehicle (m, world ENU, z up)")
     plant: str = Field(description="simulation, or mavlink for a vehicle on a link")
-    thrust: Number = Field(description="collective thrust commanded (N); 0 with the motors off")
+    thrust: Number = Field(description="collective thrust commanded (% of the motors' maximum); 0 with the motors off")
     motors: Literal["on", "off"] = Field(description="whether the motors turn")
     payloads: list[str] = Field(description="names of the payloads carried")
+    seed: int | None = Field(
+        description="the simulated flight's noise seed (with its script, it repeats exactly); null on a link"
+    )
+    battery: Number | None = Field(description="thrust for the same command, 1 = a full battery (simulation); null on a link")
     link: LinkStatus | None = Field(description="the MAVLink link's status; null in simulation")
     recording: str | None = Field(description="the folder this flight is recorded to (server path); null when not recording")
     recording_error: str | None = Field(description="why the recording stopped; null while it runs (or without one)")
@@ -183,3 +187,14 @@ class NoLink(Body):
     object when the console flies the simulator (the command then did nothing)."""
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"maxProperties": 0})
+
+
+class Reproduction(Body):
+    """A simulated flight written as a replay file."""
+
+    path: str = Field(
+        description="the replay file (server path): vehicle, seed, starting gains and every command, with its sim time"
+    )
+    command: str = Field(description="the shell command that flies it again headless, tick for tick")
+    seed: int | None = Field(description="the flight's noise seed")
+    t: Number = Field(description="sim time the replay runs to (s)")
