@@ -23,6 +23,7 @@ MODULES = [
     "tmdc_console/core/schedule.py",
     "tmdc_console/core/attitude.py",
     "tmdc_console/core/controller.py",
+    "tmdc_console/recording/packing.py",
     "tmdc_console/recording/writer.py",
     "tmdc_console/recording/mcapfile.py",
 ]

@@ -31,6 +31,7 @@ MODULES = (
     "tmdc_console.core.schedule",
     "tmdc_console.core.attitude",
     "tmdc_console.core.controller",
+    "tmdc_console.recording.packing",
     "tmdc_console.recording.writer",
     "tmdc_console.recording.mcapfile",
 )

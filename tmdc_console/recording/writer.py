@@ -12,31 +12,22 @@ chunk and the calls kept for it (:meth:`Recorder.call` and :meth:`Recorder.imu` 
 to 128 at a time, at most 0.1 s of wall time later), and ``tmdc-console logs recover`` (or
 the console at its next start) closes the file.
 
-Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Building a
-nav_msgs/Odometry with rosbags' classes and ``serialize_cdr`` costs ~8 us; most of our
-messages have a fixed layout (or one that changes only with a rarely-changing string such as
-the preset), so :class:`_Layout` serialises each layout once with rosbags, and :class:`_Group`
-joins the messages one call writes -- MCAP record headers included -- into one template whose
-numbers a single ``struct.pack_into`` fills (~1 us for three messages). Every layout is checked
-against rosbags' own serializer when it is built and falls back to it on any difference.
+Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Each call's
+messages are one :class:`~.packing.Group` (templates serialised once by rosbags, filled by one
+struct call, checked against rosbags' own serializer; see :mod:`.packing`); this module chooses
+the topics and the messages of each call, and keeps the frequent calls to write them in batches.
 """
 
 from __future__ import annotations
 
-import copy
-import functools
 import json
 import math
-import struct
 import time
-import warnings
-from collections.abc import Sequence
 from pathlib import Path
-from types import CodeType, TracebackType
+from types import TracebackType
 from typing import Any
 
 import numpy as np
-from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
 from .. import __version__
@@ -47,6 +38,7 @@ from ..jsonio import json_default
 from ..plants.base import TruthState
 from .bagfolder import bag_metadata, write_metadata_yaml
 from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
+from .packing import Group, Layout, joined
 from .schema import AXIS_MODE_CODES, TOPICS, make_typestore
 
 WORLD, BODY = "world", "base_link"
@@ -56,21 +48,6 @@ WORLD, BODY = "world", "base_link"
 # ~7x smaller (36 vs 249 B/msg), so it is on. Foxglove, PlotJuggler and ros2 bag read zstd chunks.
 DEFAULT_COMPRESSION = True
 
-_PRIM = {
-    "bool": "?",
-    "byte": "B",
-    "char": "B",
-    "int8": "b",
-    "uint8": "B",
-    "int16": "h",
-    "uint16": "H",
-    "int32": "i",
-    "uint32": "I",
-    "int64": "q",
-    "uint64": "Q",
-    "float32": "f",
-    "float64": "d",
-}
 _MODE_CODE = {mode: i for i, mode in enumerate(AXIS_MODE_CODES)}
 _CACHE_MAX = 256  # keyed layouts (preset, ticked loops, rotor count + contact) kept per topic
 # call() and imu() are kept and written this many at a time (or once the first kept has waited
@@ -97,229 +74,6 @@ def _typestore() -> Typestore:
 
 class RecorderError(RuntimeError):
     """The recording cannot be created or written (path exists, recorder closed, bad time)."""
-
-
-# ---- fast CDR: template + struct.pack_into ------------------------------------------------------
-def _walk(ts: Typestore, msg: Any, path: tuple, pos: int, where: dict[tuple, int], leaves: list[list], group: int | None) -> int:
-    """Advance ``pos`` (CDR offset after the 4-byte encapsulation) over ``msg``; collect the
-    (path, struct char, offset) of every primitive inside the requested groups."""
-    for name, (kind, detail) in ts.fielddefs[msg.__msgtype__][1]:
-        p = (*path, name)
-        g = group if group is not None else where.get(p)
-        value = getattr(msg, name)
-        if kind == Nodetype.NAME:
-            pos = _walk(ts, value, p, pos, where, leaves, g)
-        elif kind == Nodetype.BASE:
-            pos = _base(detail[0], value, p, pos, leaves, g)
-        else:  # ARRAY or SEQUENCE; a sequence has a uint32 count (kept in the template)
-            (ekind, edetail), _ = detail
-            if kind == Nodetype.SEQUENCE:
-                pos = -(-pos // 4) * 4 + 4
-            for i, item in enumerate(value):
-                if ekind == Nodetype.NAME:
-                    pos = _walk(ts, item, (*p, i), pos, where, leaves, g)
-                else:
-                    pos = _base(edetail[0], item, (*p, i), pos, leaves, g)
-    return pos
-
-
-def _base(typ: str, value: Any, path: tuple, pos: int, leaves: list[list], group: int | None) -> int:
-    if typ == "string":
-        if group is not None:
-            raise ValueError(f"field {'.'.join(map(str, path))} is a string; a patch group holds only numbers")
-        return -(-pos // 4) * 4 + 4 + len(value.encode()) + 1
-    char = _PRIM[typ]
-    size = struct.calcsize(char)
-    pos = -(-pos // size) * size
-    if group is not None:
-        leaves[group].append((path, char, pos))
-    return pos + size
-
-
-def _set(msg: Any, path: tuple, value: Any) -> None:
-    for key in path[:-1]:
-        msg = msg[key] if isinstance(key, int) else getattr(msg, key)
-    if isinstance(path[-1], int):
-        msg[path[-1]] = value
-    else:
-        setattr(msg, path[-1], value)
-
-
-class _Layout:
-    """One message layout: its CDR bytes made by rosbags from ``sample``, and where the numbers
-    of ``groups`` sit in them.
-
-    ``groups``: tuples of dotted field paths, in the order they come in the message; their
-    primitives (in message-definition order, e.g. Quaternion is x, y, z, w) are the values
-    :meth:`slow` and a :class:`_Group` take. Strings and sequence lengths are those of
-    ``sample`` and stay constant. ``sample`` must not share mutable parts between fields (the
-    rosbags fallback sets leaves on a deep copy of it).
-    """
-
-    def __init__(self, ts: Typestore, sample: Any, groups: Sequence[Sequence[str]]) -> None:
-        self._ts, self._sample, self.msgtype = ts, sample, sample.__msgtype__
-        where = {tuple(path.split(".")): gi for gi, paths in enumerate(groups) for path in paths}
-        leaves: list[list] = [[] for _ in groups]
-        _walk(ts, sample, (), 0, where, leaves, None)
-        self.cdr = bytes(ts.serialize_cdr(sample, self.msgtype))
-        flat = sum(leaves, [])
-        # offsets in the CDR bytes (after the 4-byte encapsulation header)
-        self.leaves = [(char, 4 + off) for _, char, off in flat]
-        self.paths = [path for path, _, _ in flat]
-        if [off for _, off in self.leaves] != sorted(off for _, off in self.leaves):
-            raise ValueError(f"{self.msgtype}: patch groups must come in message order")
-        self._probe_cdr: bytes | None = None
-
-    @property
-    def probe(self) -> tuple:
-        """Distinct numbers for the layout's values, to check a template against :meth:`slow`."""
-        return tuple(
-            (k % 2 == 1) if char == "?" else (k % 100 + 1) if char in "bBhHiIqQ" else k + 0.25
-            for k, (char, _) in enumerate(self.leaves, 1)
-        )
-
-    def probe_cdr(self) -> bytes:
-        """:meth:`slow` of :attr:`probe`, made once."""
-        if self._probe_cdr is None:
-            self._probe_cdr = self.slow(*self.probe)
-        return self._probe_cdr
-
-    def slow(self, *values: Any) -> bytes:
-        """The CDR bytes for ``values`` made by rosbags itself (the reference)."""
-        msg = copy.deepcopy(self._sample)
-        for path, value in zip(self.paths, values, strict=True):
-            _set(msg, path, value)
-        return bytes(self._ts.serialize_cdr(msg, self.msgtype))
-
-
-@functools.lru_cache(maxsize=256)
-def _compiled(source: str) -> CodeType:
-    """Generated code, compiled once: groups that differ only in their constants (a preset's
-    name, the loops that ticked) share the text, and compiling is most of a group's set-up."""
-    return compile(source, "<recording layout>", "exec")
-
-
-class _Group:
-    """The MCAP message records one Recorder call writes, as one template and one Struct.
-
-    Values of :meth:`pack`, per record in order: log time and publish time (ns), then the
-    record's layout values. ``records`` is (channel id, offset) of each record in the bytes.
-    """
-
-    def __init__(self, parts: Sequence[tuple[int, _Layout]]) -> None:
-        template = bytearray()
-        leaves: list[tuple[str, int]] = []
-        records = []
-        for cid, lay in parts:
-            start = len(template)
-            records.append((cid, start))
-            template += MESSAGE_HEADER.pack(5, 22 + len(lay.cdr), cid, 0, 0, 0) + lay.cdr
-            leaves += [(char, start + off) for char, off in [("Q", 15), ("Q", 23)] + [(c, 31 + o) for c, o in lay.leaves]]
-        # One struct for all the records: numbers where the values go, pad bytes where the
-        # template is zero (CDR alignment, zero covariances), and the template's own bytes as
-        # constant "s" fields elsewhere (record headers, strings, lengths) -- so :meth:`pack`
-        # is one C call. Its Python wrapper is generated once per layout.
-        fmt, cursor, args, consts = "<", 0, [], {}
-        for i, (char, off) in enumerate(leaves):
-            gap = template[cursor:off]
-            if gap and any(gap):
-                name = f"_c{len(consts)}"
-                consts[name] = bytes(gap)
-                fmt += f"{len(gap)}s"
-                args.append(name)
-            elif gap:
-                fmt += f"{len(gap)}x"
-            fmt += char
-            args.append(f"a{i}")
-            cursor = off + struct.calcsize(char)
-        rest = template[cursor:]
-        if rest and any(rest):
-            consts["_tail"] = bytes(rest)
-            fmt += f"{len(rest)}s"
-            args.append("_tail")
-        elif rest:
-            fmt += f"{len(rest)}x"
-        params = ", ".join(f"a{i}" for i in range(len(leaves)))
-        # stamped(ns, sec, nsec, *numbers): the same with each record's log time, publish time
-        # and header stamp taken from one stamp (every layout here starts with header.stamp)
-        stamp_of: dict[str, str] = {}
-        k, plain = 0, []
-        for lay in (lay for _, lay in parts):
-            if [p[-2:] for p in lay.paths[:2]] != [("stamp", "sec"), ("stamp", "nanosec")]:
-                raise ValueError(f"{lay.msgtype}: a recorded layout starts with header.stamp")
-            stamp_of.update({f"a{k}": "ns", f"a{k + 1}": "ns", f"a{k + 2}": "sec", f"a{k + 3}": "nsec"})
-            plain += [f"a{k + 4 + j}" for j in range(len(lay.leaves) - 2)]
-            k += 2 + len(lay.leaves)
-        stamped_args = ", ".join(stamp_of.get(a, a) for a in args)
-        space: dict[str, Any] = {"_pack": struct.Struct(fmt).pack, **consts}
-        exec(  # noqa: S102 - our own generated code: one call of one struct
-            _compiled(
-                f"def pack({params}):\n    return _pack({', '.join(args)})\n"
-                f"def stamped(ns, sec, nsec, {', '.join(plain)}):\n    return _pack({stamped_args})\n"
-            ),
-            space,
-        )
-        self._fast = space["pack"]
-        self.stamped = space["stamped"]
-        self.template = bytes(template)
-        self.records = RecordSet(records)
-        self._layouts = [lay for _, lay in parts]
-        self.pack = self._fast
-        # The self-check: the template's bytes for distinct numbers against rosbags' -- each
-        # record's CDR and header. A layout's probe numbers are its own wherever it sits, so its
-        # rosbags bytes are made once (a combined call's group reuses those of its parts).
-        probe = self._probe()
-        fast = bytes(self._fast(*probe))
-        made = []
-        for i, (cid, _) in enumerate(records):
-            v = self._split(probe, i)
-            cdr = self._slow_record(probe, i)
-            made.append(MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, v[0], v[1]) + cdr)
-        if fast != b"".join(made):
-            warnings.warn(
-                f"recording: fast CDR layout of {self._layouts[0].msgtype} disagrees with rosbags; using rosbags", stacklevel=2
-            )
-            self.use_rosbags()
-
-    def use_rosbags(self) -> None:
-        """Serialise with rosbags from now on, :meth:`pack` and :meth:`stamped` alike (the
-        recorder calls ``stamped``)."""
-        self.pack = self._slow
-        counts = [len(lay.leaves) - 2 for lay in self._layouts]  # each layout's numbers after its stamp
-
-        def stamped(ns: int, sec: int, nsec: int, *plain: Any) -> bytes:
-            values: list = []
-            k = 0
-            for n in counts:
-                values += [ns, ns, sec, nsec, *plain[k : k + n]]
-                k += n
-            return self._slow(*values)
-
-        self.stamped = stamped
-
-    def _probe(self) -> list:
-        values: list = []
-        for r, lay in enumerate(self._layouts):
-            values += [10**9 + 2 * r, 10**9 + 2 * r + 1, *lay.probe]
-        return values
-
-    def _split(self, values: Sequence[Any], i: int) -> Sequence[Any]:
-        start = sum(2 + len(lay.leaves) for lay in self._layouts[:i])
-        return values[start : start + 2 + len(self._layouts[i].leaves)]
-
-    def _slow_record(self, values: Sequence[Any], i: int) -> bytes:
-        """Record ``i``'s CDR bytes for ``values`` (the probe's) by rosbags."""
-        v = tuple(self._split(values, i)[2:])
-        lay = self._layouts[i]
-        return lay.probe_cdr() if v == lay.probe else lay.slow(*v)
-
-    def _slow(self, *values: Any) -> bytes:
-        out = bytearray()
-        for i, ((cid, _), lay) in enumerate(zip(self.records.records, self._layouts, strict=True)):
-            v = self._split(values, i)
-            cdr = lay.slow(*v[2:])
-            out += MESSAGE_HEADER.pack(5, 22 + len(cdr), cid, 0, v[0], v[1]) + cdr
-        return bytes(out)
 
 
 # ---- helpers ------------------------------------------------------------------------------------
@@ -350,15 +104,6 @@ def specific_force_body(a_world: Any, quat: Any) -> np.ndarray:
     """
     f = np.asarray(a_world, dtype=float) + (0.0, 0.0, GRAVITY)
     return quat_to_matrix(quat).T @ f
-
-
-def _joined(*groups: _Group) -> RecordSet:
-    """Where the records of ``groups``' buffers sit once the buffers are joined in this order."""
-    out, base = [], 0
-    for g in groups:
-        out += [(cid, base + off) for cid, off in g.records.records]
-        base += len(g.template)
-    return RecordSet(out)
 
 
 # ---- the recorder -------------------------------------------------------------------------------
@@ -449,9 +194,9 @@ class Recorder:
             self._setup_layouts()
             # the layouts keyed by a string build on first use: build the usual ones now, so their
             # types' serializers are generated here rather than in the loop
-            self._keyed(self._g_truth, (4, ""), lambda: _Group(self._truth_parts(4, "")))
+            self._keyed(self._g_truth, (4, ""), lambda: Group(self._truth_parts(4, "")))
             self._keyed(
-                self._g_cmd, ("tmdc", frozenset({"thrust"})), lambda: _Group(self._cmd_parts("tmdc", frozenset({"thrust"})))
+                self._g_cmd, ("tmdc", frozenset({"thrust"})), lambda: Group(self._cmd_parts("tmdc", frozenset({"thrust"})))
             )
         except BaseException:
             out.abandon()
@@ -467,8 +212,8 @@ class Recorder:
         def v3() -> Any:
             return V3(0.0, 0.0, 0.0)
 
-        def lay(sample: Any, *groups: tuple[str, ...]) -> _Layout:
-            return _Layout(ts, sample, (("header.stamp",), *groups))
+        def lay(sample: Any, *groups: tuple[str, ...]) -> Layout:
+            return Layout(ts, sample, (("header.stamp",), *groups))
 
         pose = T["geometry_msgs/msg/Pose"](T["geometry_msgs/msg/Point"](0.0, 0.0, 0.0), Q(0.0, 0.0, 0.0, 1.0))
         twist = T["geometry_msgs/msg/Twist"](v3(), v3())
@@ -488,11 +233,11 @@ class Recorder:
         self._l_odom = lay(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
         self._l_accel = lay(accel, ("accel.linear",))
         extra = lay(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
-        self._g_est = _Group(
+        self._g_est = Group(
             [(c["/estimate/odom"], self._l_odom), (c["/estimate/accel"], self._l_accel), (c["/estimate/extra"], extra)]
         )
-        self._g_imu = _Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
-        self._g_sp = _Group(
+        self._g_imu = Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
+        self._g_sp = Group(
             [
                 (c["/setpoint/pose"], lay(T["geometry_msgs/msg/PoseStamped"](self._hdr(0, WORLD), pose), ("pose",))),
                 (c["/setpoint/twist"], lay(T["geometry_msgs/msg/TwistStamped"](self._hdr(0, WORLD), twist), ("twist.linear",))),
@@ -500,9 +245,9 @@ class Recorder:
             ]
         )
         # Layouts that depend on a string or a length: built on first use, cached by that key.
-        self._g_truth: dict[tuple[int, str], _Group] = {}
-        self._g_cmd: dict[tuple[str, frozenset], _Group] = {}
-        self._rs_call: dict[tuple[_Group, _Group], RecordSet] = {}  # Recorder.call's records, per pair
+        self._g_truth: dict[tuple[int, str], Group] = {}
+        self._g_cmd: dict[tuple[str, frozenset], Group] = {}
+        self._rs_call: dict[tuple[Group, Group], RecordSet] = {}  # Recorder.call's records, per pair
 
     def _hdr(self, ns: int, frame: str) -> Any:
         return self._Header(self._Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
@@ -588,14 +333,14 @@ class Recorder:
         group = self._truth_group(s)
         self._append(ns, group.records, group.stamped(ns, *divmod(ns, 1_000_000_000), *_truth_values(s)))
 
-    def _truth_group(self, s: TruthState) -> _Group:
+    def _truth_group(self, s: TruthState) -> Group:
         key = (len(s.rotor_thrust), s.contact)
-        return self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: _Group(self._truth_parts(*key)))
+        return self._g_truth.get(key) or self._keyed(self._g_truth, key, lambda: Group(self._truth_parts(*key)))
 
-    def _truth_parts(self, n: int, contact: str) -> list[tuple[int, _Layout]]:
+    def _truth_parts(self, n: int, contact: str) -> list[tuple[int, Layout]]:
         c = self._conns
         msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
-        rotors = _Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
+        rotors = Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
         return [(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)]
 
     def estimate(self, e: Estimate) -> None:
@@ -627,17 +372,17 @@ class Recorder:
         g = self._cmd_group(cmd, preset)
         self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_command_values(cmd)))
 
-    def _cmd_group(self, cmd: Command, preset: str) -> _Group:
+    def _cmd_group(self, cmd: Command, preset: str) -> Group:
         key = (preset, cmd.diag.ticked)
-        return self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: _Group(self._cmd_parts(*key)))
+        return self._g_cmd.get(key) or self._keyed(self._g_cmd, key, lambda: Group(self._cmd_parts(*key)))
 
-    def _cmd_parts(self, preset: str, ticked: frozenset[str]) -> list[tuple[int, _Layout]]:
+    def _cmd_parts(self, preset: str, ticked: frozenset[str]) -> list[tuple[int, Layout]]:
         T, c, z = self._ts.types, self._conns, np.zeros
         cmd = T["tmdc_msgs/msg/Command"](self._hdr(0, WORLD), 0.0, 0.0, 0.0, 0.0, str(preset))
         diag = T["tmdc_msgs/msg/Diagnostics"](self._hdr(0, WORLD), z(3), z(3), z(3), 0.0, 0.0, sorted(ticked))
         return [
-            (c["/tmdc/command"], _Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
-            (c["/tmdc/diagnostics"], _Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma")))),
+            (c["/tmdc/command"], Layout(self._ts, cmd, (("header.stamp",), ("thrust", "roll", "pitch", "yaw_rate")))),
+            (c["/tmdc/diagnostics"], Layout(self._ts, diag, (("header.stamp",), ("v_sp", "a_sp", "e_a", "d_gamma", "gamma")))),
         ]
 
     def call(self, s: TruthState, e: Estimate, sp: Setpoint, cmd: Command, preset: str) -> None:
@@ -657,7 +402,7 @@ class Recorder:
         sec, nsec = divmod(ns, 1_000_000_000)
         tg, cg = self._truth_group(s), self._cmd_group(cmd, preset)
         eg, sg = self._g_est, self._g_sp
-        rs = self._rs_call.get((tg, cg)) or self._keyed(self._rs_call, (tg, cg), lambda: _joined(tg, eg, sg, cg))
+        rs = self._rs_call.get((tg, cg)) or self._keyed(self._rs_call, (tg, cg), lambda: joined(tg, eg, sg, cg))
         buf = b"".join(
             (
                 tg.stamped(ns, sec, nsec, *_truth_values(s)),
