@@ -22,10 +22,11 @@ from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .link import LinkError, MavLink, TlogWriter, read_tlog
-    from .plant import ArmingRefused, Failsafe, LinkState, LinkStatus, MavlinkPlant
+    from .plant import MavlinkPlant
     from .profile import LinkProfile, ProfileError, load_profile, resolve_profile
     from .session import AsyncRecorder, HilResult, HilSession
     from .state import StateDecoder, TlogReplay
+    from .status import ArmingRefused, Failsafe, LinkState, LinkStatus
     from .world import HilWorld
 
 # pymavlink, and PyBullet for the simulation parts, load on first use
@@ -33,7 +34,8 @@ __getattr__, __dir__ = lazy_exports(
     __name__,
     {
         **dict.fromkeys(("LinkError", "MavLink", "TlogWriter", "read_tlog"), ".link"),
-        **dict.fromkeys(("ArmingRefused", "Failsafe", "LinkState", "LinkStatus", "MavlinkPlant"), ".plant"),
+        **dict.fromkeys(("ArmingRefused", "Failsafe", "LinkState", "LinkStatus"), ".status"),
+        "MavlinkPlant": ".plant",
         **dict.fromkeys(("LinkProfile", "ProfileError", "load_profile", "resolve_profile"), ".profile"),
         **dict.fromkeys(("StateDecoder", "TlogReplay"), ".state"),
         **dict.fromkeys(("HilSession", "HilResult", "AsyncRecorder"), ".session"),
