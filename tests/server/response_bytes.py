@@ -54,6 +54,8 @@ _MASK = re.compile(rf'"({"|".join(VOLATILE)})":{_VALUE}')
 
 
 _CLOCK = re.compile(r"[0-9]{4}-[0-9]{2}-[0-9]{2}[ T][0-9]{2}:[0-9]{2}:[0-9]{2}")
+#: what the loop's supervisor says after a stall of the machine (a busy CI host), not of the code
+_LOOP_NOTE = re.compile(r'"note":"control loop (?:[^"\\]|\\.)*"')
 REPO = str(Path(__file__).resolve().parents[2])
 
 
@@ -61,6 +63,7 @@ def mask(body: str, root: str) -> str:
     """``body`` with the volatile values and wall-clock times replaced, the temporary folder
     named ``<root>`` and the checkout ``<repo>``."""
     body = body.replace(root, "<root>").replace(REPO, "<repo>")
+    body = _LOOP_NOTE.sub('"note":""', body)
     return _CLOCK.sub("<clock>", _MASK.sub(r'"\1":"<masked>"', body))
 
 

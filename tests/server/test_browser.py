@@ -282,7 +282,8 @@ def test_console_in_a_real_browser(console):
                 lambda: (
                     lambda ps: (
                         ps
-                        if len(ps) == len(PLOTS) and all(p["finite"][p["labels"].index("events: disturbance")] >= 2 for p in ps)
+                        if len(ps) == len(PLOTS)
+                        and all(p["finite"][p["labels"].index("events: payload, disturbance")] >= 2 for p in ps)
                         else None
                     )
                 )(page.evaluate(PLOTTED_JS)),

@@ -55,5 +55,5 @@ def test_a_window_without_events_sends_empty_marker_series():
 def test_kill_and_faults_have_their_own_class_and_unknown_kinds_fall_into_the_last():
     names = [m[0] for m in MARKS]
     assert names[mark_class("kill")] == names[mark_class("error")] == "events: KILL, fault"
-    assert mark_class("push") != mark_class("grasp") != mark_class("gains")
+    assert mark_class("push") == mark_class("grasp") != mark_class("gains") != mark_class("kill")
     assert mark_class("something new") == len(MARKS) - 1

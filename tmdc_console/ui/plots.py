@@ -28,8 +28,7 @@ A_DASH = (5.0, 3.0)
 #: the classes of event marked on every plot: legend label, colour, the kinds in it (a kind in
 #: none is marked with the last class)
 MARKS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("events: payload", "#2ca02c", ("grasp", "release")),
-    ("events: disturbance", "#d62728", ("push", "fan", "gusts", "battery", "rates", "sensor")),
+    ("events: payload, disturbance", "#d62728", ("grasp", "release", "push", "fan", "gusts", "battery", "rates", "sensor")),
     ("events: tuning", "#9467bd", TUNING_KINDS),
     ("events: KILL, fault", "#111111", ("kill", "error")),
 )
