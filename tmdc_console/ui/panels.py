@@ -39,6 +39,7 @@ from .markup import code, md, text
 from .plots import LivePlots
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
 from .sweeps_panel import SweepsPanel
+from .widgets import confirm, confirm_arm, fmt, submit
 
 log = logging.getLogger(__name__)
 
@@ -67,10 +68,6 @@ Each step below is measured after 6 s: rise time (10-90 %), overshoot, settling 
 #: hides the 3D canvas of a tab in the plots-only layout (uPlot's canvases are inside .uplot);
 #: a hidden canvas is out of view, and viser then renders nothing at all
 HIDE_3D = "<style>canvas:not(.uplot canvas){display:none !important}</style>"
-
-
-def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
-    return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}{unit}"
 
 
 class ConsoleUI:
@@ -261,18 +258,9 @@ class TabView:
                 self.gains.refresh_profiles()
 
     # ---- main panel -----------------------------------------------------------------------------
-    def _submit(self, ev: Any, fn, done: str | None = None) -> None:  # noqa: ANN001
+    def _submit(self, ev: Any, fn: Callable[[Session], Any], done: str | None = None) -> None:
         """Queue ``fn(session)`` on the loop; report refusals to the browser that asked."""
-        client = getattr(ev, "client", None)
-
-        def report(fut) -> None:  # noqa: ANN001
-            exc = fut.exception()
-            if exc is not None and client is not None:
-                client.add_notification("Not applied", str(exc), color="red", auto_close_seconds=6.0)
-            elif done and client is not None:
-                client.add_notification(done, "", color="green", auto_close_seconds=2.0)
-
-        self.session.submit(fn, wait=False).add_done_callback(report)
+        submit(self.session, ev, fn, done)
 
     def _on_kill(self, ev: Any) -> None:
         """KILL never queues behind the loop: it answers with the loop busy, stuck or restarting."""
@@ -548,7 +536,7 @@ class TabView:
             )
             if st.done:
                 lines.append(
-                    f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | {_fmt(st.rise_s, ' s')} | {_fmt(st.overshoot_pct, ' %', 0)} | {_fmt(st.settling_s, ' s')} | {changed} |"
+                    f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | {fmt(st.rise_s, ' s')} | {fmt(st.overshoot_pct, ' %', 0)} | {fmt(st.settling_s, ' s')} | {changed} |"
                 )
             else:
                 lines.append(f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | measuring... | | | {changed} |")
@@ -674,30 +662,10 @@ class TabView:
             self._submit(ev, lambda s: s.reconnect(), "Reconnecting")
 
     def _confirm_arm(self, ev: Any) -> None:
-        self._confirm(
-            ev,
-            "Arm the vehicle?",
-            "The console will stream set points, switch the vehicle to OFFBOARD and ARM it. Propellers will spin. KILL stays one click away.",
-            "ARM",
-            lambda s: s.arm(confirm=True),
-        )
+        confirm_arm(ev, self._submit)
 
-    def _confirm(self, ev: Any, title: str, body: str, yes: str, fn) -> None:  # noqa: ANN001
-        """A per-browser confirmation dialog: nothing happens until its button is pressed."""
-        client = ev.client
-        if client is None:
-            return
-        with client.gui.add_modal(title) as modal:
-            client.gui.add_markdown(md(body))
-            ok = client.gui.add_button(yes, color="red")
-            cancel = client.gui.add_button("Cancel")
-
-            def do(e: Any) -> None:
-                modal.close()
-                self._submit(e, fn, f"{yes}: requested")
-
-            ok.on_click(do)
-            cancel.on_click(lambda _e: modal.close())
+    def _confirm(self, ev: Any, title: str, body: str, yes: str, fn: Callable[[Session], Any]) -> None:
+        confirm(ev, self._submit, title, body, yes, fn)
 
     def _refresh_link(self) -> None:
         st = self.session.link_status()
@@ -800,9 +768,9 @@ class TabView:
         m = self.session.live_metrics()
         lines = [f"**Last {m['window_s']:.0f} s in position hold** (truth)"]
         lines.append(
-            f"- RMSE x {_fmt(m.get('rmse_x'), ' m', 3)}, y {_fmt(m.get('rmse_y'), ' m', 3)}, z {_fmt(m.get('rmse_z'), ' m', 3)}"
+            f"- RMSE x {fmt(m.get('rmse_x'), ' m', 3)}, y {fmt(m.get('rmse_y'), ' m', 3)}, z {fmt(m.get('rmse_z'), ' m', 3)}"
         )
-        lines.append(f"- max tilt {_fmt(m.get('max_tilt_deg'), ' deg', 1)}")
+        lines.append(f"- max tilt {fmt(m.get('max_tilt_deg'), ' deg', 1)}")
         evs = m.get("events") or []
         if evs:
             lines.append(
@@ -813,10 +781,10 @@ class TabView:
             armed_at = self.session.armed_at
             for e in evs[::-1][:10]:
                 t = e["t"] - armed_at if armed_at is not None else e["t"]  # the plots' time axis
-                rec = _fmt(e.get("recovery_z_s"), " s") if e.get("recovery_z_s") is not None else ("…" if e["open"] else "no")
+                rec = fmt(e.get("recovery_z_s"), " s") if e.get("recovery_z_s") is not None else ("…" if e["open"] else "no")
                 state = "open" if e["open"] else e["closed_by"]
                 lines.append(
-                    f"| {t:.1f} s | {text(e['label'])} | {_fmt(e.get('peak_z'), ' m', 3)} | {rec} | {_fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
+                    f"| {t:.1f} s | {text(e['label'])} | {fmt(e.get('peak_z'), ' m', 3)} | {rec} | {fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
                 )
         self.metrics_md.content = md("\n".join(lines))
         evs = self.session.timeline.events[-8:]
@@ -842,7 +810,7 @@ class TabView:
         lines = ["\n**A and B side by side**\n", "| | A | B |", "|---|---|---|"]
         for r in ab["rows"]:
             unit_digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
-            lines.append(f"| {text(r['metric'])} | {_fmt(r['A'], '', unit_digits)} | {_fmt(r['B'], '', unit_digits)} |")
+            lines.append(f"| {text(r['metric'])} | {fmt(r['A'], '', unit_digits)} | {fmt(r['B'], '', unit_digits)} |")
         self.ab_table_md.content = md("\n".join(lines))
 
 
