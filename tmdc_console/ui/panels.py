@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -37,7 +36,7 @@ from .markup import code, md, text
 from .plots import LivePlots
 from .scenario_tab import ScenarioTab
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
-from .sweeps_panel import SweepsPanel
+from .tune_tab import TuneTab
 from .widgets import confirm, confirm_arm, fmt, submit
 
 log = logging.getLogger(__name__)
@@ -54,15 +53,6 @@ AUTO_VIEW_KEY = "tmdc_view_auto"
 #: have each taken longer than SLOW_FRAME_MS to be confirmed by the page for SLOW_FOR_S in a row
 #: (at least two frames): its main thread, which every button (KILL too) shares, is busy drawing
 SLOW_FRAME_MS, SLOW_FOR_S = 250.0, 2.0
-TUNING_ORDER = """**The paper's tuning order** (TMAF first, then the loops around it; z first, then x and y):
-
-1. **TMAF** alpha_z, beta_z — step z, watch thrust and e_a settle without ringing.
-2. **PID_v z** — step z again: rise without a velocity overshoot.
-3. **PID_p z**, then **PID_omega** (yaw) — step z, then yaw.
-4. **PID_v x, y**, then **PID_p x, y** — step x and y.
-
-Each step below is measured after 6 s: rise time (10-90 %), overshoot, settling (2 cm or 5 %).
-"""
 #: hides the 3D canvas of a tab in the plots-only layout (uPlot's canvases are inside .uplot);
 #: a hidden canvas is out of view, and viser then renders nothing at all
 HIDE_3D = "<style>canvas:not(.uplot canvas){display:none !important}</style>"
@@ -248,7 +238,7 @@ class TabView:
                 self._refresh_link()
             if self._every("metrics", 0.5):
                 self._refresh_metrics()
-                self._refresh_steps()
+                self.tune.refresh_steps()
                 self.sweeps.refresh_job()
             if self._every("logs", 5.0):
                 self._refresh_logs()
@@ -289,7 +279,8 @@ class TabView:
         with tabs.add_tab("Scenario", viser.Icon.BOLT):
             self.scenario = ScenarioTab(gui, self.session, self._submit)
         with tabs.add_tab("Tune", viser.Icon.CHART_LINE):
-            self._build_tune()
+            self.tune = TuneTab(gui, self.session, self._submit, self.client, self.jobs)
+            self.sweeps = self.tune.sweeps
         with tabs.add_tab("Logs", viser.Icon.FILE_DOWNLOAD):
             self._build_logs()
         with tabs.add_tab("Link", viser.Icon.ANTENNA):
@@ -316,48 +307,6 @@ class TabView:
             self.scene.build(self.session.vehicle, self.session.workspace)
         if what == "reference":
             self._refresh_references()
-
-    # ---- tuning assistant -----------------------------------------------------------------------
-    def _build_tune(self) -> None:
-        gui = self.gui
-        gui.add_markdown(TUNING_ORDER)
-        self.step_size = {
-            "z": gui.add_number("z step (m)", initial_value=0.2, min=0.02, max=1.0, step=0.01),
-            "x": gui.add_number("x step (m)", initial_value=0.3, min=0.02, max=1.5, step=0.01),
-            "y": gui.add_number("y step (m)", initial_value=0.3, min=0.02, max=1.5, step=0.01),
-            "yaw": gui.add_number("yaw step (deg)", initial_value=30.0, min=2.0, max=90.0, step=1.0),
-        }
-        for ax in ("z", "x", "y", "yaw"):
-            grp = gui.add_button_group(f"Step {ax}", options=(f"+{ax}", f"-{ax}"))
-            grp.on_click(lambda ev, a=ax: self._step(ev, a, 1.0 if ev.target.value.startswith("+") else -1.0))
-        self.steps_md = gui.add_markdown("*No steps yet: hover, then press a step.*")
-        with gui.add_folder("Sweeps and auto-tunes", expand_by_default=False):
-            self.sweeps = SweepsPanel(self.client, self.session, self.jobs, self._submit)
-
-    def _step(self, ev: Any, axis: str, sign: float) -> None:
-        size = float(self.step_size[axis].value)
-        if axis == "yaw":
-            size = math.radians(size)
-        self._submit(ev, lambda s: s.tuning_step(axis, sign * size))
-
-    def _refresh_steps(self) -> None:
-        steps = self.session.steps.results
-        if not steps:
-            return
-        lines = ["| axis | step | rise | overshoot | settling | gains changed |", "|---|---|---|---|---|---|"]
-        for st in steps[-8:][::-1]:
-            unit = " rad" if st.axis == "yaw" else " m"
-            changed = (
-                ", ".join(text(f"{k}={v:g}" if not isinstance(v, bool) else f"{k}={v}") for k, v in st.gains_changed.items())
-                or "paper"
-            )
-            if st.done:
-                lines.append(
-                    f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | {fmt(st.rise_s, ' s')} | {fmt(st.overshoot_pct, ' %', 0)} | {fmt(st.settling_s, ' s')} | {changed} |"
-                )
-            else:
-                lines.append(f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | measuring... | | | {changed} |")
-        self.steps_md.content = md("\n".join(lines))
 
     # ---- logs and A/B references ----------------------------------------------------------------------
     def _build_logs(self) -> None:
