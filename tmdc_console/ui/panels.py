@@ -31,14 +31,14 @@ from ..live.session import SPEEDS, Session
 from ..sweep.jobs import JobRunner
 from .fly_tab import FlyTab
 from .gains_tab import GainsTab
-from .link_text import link_lines
+from .link_tab import LinkTab
 from .logs_tab import LogsTab
 from .markup import code, md, text
 from .plots import LivePlots
 from .scenario_tab import ScenarioTab
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
 from .tune_tab import TuneTab
-from .widgets import confirm, confirm_arm, fmt, submit
+from .widgets import fmt, submit
 
 log = logging.getLogger(__name__)
 
@@ -236,7 +236,7 @@ class TabView:
             if self._every("status", 0.2):
                 self._refresh_status()
             if self._every("link", 0.33):
-                self._refresh_link()
+                self.link.refresh()
             if self._every("metrics", 0.5):
                 self._refresh_metrics()
                 self.tune.refresh_steps()
@@ -285,7 +285,7 @@ class TabView:
         with tabs.add_tab("Logs", viser.Icon.FILE_DOWNLOAD):
             self.logs = LogsTab(gui, self.session, self._submit, self.client, self.download_link)
         with tabs.add_tab("Link", viser.Icon.ANTENNA):
-            self._build_link()
+            self.link = LinkTab(gui, self.session, self._submit, self.plant_md)
 
     def _on_sim_control(self, ev: Any) -> None:
         action = ev.target.value
@@ -308,83 +308,6 @@ class TabView:
             self.scene.build(self.session.vehicle, self.session.workspace)
         if what == "reference":
             self.logs.refresh_references()
-
-    # ---- the MAVLink link ---------------------------------------------------------------------------
-    def _build_link(self) -> None:
-        gui = self.gui
-        from ..hil.profile import HIL_DIR
-
-        gui.add_markdown(
-            "Fly a vehicle on a MAVLink link (PX4-style offboard attitude) instead of the simulator. "
-            "A new link always starts in **dry run**: set points are computed, shown and logged as *would send*; nothing is sent or armed."
-        )
-        names = tuple(sorted(p.stem for p in HIL_DIR.glob("*.yaml"))) or ("udp_test_vehicle",)
-        self.link_profile = gui.add_dropdown(
-            "Link profile", options=names, initial_value="udp_test_vehicle" if "udp_test_vehicle" in names else names[0]
-        )
-        self.link_url = gui.add_text(
-            "or a link URL", initial_value="", hint="udpin:0.0.0.0:14540, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyACM0,921600"
-        )
-        plant = gui.add_button_group("Plant", options=("Connect (dry run)", "Back to simulation"))
-        plant.on_click(self._on_plant)
-        self.link_banner = gui.add_markdown("")
-        ctl = gui.add_button_group("Link", options=("Dry run on", "Dry run off...", "Arm...", "Disarm", "Reconnect"))
-        ctl.on_click(self._on_link_control)
-        self.link_md = gui.add_markdown("")
-
-    def _on_plant(self, ev: Any) -> None:
-        if ev.target.value == "Back to simulation":
-            self._submit(ev, lambda s: s.use_plant(None), "Simulator")
-            return
-        link = self.link_url.value.strip() or self.link_profile.value
-        self._submit(ev, lambda s: s.use_plant(link), f"Connected to {link} (dry run)")
-
-    def _on_link_control(self, ev: Any) -> None:
-        what = ev.target.value
-        if what == "Dry run on":
-            self._submit(ev, lambda s: s.set_dry_run(True), "Dry run on")
-        elif what == "Dry run off...":
-            self._confirm(
-                ev,
-                "Leave dry run?",
-                "Set points will be SENT to the vehicle once it is armed. Arming still needs its own confirmation.",
-                "Leave dry run",
-                lambda s: s.set_dry_run(False),
-            )
-        elif what == "Arm...":
-            self._confirm_arm(ev)
-        elif what == "Disarm":
-            self._submit(ev, lambda s: s.disarm())
-        elif what == "Reconnect":
-            self._submit(ev, lambda s: s.reconnect(), "Reconnecting")
-
-    def _confirm_arm(self, ev: Any) -> None:
-        confirm_arm(ev, self._submit)
-
-    def _confirm(self, ev: Any, title: str, body: str, yes: str, fn: Callable[[Session], Any]) -> None:
-        confirm(ev, self._submit, title, body, yes, fn)
-
-    def _refresh_link(self) -> None:
-        st = self.session.link_status()
-        if st is None:
-            self.plant_md.content = "Plant: **simulated vehicle**"
-            self.link_banner.content = "*Simulator: nothing to arm or send.*"
-            self.link_md.content = ""
-            return
-        live = not st["dry_run"] and st["state"] in ("arming", "armed")
-        if st["state"] in ("failsafe", "killed"):
-            banner = f"**{text(st['state'].upper())}** — nothing streams until Reconnect. {text((st.get('last_failsafe') or {}).get('reason') or '')}"
-        elif live:
-            banner = f"**LIVE — {text(st['state'].upper())}**: commands are being SENT to the vehicle on {code(st['url'])}"
-        elif st["dry_run"]:
-            banner = f"**DRY RUN** on {code(st['url'])} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
-        else:
-            banner = f"**Dry run OFF**, not armed ({text(st['state'])}) on {code(st['url'])}: arming will send set points"
-        if not st.get("signing"):
-            banner += " · **unsigned link** (see below)"
-        self.link_banner.content = md(banner)
-        self.plant_md.content = md(banner)
-        self.link_md.content = md("\n".join(link_lines(st)))
 
     # ---- plots panel --------------------------------------------------------------------------------
     def _build_plots(self) -> None:
