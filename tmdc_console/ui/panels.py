@@ -6,11 +6,17 @@ page has processed it (a round trip through the page's message queue) before the
 page -- software WebGL, a busy CPU -- therefore gets fewer, fresh frames instead of a backlog
 that grows without bound, and its clicks are not stuck behind seconds of queued drawing.
 
-- Main panel (docked right): session controls and status, then tabs Fly / Gains / Scenario /
-  Tune / Logs / Link. The Gains tab (:mod:`.gains_tab`) has one slider per declared gain.
-- Plots panel (docked left): a View choice (3D + plots, light 3D + plots, plots only), live
-  uPlot charts with the A/B reference overlaid, and Metrics (events with their frozen
-  response, A and B side by side).
+- Main panel (docked right): session controls, status and KILL (here), then tabs Fly
+  (:mod:`.fly_tab`), Gains (:mod:`.gains_tab`: one slider per declared gain), Scenario
+  (:mod:`.scenario_tab`), Tune (:mod:`.tune_tab`, with :mod:`.sweeps_panel`), Logs
+  (:mod:`.logs_tab`: A/B references, recordings) and Link (:mod:`.link_tab`).
+- Plots panel (docked left): a View choice (3D + plots, light 3D + plots, plots only; here), live
+  uPlot charts with the A/B reference overlaid (:mod:`.plots`), and Metrics
+  (:mod:`.metrics_panel`: events with their frozen response, A and B side by side).
+
+Each tab module builds its widgets into the container it is handed and is given what it needs
+(the GUI, the session, the submit function, ...); none imports this module. What they share is
+in :mod:`.widgets`.
 
 Callbacks run on viser's thread pool; they never touch the controller: they hand work to the
 session's loop (``Session.submit``), which applies it between two ticks.
@@ -34,11 +40,12 @@ from .gains_tab import GainsTab
 from .link_tab import LinkTab
 from .logs_tab import LogsTab
 from .markup import code, md, text
+from .metrics_panel import MetricsPanel
 from .plots import LivePlots
 from .scenario_tab import ScenarioTab
 from .scene import CAMERA_LOOK_AT, CAMERA_POSITION, SceneView
 from .tune_tab import TuneTab
-from .widgets import fmt, submit
+from .widgets import submit
 
 log = logging.getLogger(__name__)
 
@@ -246,7 +253,7 @@ class TabView:
                 self.sweeps.refresh_results()
                 self.gains.refresh_profiles()
 
-    # ---- main panel -----------------------------------------------------------------------------
+    # ---- handing work to the loop, and KILL -------------------------------------------------------
     def _submit(self, ev: Any, fn: Callable[[Session], Any], done: str | None = None) -> None:
         """Queue ``fn(session)`` on the loop; report refusals to the browser that asked."""
         submit(self.session, ev, fn, done)
@@ -334,8 +341,7 @@ class TabView:
             self.hide_3d = gui.add_html(HIDE_3D, order=5, visible=False)
             self.plots = LivePlots(gui, tab)
         with panel.add_tab("Metrics", viser.Icon.LIST):
-            self.metrics_md = gui.add_markdown("")
-            self.ab_table_md = gui.add_markdown("")
+            self.metrics = MetricsPanel(gui, self.session, self.ab_md)
 
     def _choose_view(self, view: str) -> None:
         """The user's pick: kept, and never overridden by the console's own."""
@@ -385,45 +391,10 @@ class TabView:
         )
 
     def _refresh_metrics(self) -> None:
-        m = self.session.live_metrics()
-        lines = [f"**Last {m['window_s']:.0f} s in position hold** (truth)"]
-        lines.append(
-            f"- RMSE x {fmt(m.get('rmse_x'), ' m', 3)}, y {fmt(m.get('rmse_y'), ' m', 3)}, z {fmt(m.get('rmse_z'), ' m', 3)}"
-        )
-        lines.append(f"- max tilt {fmt(m.get('max_tilt_deg'), ' deg', 1)}")
-        evs = m.get("events") or []
-        if evs:
-            lines.append(
-                "\n**Events** (newest first; each measured until it recovers, the next event starts, the flight ends or 20 s)\n"
-            )
-            lines.append("| flight t | event | peak z | back in 2 cm | peak xy | window |")
-            lines.append("|---|---|---|---|---|---|")
-            armed_at = self.session.armed_at
-            for e in evs[::-1][:10]:
-                t = e["t"] - armed_at if armed_at is not None else e["t"]  # the plots' time axis
-                rec = fmt(e.get("recovery_z_s"), " s") if e.get("recovery_z_s") is not None else ("…" if e["open"] else "no")
-                state = "open" if e["open"] else e["closed_by"]
-                lines.append(
-                    f"| {t:.1f} s | {text(e['label'])} | {fmt(e.get('peak_z'), ' m', 3)} | {rec} | {fmt(e.get('peak_xy'), ' m', 3)} | {state} |"
-                )
-        self.metrics_md.content = md("\n".join(lines))
+        """Metrics, the Scenario tab's event list, then A/B."""
+        self.metrics.refresh()
         self.scenario.refresh_events()
-        self._refresh_ab()
-
-    def _refresh_ab(self) -> None:
-        ab = self.session.ab_metrics()
-        if ab["A"] is None:
-            self.ab_md.content = "*A/B: no reference (Logs tab: keep this flight, or pick a kept one).*"
-            self.ab_table_md.content = ""
-            return
-        self.ab_md.content = md(
-            f"**A** (dashed) {text(ab['A'])}  \n**B** {text(ab['B'])}  \nlined up {text(ab['aligned'])} (A shifted {ab['shift_s']:+.1f} s)"
-        )
-        lines = ["\n**A and B side by side**\n", "| | A | B |", "|---|---|---|"]
-        for r in ab["rows"]:
-            unit_digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
-            lines.append(f"| {text(r['metric'])} | {fmt(r['A'], '', unit_digits)} | {fmt(r['B'], '', unit_digits)} |")
-        self.ab_table_md.content = md("\n".join(lines))
+        self.metrics.refresh_ab()
 
 
 __all__ = ["VIEWS", "ConsoleUI", "TabView"]
