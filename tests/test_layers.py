@@ -63,6 +63,11 @@ def test_the_web_server_knows_neither_the_ui_nor_the_assembly():
     assert offenders("server", ("tmdc_console.ui", "tmdc_console.assembly", "tmdc_console.serve")) == {}
 
 
+def test_the_tabs_of_the_gui_never_import_the_panels_that_hold_them():
+    """Each tab module is handed what it needs; only panels.py puts them together (no circles)."""
+    assert offenders("ui", ("tmdc_console.ui.panels",)) == {}
+
+
 def test_a_trace_row_has_the_traces_fields_in_its_order():
     assert TraceRow._fields == tuple(f.name for f in dataclasses.fields(Trace))
 
