@@ -89,3 +89,35 @@ def test_a_window_a_reference_does_not_span_compares_nothing(client):
     r = row(ab, "RMSE z (m), same 10 s of flight time")
     assert r["A"] is None and r["B"] is not None and r["better"] is None
     client.delete("/api/references/short")
+
+
+class Markdown:
+    content = ""
+
+
+class Gui:
+    """What the Metrics tab builds on: markdown boxes (the real GUI is viser's)."""
+
+    def add_markdown(self, content: str = "") -> Markdown:
+        return Markdown()
+
+
+def test_the_metrics_tab_shows_each_rows_delta_and_better_side(client):
+    from tmdc_console.ui.metrics_panel import MetricsPanel
+
+    client.post("/api/gains/reset")
+    airborne(client, 0.5)
+    closed_push(client)
+    client.post("/api/references", json={"name": "tab"})
+    client.put("/api/gains/tmaf.alpha_z", json={"value": 1.4})
+    closed_push(client)
+    panel = MetricsPanel(Gui(), client.app.state.session, Markdown())
+    panel.refresh_ab()
+    table = panel.ab_table_md.content
+    ab = client.get("/api/references/ab").json()
+    push = row(ab, "last push: peak z (m)")
+    assert "| B - A |" in table and f"{push['delta']:+.3f}" in table
+    side = {"A": "A better", "B": "B better", "same": "same"}[push["better"]]
+    assert side in table and "alpha_z 1.4" in panel.ab_md.content.replace("\\", "")  # B named by its gains (escaped)
+    client.delete("/api/references/tab")
+    client.post("/api/gains/reset")

@@ -10,13 +10,16 @@
 from __future__ import annotations
 
 import math
+import shlex
 from typing import Any
 
 import viser
 
 from ..core import PRESETS
+from ..live.replay import write_replay
 from ..live.session import Session
 from ..vehicle import VEHICLE_DIR
+from .markup import code, md
 from .scene import SceneView
 from .widgets import Submit, confirm_arm
 
@@ -65,9 +68,33 @@ class FlyTab:
             gui.add_button("Set yaw").on_click(
                 lambda ev: self._submit(ev, lambda ss: ss.pilot.set_yaw(math.radians(float(self.yaw_deg.value))))
             )
+        gui.add_button(
+            "Reproduce headless",
+            hint="Write this flight as a replay file: `tmdc-console replay FILE` flies it again, tick for tick.",
+        ).on_click(self._reproduce)
         cam = gui.add_button_group("Camera", options=("follow", "side", "top"))
         cam.on_click(lambda ev: ev.client and self.scene.camera_preset(ev.client, ev.target.value, self.session.scene))
+        self.replay_md = gui.add_markdown("")
         gui.add_markdown("*The 3D view's detail (or none: plots only) is the **View** at the top of the plots.*")
+
+    def _reproduce(self, ev: Any) -> None:
+        """Write the replay file on the loop (one instant of the flight) and say the command."""
+        s = self.session
+        folder = s.recording_dir.parent if s.recording_dir is not None else s.logs_dir / "replays"
+
+        def done(fut: Any) -> None:
+            if ev.client is None:
+                return
+            try:
+                path = fut.result()
+            except ValueError as exc:  # a vehicle on a link: nothing to replay
+                ev.client.add_notification("Not reproducible", str(exc), color="yellow", auto_close_seconds=8.0)
+                return
+            cmd = f"tmdc-console replay {shlex.quote(str(path))}"
+            ev.client.add_notification("Replay file written", f"Run: {cmd}", color="green", auto_close_seconds=20.0)
+            self.replay_md.content = md(f"Reproduce headless: {code(cmd)}")
+
+        s.submit(lambda ss: write_replay(ss, folder), wait=False).add_done_callback(done)
 
     def _on_flight(self, ev: Any) -> None:
         action = ev.target.value

@@ -15,6 +15,9 @@ from ..live.session import Session
 from .markup import md, text
 from .widgets import fmt
 
+#: how a row's better side is shown: a coloured mark and the side (text, not colour alone)
+BETTER = {"A": "🔴 A better", "B": "🟢 B better", "same": "⚪ same"}
+
 
 class MetricsPanel:
     """Builds the Metrics tab into the current container of ``gui``; ``ab_md`` is the A/B line
@@ -60,8 +63,10 @@ class MetricsPanel:
         self.ab_md.content = md(
             f"**A** (dashed) {text(ab['A'])}  \n**B** {text(ab['B'])}  \nlined up {text(ab['aligned'])} (A shifted {ab['shift_s']:+.1f} s)"
         )
-        lines = ["\n**A and B side by side**\n", "| | A | B |", "|---|---|---|"]
+        lines = ["\n**A and B side by side** (lower is better)\n", "| | A | B | B - A | |", "|---|---|---|---|---|"]
         for r in ab["rows"]:
-            unit_digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
-            lines.append(f"| {text(r['metric'])} | {fmt(r['A'], '', unit_digits)} | {fmt(r['B'], '', unit_digits)} |")
+            digits = 2 if "(s)" in r["metric"] or "deg" in r["metric"] else 3
+            delta = f"{r['delta']:+.{digits}f}" if r.get("delta") is not None else "-"
+            verdict = BETTER.get(r.get("better"), "") if r.get("note") is None else f"*{text(r['note'])}*"
+            lines.append(f"| {text(r['metric'])} | {fmt(r['A'], '', digits)} | {fmt(r['B'], '', digits)} | {delta} | {verdict} |")
         self.ab_table_md.content = md("\n".join(lines))

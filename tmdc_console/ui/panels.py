@@ -383,11 +383,16 @@ class TabView:
             else f"**not armed** · sim clock {st.get('t', 0):.1f} s"
         )
         payloads = ", ".join(text(p) for p in st.get("payloads") or []) or "none"
+        conditions = (
+            f" · seed {st['seed']} · battery {st['battery']:.0%}"
+            if st.get("seed") is not None and st.get("battery") is not None
+            else ""
+        )
         self.status_md.content = md(
             f"{clock} (x{st.get('speed', 1):g}){pause} · **{text(st.get('flight', ''))}** · {code(st.get('preset', ''))} · "
             f"{text(st.get('vehicle', ''))} · {text(st.get('scenario', ''))}\n\n"
             f"z = {st.get('z', 0):.3f} m · motors **{text(st.get('motors', 'off'))}**, thrust {st.get('thrust', 0):.1f} % · "
-            f"payloads: {payloads}{flag}"
+            f"payloads: {payloads}{conditions}{flag}"
         )
 
     def _refresh_metrics(self) -> None:

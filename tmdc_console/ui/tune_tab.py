@@ -29,6 +29,21 @@ Each step below is measured after 6 s: rise time (10-90 %), overshoot, settling 
 """
 
 
+def gain_changes(before: dict[str, Any] | None, now: dict[str, Any]) -> str:
+    """What a step's gains changed against the step before (``before`` None: the first one
+    shown, whose gains off the paper's are listed in full); ``same`` when nothing did."""
+
+    def show(k: str, v: Any) -> str:
+        return f"{k}={v:g}" if not isinstance(v, bool) else f"{k}={v}"
+
+    if before is None:
+        return text(", ".join(show(k, v) for k, v in now.items())) or "paper"
+    keys = [k for k in {**before, **now} if before.get(k) != now.get(k)]
+    if not keys:
+        return "same"
+    return text(", ".join(show(k, now[k]) if k in now else f"{k} back to the paper's" for k in keys))
+
+
 class TuneTab:
     """Builds the tab into the current container of ``gui``; ``submit(ev, fn, done)`` runs
     ``fn(session)`` on the loop and reports back. ``client`` and ``jobs`` go to the sweeps section."""
@@ -62,13 +77,15 @@ class TuneTab:
         steps = self.session.steps.results
         if not steps:
             return
-        lines = ["| axis | step | rise | overshoot | settling | gains changed |", "|---|---|---|---|---|---|"]
-        for st in steps[-8:][::-1]:
+        lines = ["| axis | step | rise | overshoot | settling | gains since the step before |", "|---|---|---|---|---|---|"]
+        shown = steps[-8:]
+        before = steps[-9].gains_changed if len(steps) > 8 else None
+        changes = []
+        for st in shown:  # each row says what changed since the step before it, not every gain off the paper's
+            changes.append(gain_changes(before, st.gains_changed))
+            before = st.gains_changed
+        for st, changed in list(zip(shown, changes, strict=True))[::-1]:
             unit = " rad" if st.axis == "yaw" else " m"
-            changed = (
-                ", ".join(text(f"{k}={v:g}" if not isinstance(v, bool) else f"{k}={v}") for k, v in st.gains_changed.items())
-                or "paper"
-            )
             if st.done:
                 lines.append(
                     f"| {st.axis} | {st.start:.2f}→{st.end:.2f}{unit} | {fmt(st.rise_s, ' s')} | {fmt(st.overshoot_pct, ' %', 0)} | {fmt(st.settling_s, ' s')} | {changed} |"
