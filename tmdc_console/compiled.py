@@ -18,7 +18,9 @@ import importlib.util
 import os
 import sys
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 
 #: modules with a compiled twin (same source); see setup.py
 MODULES = (
@@ -46,7 +48,9 @@ class _PureFinder(importlib.abc.MetaPathFinder):
     def __init__(self, only: frozenset[str] | None = None) -> None:
         self.only = only
 
-    def find_spec(self, name, path=None, target=None):  # noqa: ANN001, ANN201 - importlib protocol
+    def find_spec(
+        self, name: str, path: Sequence[str] | None = None, target: ModuleType | None = None
+    ) -> importlib.machinery.ModuleSpec | None:
         if name not in MODULES or (self.only is not None and name not in self.only):
             return None
         src = _ROOT / (name.replace(".", "/") + ".py")

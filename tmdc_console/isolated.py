@@ -117,7 +117,7 @@ def _child(out: Connection, fn: Callable[..., Any], args: tuple[Any, ...], what:
         out.send(answer)
     except MemoryError:
         out.send(("error", ChildFailed(what, f"its result is larger than the {limits.memory_text()} memory limit allows")))
-    except Exception as exc:  # an exception or result that does not pickle
+    except Exception as exc:  # noqa: BLE001 - an exception or result that does not pickle: the parent must hear of it
         out.send(("error", ChildFailed(what, f"{type(exc).__name__}: {exc}")))
     finally:
         out.close()

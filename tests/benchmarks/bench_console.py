@@ -83,7 +83,7 @@ class WsClient(threading.Thread):
                 self.rows += len(msg.get("rows", []))
 
 
-def measure(page, base: str, presses: int, seconds: float, clients: list[WsClient]) -> dict:  # noqa: ANN001
+def measure(page, base: str, presses: int, seconds: float, clients: list[WsClient]) -> dict:
     # frames the page renders, viser messages reaching it, telemetry rows, over a quiet window
     frames0 = len(VISER_FRAMES)
     r0 = [(c.rows, c.msgs) for c in clients]
@@ -193,7 +193,7 @@ def main() -> None:
         proc.wait(timeout=15)
 
 
-def _round(v):  # noqa: ANN001, ANN202
+def _round(v):
     return round(v, 2) if isinstance(v, float) else v
 
 

@@ -26,8 +26,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from tests.server.browser import ARGS, CHROMIUM, VIEW_STORAGE_KEY  # noqa: E402
-from tests.server.test_browser import served, wait_for  # noqa: E402
+from tests.server.browser import ARGS, CHROMIUM, VIEW_STORAGE_KEY
+from tests.server.test_browser import served, wait_for
 
 #: the page's press times: the top bar's own button, and any pointerdown inside the frame
 PRESS_JS = """() => {
@@ -53,7 +53,7 @@ def fly(base: str) -> None:
     wait_for(lambda: api(base, "/api/session")["z"] > 0.2, 60, "the vehicle to climb")
 
 
-def press(page, locator) -> tuple[float, float]:  # noqa: ANN001
+def press(page, locator) -> tuple[float, float]:
     """Mouse down and up on ``locator``; returns (wall clock when the press was sent to the
     browser, the page's Date.now() when its handler saw it), ms. The first includes the time
     the press waited for a busy page's main thread."""

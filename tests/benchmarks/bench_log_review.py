@@ -57,7 +57,7 @@ def child(args: list[str]) -> tuple[float, float, float]:
     return usage.ru_utime + usage.ru_stime, wall, usage.ru_maxrss / 1024.0  # KiB on Linux
 
 
-def best(fn, repeat: int):  # noqa: ANN001, ANN201
+def best(fn, repeat: int):
     return min((fn() for _ in range(repeat)), key=lambda r: r[0])
 
 

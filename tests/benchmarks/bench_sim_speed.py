@@ -273,7 +273,7 @@ def side_by_side(args: argparse.Namespace) -> None:
 
 
 # ---- in-process cost split (this tree only) ---------------------------------------------------
-def cpu(fn) -> float:  # noqa: ANN001
+def cpu(fn) -> float:
     t0 = time.process_time()
     fn()
     return time.process_time() - t0
@@ -315,7 +315,7 @@ def split(seconds: float, profile: bool) -> None:
         if strip:
             plant.sense_enabled = False  # benchmark ablation: no IMU / SLAM / EKF
         plant.fc.set_command(100 * spec.mass * GRAVITY / spec.max_total_thrust, 0.0, 0.0, 0.0)
-        sec = cpu(lambda: plant.advance(n / spec.physics_hz))  # noqa: B023
+        sec = cpu(lambda: plant.advance(n / spec.physics_hz))
         rows.append((label, sec / n * 1e6, n / spec.physics_hz / sec))
     plant.sense_enabled = True
     sec = cpu(lambda: [pb.stepSimulation(physicsClientId=plant.client) for _ in range(n)])

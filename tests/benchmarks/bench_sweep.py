@@ -50,7 +50,7 @@ def spec_for(scenario: Path, n: int) -> dict:
     }
 
 
-def timed(spec, out: Path, **kw) -> tuple[float, float]:  # noqa: ANN001
+def timed(spec, out: Path, **kw) -> tuple[float, float]:
     """(wall s, mean CPU s per case) for one fresh sweep."""
     t0 = time.perf_counter()
     res = run_sweep(spec, out, progress=False, **kw)

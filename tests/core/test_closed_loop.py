@@ -20,7 +20,7 @@ def hover_state(preset, mass, gains=None, **plant):
     pl.force = mass * G
     hover_pct = 100 * mass * G / THRUST_MAX
     ctrl.update(pl.estimate(0.0), Setpoint.hover())
-    ctrl._absorb_q(ctrl.thrust_law.seed(np.array([0, 0, hover_pct]), ctrl._world_q(), ctrl.gains))
+    ctrl._absorb_q(ctrl.thrust_law.seed(np.array([0, 0, hover_pct]), ctrl._world_q(), ctrl.gains))  # noqa: SLF001 - seeds the controller as its own start-up does
     ctrl.thrust = hover_pct
     return ctrl, pl
 

@@ -16,7 +16,7 @@ REQUIRED = {"t": 0.0, "p": ZERO3, "v": ZERO3, "a": ZERO3, "quat": np.array([1.0,
 
 
 @pytest.mark.parametrize("cls", [Estimate, Diagnostics, Command, TruthState])
-def test_the_written_out_constructors_take_exactly_the_declared_fields(cls) -> None:  # noqa: ANN001
+def test_the_written_out_constructors_take_exactly_the_declared_fields(cls) -> None:
     # these classes write their own __init__ (speed); it must stay the dataclass's own
     params = inspect.signature(cls.__init__).parameters
     fields = dataclasses.fields(cls)

@@ -92,7 +92,7 @@ def test_a_worker_that_dies_loses_no_case_and_names_the_one_that_kills(tmp_path,
     once = tmp_path / "killed-once"
     real = CaseFlight.commanded
 
-    def commanded(self, cmd) -> None:  # noqa: ANN001
+    def commanded(self, cmd) -> None:
         if self.run.plant.time > 1.5 and (self.case.seed == 66 or (self.case.seed == 1 and not once.exists())):
             once.touch()
             os.kill(os.getpid(), signal.SIGKILL)

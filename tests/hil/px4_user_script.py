@@ -202,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         s.note("script", False, "timeout")
         ok = False
     finally:
-        s.drone._stop_mavsdk_server()
+        s.drone._stop_mavsdk_server()  # noqa: SLF001 - MAVSDK has no public way to stop its server
     return 0 if ok else 1
 
 

@@ -54,7 +54,7 @@ def test_quaternion_maps_round_trip_and_match_pymavlink(rpy):
     # independent: pymavlink's QuaternionBase from the NED Euler angles (aeronautical ZYX)
     q_pm = np.array(QuaternionBase(list(F.euler_enu_to_ned(*rpy))).q, dtype=float)
     assert np.allclose(q_ned, q_pm, atol=1e-9) or np.allclose(q_ned, -q_pm, atol=1e-9)
-    assert np.allclose(F.matrix_to_quat(quat_to_matrix(q_ned)), F._canonical(q_ned))
+    assert np.allclose(F.matrix_to_quat(quat_to_matrix(q_ned)), F._canonical(q_ned))  # noqa: SLF001 - the canonical form the conversion is checked against
 
 
 def test_known_attitudes():

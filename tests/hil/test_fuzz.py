@@ -136,7 +136,7 @@ def test_fuzzing_every_message_the_console_parses(procs, tmp_path):
             sock.close()
         st = pl.status()
         print(f"\nfuzzed the console's plant with {sent} datagrams: rejected {st.rejected}")
-        assert pl._thread.is_alive()
+        assert pl._thread.is_alive()  # noqa: SLF001 - the link thread must survive the fuzz
         assert st.rejected.get("handler_error", 0) == 0, st.last_error
         assert st.rejected.get("non_finite", 0) > 30  # NaN/inf samples refused, never flown on
         assert st.state in (LinkState.CONNECTING, LinkState.CONNECTED, LinkState.FAILSAFE)

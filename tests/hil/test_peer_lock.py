@@ -120,7 +120,7 @@ class Gcs:
             if time.monotonic() >= end:
                 return
 
-    def wait(self, kind: str, pred=lambda m: True, timeout: float = 10.0):  # noqa: ANN001, ANN201
+    def wait(self, kind: str, pred=lambda m: True, timeout: float = 10.0):
         start, end = 0, time.monotonic() + timeout
         while time.monotonic() < end:
             for m in self.msgs[start:]:
@@ -167,7 +167,7 @@ def _attack(sp: MavLink, seconds: float, gcs: Gcs | None = None) -> int:
     return sent
 
 
-def _gcs_connected(gcs: Gcs, veh) -> None:  # noqa: ANN001
+def _gcs_connected(gcs: Gcs, veh) -> None:
     try:
         gcs.wait("HEARTBEAT", timeout=20.0)
     except AssertionError:

@@ -22,7 +22,7 @@ from .conftest import free_port
 SCRIPT = Path(__file__).with_name("px4_user_script.py")
 
 
-def run_script(procs, url: str, out: Path, name: str = "script"):  # noqa: ANN001, ANN201
+def run_script(procs, url: str, out: Path, name: str = "script"):
     pr = procs.start([sys.executable, str(SCRIPT), url, str(out), "--grpc-port", str(free_port(socket.SOCK_STREAM))], name)
     pr.p.wait(timeout=240)
     records = json.loads(out.read_text()) if out.exists() else []
@@ -33,7 +33,7 @@ def table(records: list[dict]) -> str:
     return "\n".join(f"{r['t']:6.1f} s  {'ok ' if r['ok'] else 'BAD'}  {r['step']}: {r['result']}" for r in records)
 
 
-def assert_script_passed(pr, records: list[dict]) -> None:  # noqa: ANN001
+def assert_script_passed(pr, records: list[dict]) -> None:
     steps = {r["step"]: r for r in records}
     assert records and all(r["ok"] for r in records), f"\n{table(records)}\n{pr.text()[-3000:]}"
     assert "action.kill" in steps and "statustext after the flights" in steps, table(records)
@@ -48,7 +48,7 @@ def assert_script_passed(pr, records: list[dict]) -> None:  # noqa: ANN001
     assert 14.0 < bat["voltage_v"] < 17.0 and bat["current_battery_a"] >= 0.0 and bat["remaining_percent"] > 90.0
 
 
-def vehicle_texts(veh) -> list[str]:  # noqa: ANN001
+def vehicle_texts(veh) -> list[str]:
     out = []
     for line in veh.text().splitlines():
         try:

@@ -40,7 +40,7 @@ class Script:
     def heartbeat(self) -> None:
         self.link.send(self.mod.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3))
 
-    def wait(self, kind: str, pred=lambda m: True, timeout: float = 5.0, since: int | None = None):  # noqa: ANN001, ANN201
+    def wait(self, kind: str, pred=lambda m: True, timeout: float = 5.0, since: int | None = None):
         start = len(self.msgs) if since is None else since
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -54,7 +54,7 @@ class Script:
     def texts_since(self, i: int) -> list[str]:
         return [m.text for _, m in self.msgs[i:] if m.get_type() == "STATUSTEXT"]
 
-    def command(self, cmd: int, *p: float, target=(1, 1)) -> int:  # noqa: ANN001
+    def command(self, cmd: int, *p: float, target=(1, 1)) -> int:
         """COMMAND_LONG with MAVSDK's habit: every parameter not given is NaN. Returns MAV_RESULT."""
         params = list(p) + [NAN] * (7 - len(p))
         self.link.send(self.mod.MAVLink_command_long_message(*target, cmd, 0, *params))

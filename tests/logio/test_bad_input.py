@@ -169,7 +169,7 @@ def _bag_with(
     return tmp / name
 
 
-def _zero(ts, ty: str):  # noqa: ANN001, ANN202
+def _zero(ts, ty: str):
     cls = ts.types[ty]
     _, fields = ts.fielddefs[ty]
     vals = []
@@ -228,7 +228,7 @@ def test_failed_report_leaves_nothing(tmp_path: Path, good: dict[str, Path], mon
     log = load_log(good["mcap"])
     out = tmp_path / "rep"
 
-    def boom(*_a, **_k):  # noqa: ANN002, ANN003, ANN202
+    def boom(*_a, **_k):
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(report, "plot_run", boom)

@@ -19,7 +19,7 @@ HOVER = {
 }
 
 
-def flown_bag(tmp, vibration: float):  # noqa: ANN001, ANN201
+def flown_bag(tmp, vibration: float):
     data = yaml.safe_load((VEHICLE_DIR / "paper_quad.yaml").read_text())
     data["sensors"]["vibration"], data["name"] = vibration, f"shaky_{vibration:g}"
     vehicle = tmp / f"shaky_{vibration:g}.yaml"

@@ -34,7 +34,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
     }
 
 
-def _check_flight(log, clock0: float) -> None:  # noqa: ANN001
+def _check_flight(log, clock0: float) -> None:
     g = grid(log)
     truth = FLIGHT.at(g.t + (log.t0_ns / 1e9 - clock0))
     fly = (g.t > 1.0) & (g.t < 28.5)
@@ -69,7 +69,7 @@ def _check_flight(log, clock0: float) -> None:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("name", ["ros1", "ros2-mcap", "ros2-sqlite3", "bare-mcap", "bare-db3", "px4-ned"])
-def test_every_format_recovers_the_flight(bags, name: str) -> None:  # noqa: ANN001
+def test_every_format_recovers_the_flight(bags, name: str) -> None:
     path, counts, clock0 = bags[name]
     log = load_log(path)
     assert log.format == {"bare-mcap": "ros2-mcap", "bare-db3": "ros2-sqlite3", "px4-ned": "ros2-mcap"}.get(name, name)
@@ -81,7 +81,7 @@ def test_every_format_recovers_the_flight(bags, name: str) -> None:  # noqa: ANN
     _check_flight(log, clock0)
 
 
-def test_mavros_custom_types_round_trip(bags) -> None:  # noqa: ANN001
+def test_mavros_custom_types_round_trip(bags) -> None:
     log = load_log(bags["ros1"][0])
     sp = log["position_setpoint"]
     assert sp.msgtype == "mavros_msgs/msg/PositionTarget"
@@ -94,7 +94,7 @@ def test_mavros_custom_types_round_trip(bags) -> None:  # noqa: ANN001
     assert kinds.count("arm") == 1 and kinds.count("disarm") == 1 and "mode" in kinds
 
 
-def test_px4_clock_and_ned(bags) -> None:  # noqa: ANN001
+def test_px4_clock_and_ned(bags) -> None:
     log = load_log(bags["px4-ned"][0])
     assert log["pose"].frames == "ned/frd -> enu/flu"
     assert abs(log.t0_ns / 1e9 - W.BOOT) < 0.02, "stamps on the autopilot's clock, shared by every topic"

@@ -97,7 +97,7 @@ def bulk(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     sizes: list[int] = []
     decode = rawdecode.Group.decode
 
-    def spy(self, data, m):  # noqa: ANN001, ANN202
+    def spy(self, data, m):
         sizes.append(m)
         return decode(self, data, m)
 
@@ -106,7 +106,7 @@ def bulk(monkeypatch: pytest.MonkeyPatch) -> list[int]:
 
 
 @pytest.mark.parametrize("name", ["mcap", "mcap-mapping", "sqlite3", "ros1", "ros1-mapping", "px4", "px4-xyzw"])
-def test_raw_reader_equals_rosbags(bags, name: str, monkeypatch: pytest.MonkeyPatch, bulk: list[int]) -> None:  # noqa: ANN001
+def test_raw_reader_equals_rosbags(bags, name: str, monkeypatch: pytest.MonkeyPatch, bulk: list[int]) -> None:
     path, mapping = bags[name]
     ref = _read(path, mapping, monkeypatch, raw=False)
     assert not bulk
@@ -115,24 +115,24 @@ def test_raw_reader_equals_rosbags(bags, name: str, monkeypatch: pytest.MonkeyPa
     _same(ref, got)
 
 
-def test_a_layout_that_does_not_check_out_is_left_to_rosbags(bags, monkeypatch: pytest.MonkeyPatch) -> None:  # noqa: ANN001
+def test_a_layout_that_does_not_check_out_is_left_to_rosbags(bags, monkeypatch: pytest.MonkeyPatch) -> None:
     path, _ = bags["mcap"]
     ref = _read(path, None, monkeypatch, raw=False)
     groups: list[rawdecode.Group] = []
-    finish = rosbag._Extractor.finish
+    finish = rosbag._Extractor.finish  # noqa: SLF001 - spies on the extractor's finish
 
-    def spy(self):  # noqa: ANN001, ANN202
+    def spy(self):
         groups.extend(self.layout.groups if self.layout else ())
         return finish(self)
 
-    monkeypatch.setattr(rosbag._Extractor, "finish", spy)
+    monkeypatch.setattr(rosbag._Extractor, "finish", spy)  # noqa: SLF001 - spies on the extractor's finish
     monkeypatch.setattr(rawdecode.Layout, "_align", lambda self, p, a: p)  # forget CDR alignment: wrong offsets
     got = _read(path, None, monkeypatch, raw=True)
     assert sum(g.slow for g in groups) >= 5 and sum(g.hot for g in groups) >= 1  # (some frame ids leave no padding)
     _same(ref, got)
 
 
-def test_consumed_normalisation_equals_the_plain_one(bags, monkeypatch: pytest.MonkeyPatch) -> None:  # noqa: ANN001
+def test_consumed_normalisation_equals_the_plain_one(bags, monkeypatch: pytest.MonkeyPatch) -> None:
     """In place, block by block (blocks of 7 rows here) = the plain conversion, to the bit."""
     monkeypatch.setattr(normalize, "_BLOCK", 7)
     for name in ("mcap-mapping", "px4-xyzw"):

@@ -17,7 +17,7 @@ HEADER = 16
 POSE = "vehicle_local_position"
 
 
-def _messages(data: bytes):  # noqa: ANN202 - iterator of (offset, end, type, payload)
+def _messages(data: bytes):  # iterator of (offset, end, type, payload)
     pos = HEADER
     while pos + 3 <= len(data):
         size, kind = struct.unpack_from("<HB", data, pos)

@@ -43,14 +43,14 @@ def test_interrupt_inside_a_call_keeps_whole_samples(run: Run, tmp_path: Path) -
     with pytest.raises(KeyboardInterrupt), Recorder(path, {"k": 1}) as rec:
         for i in range(10):
             rec.truth(run.truth[i])
-        append = rec._append
+        append = rec._append  # noqa: SLF001 - interrupts the recorder's own append
 
         def interrupted(ns: int, records: object, buf: object) -> None:
             raise KeyboardInterrupt  # before the 11th sample is added
 
-        rec._append = interrupted
+        rec._append = interrupted  # noqa: SLF001 - interrupts the recorder's own append
         rec.truth(run.truth[10])
-        rec._append = append
+        rec._append = append  # noqa: SLF001 - interrupts the recorder's own append
     r = load_recording(path)
     assert r.topics["/truth/odom"] == r.topics["/truth/accel"] == r.topics["/truth/rotors"] == 10
     np.testing.assert_array_equal(r.truth["p"], [s.p for s in run.truth[:10]])

@@ -259,17 +259,17 @@ def test_message_indexes_are_those_of_the_chunk_records(run: Run, tmp_path: Path
         assert chunks > 3 and n > 10 * run.steps
 
 
-def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[Path, Recorder], monkeypatch) -> None:  # noqa: ANN001
+def test_a_layout_that_disagrees_with_rosbags_is_written_by_rosbags(bag: tuple[Path, Recorder], monkeypatch) -> None:
     """The fallback: a fast layout whose self-check fails warns, and from then on every call the
     recorder makes (``stamped``) is serialised by rosbags -- the bytes rosbags makes."""
     rec = bag[1]
-    for group in (rec._g_est, *rec._g_cmd.values()):
+    for group in (rec._g_est, *rec._g_cmd.values()):  # noqa: SLF001 - checks the recorder's packers against each other
         cls = type(group)
-        values = [float(v) for v in range(1, 1 + sum(len(lay.leaves) - 2 for lay in group._layouts))]
+        values = [float(v) for v in range(1, 1 + sum(len(lay.leaves) - 2 for lay in group._layouts))]  # noqa: SLF001 - checks the recorder's packers against each other
         with monkeypatch.context() as m:
             m.setattr(cls, "_slow_record", lambda self, values, i: b"not what the template makes")
             with pytest.warns(UserWarning, match="disagrees with rosbags"):
-                broken = cls([(cid, lay) for (cid, _), lay in zip(group.records.records, group._layouts, strict=True)])
+                broken = cls([(cid, lay) for (cid, _), lay in zip(group.records.records, group._layouts, strict=True)])  # noqa: SLF001 - checks the recorder's packers against each other
         assert broken.pack == broken._slow
         made_by = []
         real_slow = cls._slow
@@ -284,15 +284,15 @@ def test_fast_layouts_match_rosbags(bag: tuple[Path, Recorder]) -> None:
     """Every message group (fixed and keyed) passed its self-check and agrees with rosbags'
     serializer, record headers included, on random values."""
     rec = bag[1]
-    groups = [rec._g_est, rec._g_imu, rec._g_sp]
-    for cache in (rec._g_truth, rec._g_cmd):
+    groups = [rec._g_est, rec._g_imu, rec._g_sp]  # noqa: SLF001 - checks the recorder's packers against each other
+    for cache in (rec._g_truth, rec._g_cmd):  # noqa: SLF001 - checks the recorder's packers against each other
         assert cache, "keyed layouts were used by the run"
         groups += cache.values()
     rng = np.random.default_rng(1)
     for group in groups:
-        assert group.pack == group._fast
+        assert group.pack == group._fast  # noqa: SLF001 - checks the recorder's packers against each other
         values = []
-        for lay in group._layouts:
+        for lay in group._layouts:  # noqa: SLF001 - checks the recorder's packers against each other
             ns = int(rng.integers(0, 2**62))
             values += [ns, ns]
             for char, _ in lay.leaves:
@@ -303,7 +303,7 @@ def test_fast_layouts_match_rosbags(bag: tuple[Path, Recorder]) -> None:
                     if char in "bBhHiIqQ"
                     else float(rng.normal())
                 )
-        assert bytes(group._fast(*values)) == group._slow(*values), group._layouts[0].msgtype
+        assert bytes(group._fast(*values)) == group._slow(*values), group._layouts[0].msgtype  # noqa: SLF001 - checks the recorder's packers against each other
 
 
 def test_empty_recording_has_run_info_at_zero(tmp_path: Path) -> None:

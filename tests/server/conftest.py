@@ -11,7 +11,7 @@ from tests.server.clients import local_client
 from tmdc_console.assembly import ConsoleConfig, create_app
 
 
-def wait_for(predicate, timeout=30.0, poll=0.05):  # noqa: ANN001
+def wait_for(predicate, timeout=30.0, poll=0.05):
     """Poll until predicate() is truthy (generous bound: the machine is shared)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:

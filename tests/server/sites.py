@@ -25,7 +25,7 @@ def other_site(html: str = "<html><body>another site</body></html>") -> Iterator
     site = Site("")
 
     class Handler(http.server.BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802 - http.server's name
+        def do_GET(self) -> None:  # http.server's name
             site.seen.append({"path": self.path, "headers": dict(self.headers)})
             body = html.encode()
             self.send_response(200)

@@ -10,11 +10,11 @@ from .conftest import airborne, wait_for
 PUSH = {"kind": "push", "params": {"force": [0, 0, -15], "duration": 0.3}}
 
 
-def events(client) -> list[dict]:  # noqa: ANN001
+def events(client) -> list[dict]:
     return client.get("/api/scenario/events").json()
 
 
-def closed_push(client) -> dict:  # noqa: ANN001
+def closed_push(client) -> dict:
     client.post("/api/scenario/events", json=PUSH)
     return wait_for(lambda: (lambda e: e if e["kind"] == "push" and not e["open"] else None)(events(client)[-1]), timeout=60)
 

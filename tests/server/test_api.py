@@ -10,7 +10,7 @@ from tmdc_console.core import specs
 from .conftest import airborne, wait_for
 
 
-def sim_time(client) -> float:  # noqa: ANN001
+def sim_time(client) -> float:
     return client.get("/api/session").json()["t"]
 
 

@@ -52,7 +52,7 @@ def api(base: str, path: str, body: dict | None = None, method: str | None = Non
         return json.loads(r.read())
 
 
-def wait_for(fn, timeout: float, what: str):  # noqa: ANN001
+def wait_for(fn, timeout: float, what: str):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         try:
@@ -66,7 +66,7 @@ def wait_for(fn, timeout: float, what: str):  # noqa: ANN001
 
 
 @contextlib.contextmanager
-def served(root: Path, speed: str = "2"):  # noqa: ANN201
+def served(root: Path, speed: str = "2"):
     """`tmdc-console serve` on a free port with its logs and profiles under ``root``; yields the base URL."""
     assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `sh tests/run` installs Debian's chromium package"
     port = free_port()
@@ -146,18 +146,18 @@ UNITS_ON_ONE_LINE_JS = """() => {
 }"""
 
 
-def text_input(page, label: str):  # noqa: ANN001, ANN201
+def text_input(page, label: str):
     """viser's text input whose row is labelled ``label`` (its <label> is not tied to the input)."""
     return page.locator(f"xpath=//label[normalize-space(.)='{label}']/ancestor::div[.//input][1]//input").first
 
 
-def pick_option(page, label: str, option: str) -> None:  # noqa: ANN001
+def pick_option(page, label: str, option: str) -> None:
     """Choose ``option`` in viser's (Mantine) dropdown labelled ``label``."""
     page.get_by_label(label).first.click()
     page.get_by_role("option", name=option, exact=True).click()
 
 
-def fresh_plots(page, flight_t: float) -> list[dict] | None:  # noqa: ANN001
+def fresh_plots(page, flight_t: float) -> list[dict] | None:
     """The page's charts if every one has data up to within 1.5 s of ``flight_t`` and every
     data series has finite values (the event markers' series are NaN but at events); None
     otherwise."""

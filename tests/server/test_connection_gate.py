@@ -29,7 +29,7 @@ SOFT, HARD = 6, 8
 
 
 @contextlib.contextmanager
-def gated_server(app, gate: ConnectionGate, impl: str) -> Iterator[int]:  # noqa: ANN001
+def gated_server(app, gate: ConnectionGate, impl: str) -> Iterator[int]:
     port = free_port()
     config = uvicorn.Config(
         app, host="127.0.0.1", port=port, log_level="warning", ws_per_message_deflate=False, http=gated_http_protocol(gate, impl)
@@ -151,7 +151,7 @@ def test_past_the_hard_cap_with_nothing_waiting_a_new_connection_is_refused(cons
 def test_the_h11_protocol_is_gated_alike():
     """uvicorn falls back to h11 without httptools: the same deadline and room-making there."""
 
-    async def app(scope, receive, send) -> None:  # noqa: ANN001
+    async def app(scope, receive, send) -> None:
         if scope["type"] != "http":
             return
         await send({"type": "http.response.start", "status": 200, "headers": [(b"content-length", b"2")]})

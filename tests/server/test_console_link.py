@@ -40,7 +40,7 @@ def console(vehicle, tmp_path_factory):
         yield c
 
 
-def link(c) -> dict:  # noqa: ANN001
+def link(c) -> dict:
     return c.get("/api/link").json()
 
 

@@ -52,7 +52,7 @@ class FullDisk:
         return getattr(self._fh, name)
 
 
-def state(client) -> dict:  # noqa: ANN001
+def state(client) -> dict:
     r = client.get("/api/session")
     assert r.status_code == 200
     return r.json()
@@ -74,7 +74,7 @@ def assert_readable(folder: Path, until_t: float) -> int:
     return n_mcap
 
 
-def check_stopped_cleanly(client, logs_dir: Path, caplog, st: dict) -> None:  # noqa: ANN001
+def check_stopped_cleanly(client, logs_dir: Path, caplog, st: dict) -> None:
     """What a stopped recording must look like everywhere the user looks."""
     session = client.app.state.session
     assert "No space left on device" in st["recording_error"], st
@@ -112,10 +112,10 @@ def test_a_disk_that_fills_stops_the_recording_cleanly_and_keeps_what_it_holds(r
     airborne(client)
     disk: list[FullDisk] = []
 
-    def install(s) -> None:  # noqa: ANN001 - on the loop thread, between two ticks
-        out = s.run.recorder._out  # the recorder's MCAP file
-        disk.append(FullDisk(out._fh, out._fh.tell() + ROOM))
-        out._fh = disk[0]
+    def install(s) -> None:  # on the loop thread, between two ticks
+        out = s.run.recorder._out  # noqa: SLF001 - the recorder's MCAP file
+        disk.append(FullDisk(out._fh, out._fh.tell() + ROOM))  # noqa: SLF001 - fills the recorder's own file
+        out._fh = disk[0]  # noqa: SLF001 - fills the recorder's own file
 
     session.submit(install)
     st = wait_for(lambda: (lambda s: s if s["recording_error"] else None)(state(client)), timeout=60)

@@ -51,7 +51,7 @@ def test_docs_render_every_operation_with_the_internet_cut_off(docs_server):
     assert ("PATCH", "/api/gains") in operations and len(operations) > 30
     refused: list[str] = []
 
-    def only_loopback(route) -> None:  # noqa: ANN001
+    def only_loopback(route) -> None:
         if urlparse(route.request.url).hostname in LOOPBACK:
             route.continue_()
         else:

@@ -14,7 +14,7 @@ KEY = "tmaf.alpha_z"
 OTHER = "pid_v.kp_z"
 
 
-def drag(session, values, key: str = KEY, gap_s: float = 0.05) -> None:  # noqa: ANN001
+def drag(session, values, key: str = KEY, gap_s: float = 0.05) -> None:
     for v in values:
         session.submit(
             lambda s, v=v: s.book.set_gains(s.gains.with_updates({key: v}), note="slider", burst=f"slider {key}"), wait=True
@@ -22,7 +22,7 @@ def drag(session, values, key: str = KEY, gap_s: float = 0.05) -> None:  # noqa:
         time.sleep(gap_s)
 
 
-def gain_events(client) -> list[dict]:  # noqa: ANN001
+def gain_events(client) -> list[dict]:
     return [e for e in client.get("/api/scenario/events").json() if e["kind"] == "gains"]
 
 

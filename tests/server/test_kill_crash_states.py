@@ -9,7 +9,7 @@ from tmdc_console.live.telemetry import INDEX
 from .conftest import airborne, wait_for
 
 
-def newest_thrust(client, n: int = 5) -> list[float]:  # noqa: ANN001
+def newest_thrust(client, n: int = 5) -> list[float]:
     rows = client.get("/api/telemetry", params={"since": 0, "limit": 20000}).json()["rows"]
     return [r[INDEX["thrust"]] for r in rows[-n:]]
 

@@ -15,7 +15,7 @@ from .test_supervised_loop import Fault, LoopKiller, state, timed_kill
 pytestmark = pytest.mark.slow
 
 
-def armed(c) -> None:  # noqa: ANN001
+def armed(c) -> None:
     """Dry run off, armed in OFFBOARD (from wherever the session is)."""
     if link(c)["state"] in ("killed", "failsafe"):
         assert c.post("/api/link/reconnect").status_code == 200

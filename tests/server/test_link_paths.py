@@ -21,7 +21,7 @@ def console(tmp_path_factory):
         yield c
 
 
-def _refused(console, link: str) -> str:  # noqa: ANN001
+def _refused(console, link: str) -> str:
     r = console.put("/api/link", json={"link": link})
     assert r.status_code == 422, (link, r.status_code, r.text)
     detail = r.json()["detail"][0]

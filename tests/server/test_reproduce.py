@@ -15,11 +15,11 @@ from tmdc_console.live.replay import load_replay, replay
 from .conftest import wait_for
 
 
-def events(client) -> list[dict]:  # noqa: ANN001
+def events(client) -> list[dict]:
     return client.get("/api/scenario/events").json()
 
 
-def closed(client, kind: str) -> dict:  # noqa: ANN001
+def closed(client, kind: str) -> dict:
     return wait_for(lambda: (lambda e: e if e["kind"] == kind and not e["open"] else None)(events(client)[-1]), timeout=60)
 
 

@@ -38,7 +38,7 @@ def console(tmp_path_factory):
         yield c
 
 
-def state_changing_routes(client) -> list[tuple[str, str, bool, bool]]:  # noqa: ANN001
+def state_changing_routes(client) -> list[tuple[str, str, bool, bool]]:
     """(method, path with its parameters filled in, has a request body, has path parameters) for
     every unsafe route."""
     fill = {"key": "tmaf.alpha_z", "job_id": "1", "name": "x", "kind": "sweep", "image": "x.png"}
@@ -52,7 +52,7 @@ def state_changing_routes(client) -> list[tuple[str, str, bool, bool]]:  # noqa:
     return out
 
 
-def untouched(client) -> tuple:  # noqa: ANN001
+def untouched(client) -> tuple:
     s = client.get("/api/session").json()
     return s["armed"], s["flight"], s["paused"], s["speed"], client.get("/api/gains").json()["changed"]
 
@@ -326,7 +326,7 @@ def live(tmp_path_factory):
     thread.join(timeout=15)
 
 
-async def _refused(url: str, **kwargs) -> int:  # noqa: ANN003
+async def _refused(url: str, **kwargs) -> int:
     try:
         async with websockets.connect(url, open_timeout=10, **kwargs) as ws:
             await ws.recv()
@@ -335,7 +335,7 @@ async def _refused(url: str, **kwargs) -> int:  # noqa: ANN003
     raise AssertionError(f"{url} accepted {kwargs}")
 
 
-async def _first_messages(ws, seconds: float) -> list:  # noqa: ANN001
+async def _first_messages(ws, seconds: float) -> list:
     got = []
     end = asyncio.get_running_loop().time() + seconds
     try:
@@ -391,7 +391,7 @@ def test_the_internal_viser_port_answers_only_the_relay(live):
     app, _ = live
     internal = f"ws://127.0.0.1:{app.state.viser_port}/"
 
-    async def direct(**kwargs) -> tuple[list, int | None]:  # noqa: ANN003
+    async def direct(**kwargs) -> tuple[list, int | None]:
         async with websockets.connect(internal, subprotocols=[VISER_PROTOCOL], max_size=None, **kwargs) as ws:
             got = await _first_messages(ws, 3.0)
             return got, ws.close_code
@@ -449,7 +449,7 @@ def test_a_page_on_another_site_cannot_drive_the_console_from_chromium(live, tmp
     page_html = ATTACK_PAGE % {"port": port, "proto": VISER_PROTOCOL}
 
     class Evil(http.server.BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802
+        def do_GET(self) -> None:
             body = page_html.encode()
             self.send_response(200)
             self.send_header("content-type", "text/html")
@@ -457,7 +457,7 @@ def test_a_page_on_another_site_cannot_drive_the_console_from_chromium(live, tmp
             self.end_headers()
             self.wfile.write(body)
 
-        def log_message(self, *args) -> None:  # noqa: ANN002
+        def log_message(self, *args) -> None:
             pass
 
     evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Evil)

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.browser
 SECONDS = 20.0
 
 
-def lag_samples(page, base: str, seconds: float) -> list[float]:  # noqa: ANN001
+def lag_samples(page, base: str, seconds: float) -> list[float]:
     """Flight time on the server minus the newest flight time the page has plotted, sampled."""
     out = []
     end = time.monotonic() + seconds
@@ -34,7 +34,7 @@ def lag_samples(page, base: str, seconds: float) -> list[float]:  # noqa: ANN001
     return out
 
 
-def measure(p, base: str, view: str, throttle: float) -> dict:  # noqa: ANN001
+def measure(p, base: str, view: str, throttle: float) -> dict:
     ctx = p.chromium.launch_persistent_context(
         tempfile.mkdtemp(), executable_path=CHROMIUM, args=ARGS, viewport={"width": 1600, "height": 1000}
     )

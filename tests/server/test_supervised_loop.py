@@ -45,18 +45,18 @@ class Fault:
     """Wrap ``obj.name`` on the loop thread: it raises ``exc`` (or sleeps ``sleep`` s first) on
     its next ``times`` calls (None: every call) until :meth:`remove`."""
 
-    def __init__(self, session, stage: str, exc: BaseException | None = None, sleep: float = 0.0, times: int | None = None):  # noqa: ANN001
+    def __init__(self, session, stage: str, exc: BaseException | None = None, sleep: float = 0.0, times: int | None = None):
         self.session, self.stage = session, stage
         self.exc, self.sleep, self.left = exc, sleep, times
         self.calls = 0
         self.sleeping = False  # inside the injected sleep now
         get, self.name = STAGES[stage]
 
-        def install(s) -> None:  # noqa: ANN001
+        def install(s) -> None:
             self.obj = get(s)
             original = getattr(self.obj, self.name)
 
-            def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+            def wrapper(*args, **kwargs):
                 if self.left is None or self.left > 0:
                     if self.left is not None:
                         self.left -= 1
@@ -77,13 +77,13 @@ class Fault:
         self.session.submit(lambda s: self.obj.__dict__.pop(self.name, None))
 
 
-def state(client) -> dict:  # noqa: ANN001
+def state(client) -> dict:
     r = client.get("/api/session")
     assert r.status_code == 200
     return r.json()
 
 
-def timed_kill(client) -> float:  # noqa: ANN001
+def timed_kill(client) -> float:
     t0 = time.perf_counter()
     r = client.post("/api/flight/kill")
     dt = time.perf_counter() - t0
@@ -92,12 +92,12 @@ def timed_kill(client) -> float:  # noqa: ANN001
     return dt
 
 
-def post_raw_json(client, path: str, body: dict):  # noqa: ANN001, ANN201
+def post_raw_json(client, path: str, body: dict):
     """POST with NaN / Infinity literals in the JSON, as Python's and JavaScript's lax encoders send them."""
     return client.post(path, content=json.dumps(body), headers={"content-type": "application/json"})
 
 
-def fresh(client) -> None:  # noqa: ANN001
+def fresh(client) -> None:
     assert client.post("/api/session/reset", json={}).status_code == 200
     t0 = state(client)["t"]
     wait_for(lambda: state(client)["t"] > t0 + 0.2)

@@ -12,7 +12,7 @@ from .conftest import airborne, wait_for
 REPO = Path(__file__).resolve().parents[2]
 
 
-def events(client) -> list[dict]:  # noqa: ANN001
+def events(client) -> list[dict]:
     return client.get("/api/scenario/events").json()
 
 

@@ -12,7 +12,7 @@ from tmdc_console.loop.headless import run_headless
 DT = 1 / 80
 
 
-def feed(det: LandDetector, t0: float, zs, vz: float = 0.0) -> list[bool]:  # noqa: ANN001
+def feed(det: LandDetector, t0: float, zs, vz: float = 0.0) -> list[bool]:
     return [det.update(t0 + k * DT, float(z), vz) for k, z in enumerate(zs)]
 
 

@@ -18,7 +18,7 @@ from tmdc_console.vehicle import load_vehicle
 HOVER = {"name": "hover", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 600}}]}
 
 
-def _rows_bytes(rows) -> int:  # noqa: ANN001
+def _rows_bytes(rows) -> int:
     """What a list of run rows holds (the tuples, their arrays and floats)."""
     seen = 0
     for row in rows:
@@ -34,20 +34,20 @@ def test_a_console_run_keeps_a_bounded_trace_of_its_last_seconds():
     lengths = []
     while run.plant.time < 40.0:
         run.step()
-        if run._call_k % 400 == 0:
-            lengths.append(len(run._rows))
+        if run._call_k % 400 == 0:  # noqa: SLF001 - the run's trace buffer is what is measured
+            lengths.append(len(run._rows))  # noqa: SLF001 - the run's trace buffer is what is measured
     cap = int(10.0 * 80) + 2 * BLOCK  # the window, the block it straddles, the rows being filled
     assert max(lengths) <= cap, (max(lengths), cap)
     assert lengths[-1] >= 10.0 * 80  # it keeps what it promises
     tr = run.trace()
     assert 9.9 <= tr.t[-1] - tr.t[0] <= 10.0 + 1e-9 and abs(tr.t[-1] - run.plant.time) < 1e-9
     assert abs(tr.p[-1, 2] - 0.5) < 0.05  # the newest rows are the flight's own
-    blocks = run._rows._blocks
+    blocks = run._rows._blocks  # noqa: SLF001 - the run's trace buffer is what is measured
     packed = sum(a.nbytes for blk in blocks for a in blk.__dict__.values()) / sum(blk.t.size for blk in blocks)
     full = SimRun(scenario_from_mapping(HOVER), load_vehicle("paper_quad"))
     while full.plant.time < 10.0:
         full.step()
-    as_rows = _rows_bytes(full._rows) / len(full._rows)
+    as_rows = _rows_bytes(full._rows) / len(full._rows)  # noqa: SLF001 - the run's trace buffer is what is measured
     print(f"\nper controller call: {as_rows:.0f} B as rows, {packed:.0f} B packed")
     assert packed < as_rows / 3
     run.close()
@@ -57,7 +57,7 @@ def test_a_console_run_keeps_a_bounded_trace_of_its_last_seconds():
 def test_the_console_flies_with_a_bounded_trace():
     s = Session(record=False)
     try:
-        assert isinstance(s.run._rows, TraceWindow) and s.run._rows.seconds == TRACE_WINDOW
+        assert isinstance(s.run._rows, TraceWindow) and s.run._rows.seconds == TRACE_WINDOW  # noqa: SLF001 - the run's trace buffer is what is measured
     finally:
         s.stop()
 

@@ -36,7 +36,7 @@ def sweep_spec(scenario: str, **over) -> dict:
     return spec
 
 
-def tune_panel(console):  # noqa: ANN001, ANN201
+def tune_panel(console):
     """The Tune tab's "Sweeps and auto-tunes" section of a console app, as a browser tab builds it
     (here on the server's own GUI, no browser needed); refresh it the way a tab's pump does."""
     from tmdc_console.ui.sweeps_panel import SweepsPanel

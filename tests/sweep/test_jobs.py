@@ -18,7 +18,7 @@ from tmdc_console.flights.batch import MAX_BATCH
 from .conftest import sweep_spec, tune_panel
 
 
-def wait_for(predicate, timeout=120.0):  # noqa: ANN001
+def wait_for(predicate, timeout=120.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if value := predicate():
@@ -34,7 +34,7 @@ def console(tmp_path):
         yield c
 
 
-def spec_file(tmp_path, scenario, name, **over) -> str:  # noqa: ANN001
+def spec_file(tmp_path, scenario, name, **over) -> str:
     """A spec file of the user's, in the console's logs folder (the API opens files there only)."""
     path = tmp_path / "logs" / f"{name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -42,7 +42,7 @@ def spec_file(tmp_path, scenario, name, **over) -> str:  # noqa: ANN001
     return str(path)
 
 
-def job_state(console, job_id):  # noqa: ANN001
+def job_state(console, job_id):
     return next(j for j in console.get("/api/sweeps/jobs").json() if j["id"] == job_id)
 
 
@@ -63,7 +63,7 @@ def test_a_sweep_runs_in_the_background_and_its_map_reaches_the_tune_tab(console
     assert busy.status_code == 409 and "still running" in busy.json()["detail"]
     seen = set()
 
-    def finished():  # noqa: ANN202
+    def finished():
         st = job_state(console, job["id"])
         seen.add(st["done"])
         return st if st["state"] != "running" else None
@@ -150,12 +150,12 @@ def test_a_spec_is_resolved_and_read_once_on_its_way_into_a_job(kind, short_scen
     reads, resolved, started = [], [], []
     real_read, real_resolve = Path.read_text, datafiles.resolve_data_file
 
-    def read_text(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def read_text(self, *args, **kwargs):
         if self == path:
             reads.append(self)
         return real_read(self, *args, **kwargs)
 
-    def resolve(name_or_path, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def resolve(name_or_path, *args, **kwargs):
         found = real_resolve(name_or_path, *args, **kwargs)
         resolved.append(found)
         return found

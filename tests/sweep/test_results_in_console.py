@@ -16,7 +16,7 @@ from tmdc_console.sweep.run import run_sweep
 from .conftest import sweep_spec, tune_panel
 
 
-def wait_for(predicate, timeout=30.0):  # noqa: ANN001
+def wait_for(predicate, timeout=30.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if value := predicate():

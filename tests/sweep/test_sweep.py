@@ -12,7 +12,7 @@ from tmdc_console.sweep.run import local_runner, run_sweep
 from .conftest import sweep_spec
 
 
-def strip(table):  # noqa: ANN001, ANN201 - everything but the CPU time
+def strip(table):  # everything but the CPU time
     return [{k: v for k, v in r.items() if k != "cpu_s"} for r in table]
 
 
@@ -42,9 +42,9 @@ def test_maps_drawn_at_once_in_forked_processes_are_those_drawn_one_by_one(short
     spec = sweep_from_mapping(sweep_spec(short_scenario, maps=maps))
     first = run_sweep(spec, tmp_path / "m", workers=2, progress=False)["files"]
     drawn = {k: first[k].read_bytes() for k in ("map0_tmdc", "map1_tmdc", "map2_tmdc")}
-    parent, draw, here = os.getpid(), run._draw_map, []
+    parent, draw, here = os.getpid(), run._draw_map, []  # noqa: SLF001 - wraps the map drawing to see which process runs it
 
-    def fails_when_forked(path, *args):  # noqa: ANN001, ANN002
+    def fails_when_forked(path, *args):
         if os.getpid() != parent:
             os._exit(3)
         here.append(path.name)
@@ -63,7 +63,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_cases(short_sce
     spec = sweep_from_mapping(sweep_spec(short_scenario))
     flown: list[str] = []
 
-    def interrupted(cases, workers, progress=True, desc="", on_row=None):  # noqa: ANN001
+    def interrupted(cases, workers, progress=True, desc="", on_row=None):
         # the user hits Ctrl-C after two runs
         for i, c in enumerate(cases[:2]):
             from tmdc_console.flights.case import run_case
@@ -76,7 +76,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_cases(short_sce
         run_sweep(spec, tmp_path / "r", runner=interrupted, progress=False)
     assert len((tmp_path / "r" / "cases.jsonl").read_text().splitlines()) == 2
 
-    def counting(cases, workers, progress=True, desc="", on_row=None):  # noqa: ANN001
+    def counting(cases, workers, progress=True, desc="", on_row=None):
         flown.extend(c.tag for c in cases)
         return local_runner(cases, workers, progress=False, on_row=on_row)
 

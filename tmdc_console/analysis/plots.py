@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # the backend must be chosen first
+import numpy as np
 
-from .metrics import Trace  # noqa: E402
+from .metrics import Trace
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 EVENT_COLOURS = {
     "grasp": "tab:green",
@@ -24,7 +28,7 @@ EVENT_COLOURS = {
 }
 
 
-def label_empty(ax, *twins) -> bool:  # noqa: ANN001 - matplotlib axes
+def label_empty(ax: Axes, *twins: Axes) -> bool:
     """Write "no data" across a panel none of whose lines (nor its twins') has a finite value,
     so an empty panel never reads as a flat signal. Returns whether it was empty."""
     lines = [ln for a in (ax, *twins) for ln in a.get_lines()]
@@ -35,7 +39,7 @@ def label_empty(ax, *twins) -> bool:  # noqa: ANN001 - matplotlib axes
     return True
 
 
-def _mark(ax, events: list[tuple[float, str]]) -> None:
+def _mark(ax: Axes, events: list[tuple[float, str]]) -> None:
     for t, kind in events:
         ax.axvline(t, color=EVENT_COLOURS.get(kind, "k"), lw=1.0, ls="--", alpha=0.8)
 

@@ -160,14 +160,14 @@ class BackwardDerivative:
         d1: cython.double = (x1 - self._prev[1]) / dt
         d2: cython.double = (x2 - self._prev[2]) / dt
         self._prev[0], self._prev[1], self._prev[2] = x0, x1, x2
-        self.avg._shift_in(d0, d1, d2)
+        self.avg._shift_in(d0, d1, d2)  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
         return True
 
     def __call__(self, x: Sequence[float], dt: float) -> list[float]:
         d: cython.int = self.avg.dim
         if not self._step(x[0], x[1] if d > 1 else 0.0, x[2] if d > 2 else 0.0, dt):
             return [0.0] * d
-        return [self.avg._out[i] for i in range(d)]
+        return [self.avg._out[i] for i in range(d)]  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
 
 
 class LowPass:

@@ -1,6 +1,6 @@
 """Onboard sensing and estimation: simulated sensors, the EKF and the land detector."""
 
-from ..compiled import honour_environment  # noqa: E402
+from ..compiled import honour_environment
 
 honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
 

@@ -12,9 +12,9 @@ from types import ModuleType
 
 os.environ.setdefault("MAVLINK20", "1")  # before anything imports pymavlink.mavutil (notes: it is read at import)
 
-from pymavlink.dialects.v20 import common  # noqa: E402
+from pymavlink.dialects.v20 import common
 
-from .urls import LinkError  # noqa: E402
+from .urls import LinkError
 
 
 def load_dialect(name: str = "common") -> ModuleType:

@@ -154,7 +154,7 @@ class WouldSend:
 class _Sink:
     """A file-like nothing: the dry-run codec packs frames that never go out."""
 
-    def write(self, buf: bytes) -> None:  # noqa: D401 - file protocol
+    def write(self, buf: bytes) -> None:  # file protocol
         pass
 
 

@@ -77,7 +77,7 @@ class LoopThread:
             self.cycles += 1
             try:
                 next_wall = self._cycle(next_wall)
-            except Exception as exc:
+            except Exception as exc:  # noqa: BLE001 - any fault in a cycle is reported with its stage, the loop goes on
                 run = self._run()
                 stage = run.stage or self.stage or "loop"
                 run.stage = self.stage = ""

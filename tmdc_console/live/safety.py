@@ -62,7 +62,7 @@ class Safety:
         error = None
         try:
             run.kill()
-        except Exception as exc:  # noqa: BLE001 - see above
+        except Exception as exc:  # see above
             error = f"the forced disarm could not be sent: {type(exc).__name__}: {exc}"
             log.exception("KILL on the link failed")
         self.generation += 1

@@ -229,7 +229,7 @@ class Session:
         self.loop.stage = "telemetry"
         try:
             self._publish(run, cmd)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - a telemetry fault is reported, the flight goes on
             self.fault(exc, "telemetry")
         if int(run.time * 80) % 8 == 0:
             self._refresh_status()

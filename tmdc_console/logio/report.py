@@ -16,14 +16,14 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from ..analysis.plots import label_empty, plot_run  # noqa: E402
-from ..jsonio import json_default  # noqa: E402
-from .loader import grid  # noqa: E402
-from .model import FlightLog  # noqa: E402
-from .trace import log_metrics, to_trace  # noqa: E402
+from ..analysis.plots import label_empty, plot_run
+from ..jsonio import json_default
+from .loader import grid
+from .model import FlightLog
+from .trace import log_metrics, to_trace
 
 PHASE_COLOURS = {"ground": "0.85", "takeoff": "tab:green", "hover": "tab:blue", "move": "tab:orange", "land": "tab:red"}
 DISTURBANCES = ("grasp", "release", "push", "touchdown")

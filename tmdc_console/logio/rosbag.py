@@ -310,14 +310,14 @@ class _Extractor:
                 g = self.layout.group(raw)
             except MemoryError:
                 raise
-            except Exception:  # Unsupported, or a definition this reader gets wrong: rosbags reads the topic
+            except Exception:  # noqa: BLE001 - Unsupported, or a definition this reader gets wrong: rosbags reads the topic
                 self.layout.enabled = False
         if g is not None and not g.hot and not g.slow:
             try:
                 mat, arrs = g.decode(raw, 1)
             except MemoryError:
                 raise
-            except Exception:
+            except Exception:  # noqa: BLE001 - the fast decoder gave up: rosbags decodes this message
                 g.slow = True
                 self.add(msg, log_ns)
                 return
@@ -453,7 +453,7 @@ def read_bag(
         raise LogError(path, f"refused: {exc}") from None
     except (KeyboardInterrupt, MemoryError):
         raise
-    except Exception as exc:  # rosbags raises many types for bad files (AnyReaderError, KeyError, UnicodeDecodeError, ...)
+    except Exception as exc:  # noqa: BLE001 - rosbags raises many types for bad files (AnyReaderError, KeyError, UnicodeDecodeError, ...)
         raise LogError(path, _hint(exc)) from None
 
 
@@ -554,7 +554,7 @@ def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: 
             raise
         except (KeyboardInterrupt, MemoryError):
             raise
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - rosbags raises many types for bad messages: a LogError names the one
             topic = conn.topic if conn is not None else ""
             k = sum(ex.n for ex in extractors.values())
             raise LogError(path, f"{topic}: message {k + 1}: {_hint(exc)}") from None

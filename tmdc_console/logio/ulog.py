@@ -114,7 +114,7 @@ def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool 
             ulog = ULog(str(path))
     except (KeyboardInterrupt, MemoryError):
         raise
-    except Exception as exc:  # pyulog raises ULogException, struct.error, ValueError, IndexError ...
+    except Exception as exc:  # noqa: BLE001 - pyulog raises ULogException, struct.error, ValueError, IndexError ...
         raise LogError(path, f"cannot be read as a ULog ({type(exc).__name__}: {exc})") from None
     said = " ".join(printed.getvalue().split())
     if ulog.file_corruption or "corrupt" in said.lower():

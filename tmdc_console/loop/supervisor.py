@@ -91,7 +91,7 @@ class Supervisor:
     def _run(self) -> None:
         try:
             self._target()
-        except BaseException as exc:  # noqa: BLE001 - the watchdog reports it and restarts the loop
+        except BaseException as exc:  # the watchdog reports it and restarts the loop
             log.error("%s thread died", self.name, exc_info=exc)
             self._death = exc
 

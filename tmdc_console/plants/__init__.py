@@ -4,7 +4,7 @@ All sit behind :class:`tmdc_console.plants.base.Plant`, so the loop, recorder an
 care which one is connected.
 """
 
-from ..compiled import honour_environment  # noqa: E402
+from ..compiled import honour_environment
 
 honour_environment()  # TMDC_PURE_PYTHON=1: the Python sources of the compiled modules
 

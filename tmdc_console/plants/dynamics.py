@@ -632,16 +632,16 @@ class VehicleDynamics:
         if k % self._fc_every == 0:
             # The rate integrator runs once the rotors carry weight: on the skids it has no error
             # to integrate, and at lift-off it must already hold the torque it will need.
-            integrate: cython.bint = self.fc._sp[0] > self._integrate_above
+            integrate: cython.bint = self.fc._sp[0] > self._integrate_above  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
             w = self._w
             ob0: cython.double = r[0] * w[0] + r[3] * w[1] + r[6] * w[2]
             ob1: cython.double = r[1] * w[0] + r[4] * w[1] + r[7] * w[2]
             ob2: cython.double = r[2] * w[0] + r[5] * w[1] + r[8] * w[2]
             roll: cython.double = cm.atan2(r[7], r[8])
             pitch: cython.double = -cm.asin(_clip(r[6], -1.0, 1.0))
-            self.fc._tick(roll, pitch, ob0, ob1, ob2, integrate)
+            self.fc._tick(roll, pitch, ob0, ob1, ob2, integrate)  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
             for i in range(4):
-                self._motor_cmd[i] = self._open_cmd[i] if self.open_loop else self.fc._out[i]
+                self._motor_cmd[i] = self._open_cmd[i] if self.open_loop else self.fc._out[i]  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
             # battery: the thrust factor changes slowly, so once per flight-controller tick
             sag: cython.double = 1.0 - self.battery_sag * self.flight_time / 60.0
             self._batt = self.battery_factor * (sag if sag > 0.3 else 0.3)
@@ -872,7 +872,7 @@ def lockstep(dyns: list, client: cython.int, remaining: list) -> cython.long:
     k: cython.long
     n: cython.long = min(remaining)
     first: VehicleDynamics = dyns[0]
-    stepsim = first._pb.stepSimulation
+    stepsim = first._pb.stepSimulation  # noqa: SLF001 - a cdef member of a class in this compiled module, read directly in C
     for k in range(n):
         for d in dyns:
             d.pre_step()

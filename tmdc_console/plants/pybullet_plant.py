@@ -390,7 +390,14 @@ class PyBulletPlant(Plant):
         self.pushes.append(Push(np.asarray(force, dtype=float), self.time, duration))
         self._disturbed()
 
-    def set_fan(self, on: bool, strength: float = 10.0, turbulence: float = 2.0, center=(0.0, 0.0), radius: float = 0.6) -> None:
+    def set_fan(
+        self,
+        on: bool,
+        strength: float = 10.0,
+        turbulence: float = 2.0,
+        center: tuple[float, float] = (0.0, 0.0),
+        radius: float = 0.6,
+    ) -> None:
         if not on:
             if self.fan:
                 self.fan.on = False

@@ -135,7 +135,7 @@ def _read_raw(path: Path) -> tuple[dict[str, int], dict[str, tuple[list[int], li
         raise
     except InflateError as exc:
         raise _fail(path, f"refused: {exc}") from None
-    except Exception as exc:  # rosbags raises many types for bad files (see notes); never leak them
+    except Exception as exc:  # noqa: BLE001 - rosbags raises many types for bad files (see notes); never leak them
         hint = next((h for k, h in _HINTS.items() if k in str(exc)), "cannot be read as a ROS 2 bag")
         raise _fail(path, f"{hint} ({type(exc).__name__}: {exc})") from None
     for name, (stamps, _) in data.items():

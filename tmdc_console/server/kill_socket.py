@@ -153,7 +153,7 @@ class KillSocket:
             return
         try:
             answer = self._kill()
-        except Exception as exc:  # noqa: BLE001 - the user must hear that KILL failed, and why
+        except Exception as exc:  # the user must hear that KILL failed, and why
             log.exception("KILL over the kill socket failed")
             answer = {"error": f"{type(exc).__name__}: {exc}"}
         conn.sendall(_line(answer))

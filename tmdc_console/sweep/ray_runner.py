@@ -8,7 +8,7 @@ the project installed (a shared checkout or the same wheel) -- the case itself i
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..flights.case import Case, run_case
@@ -30,8 +30,12 @@ def ray_runner(address: str | None = "auto"):  # noqa: ANN201 - a runner callabl
     ray = _ray()
 
     def run(
-        cases: Sequence[Case], workers: int = 0, progress: bool = True, desc: str = "sweep", on_row=None
-    ) -> list[dict[str, Any]]:  # noqa: ANN001
+        cases: Sequence[Case],
+        workers: int = 0,
+        progress: bool = True,
+        desc: str = "sweep",
+        on_row: Callable[[int, dict[str, Any]], None] | None = None,
+    ) -> list[dict[str, Any]]:
         if not ray.is_initialized():
             kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             if address == "local":

@@ -30,8 +30,12 @@ Runner = Callable[..., list[dict[str, Any]]]
 
 
 def local_runner(
-    cases: Sequence[Case], workers: int, progress: bool = True, desc: str = "sweep", on_row=None
-) -> list[dict[str, Any]]:  # noqa: ANN001
+    cases: Sequence[Case],
+    workers: int,
+    progress: bool = True,
+    desc: str = "sweep",
+    on_row: Callable[[int, dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
     """Local processes; cases that share a vehicle and workspace fly several vehicles per
     PyBullet world, each world kept full (:mod:`tmdc_console.flights.batch`: the same rows as one by one). While
     the last cases fly, the core a finished worker leaves warms the plotting for the maps."""
