@@ -47,7 +47,7 @@ class OptionalBuildExt(build_ext):
 
 def extensions() -> list:
     try:
-        from Cython.Build import cythonize
+        from Cython.Build import cythonize  # noqa: PLC0415 - Cython is optional: without it the Python sources run
     except ImportError:
         print("WARNING: Cython is missing: tmdc_console's compiled modules are not built", file=sys.stderr)
         return []

@@ -55,7 +55,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        from .recording.catalogue import recover_at_start
+        from .recording.catalogue import recover_at_start  # noqa: PLC0415 - on use (light: could move to the top)
 
         app.state.recovered = recover_at_start(cfg.logs_dir, cfg.import_limits)  # recordings a killed console left unfinished
         sess = Session(
@@ -82,7 +82,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             server, app.state.viser_secret = viser_proxy.start_internal_server()
             app.state.viser = server
             app.state.viser_port = server.get_port()
-            from .ui.panels import ConsoleUI
+            from .ui.panels import ConsoleUI  # noqa: PLC0415 - on use (light: could move to the top)
 
             sign = credentials.sign if cfg.token else str
             ui = ConsoleUI(server, sess, jobs, download_link=lambda name: sign(download_path(name)))

@@ -212,7 +212,7 @@ GROUP_CONTROLLERS = {"alpha": ("tmdc", "tmaf-gt"), "beta": ("tmdc", "tmaf-gt")} 
 
 
 def _scaled(keys: list[str], factor: float) -> dict[str, float]:
-    from ..core import Gains
+    from ..core import Gains  # noqa: PLC0415 - on use (light: could move to the top)
 
     g = Gains()
     return {k: round(float(g.get(k)) * factor, 6) for k in keys}
@@ -350,9 +350,9 @@ def model_overrides(controller: str, scenario: str | dict[str, Any]) -> dict[str
     """
     if controller not in ("da", "mi"):
         return {}
-    from ..core import Gains, spec
-    from ..scenarios import load_scenario, scenario_from_mapping
-    from ..vehicle import DEFAULT_VEHICLE, load_vehicle
+    from ..core import Gains, spec  # noqa: PLC0415 - on use (light: could move to the top)
+    from ..scenarios import load_scenario, scenario_from_mapping  # noqa: PLC0415 - on use (light: could move to the top)
+    from ..vehicle import DEFAULT_VEHICLE, load_vehicle  # noqa: PLC0415 - on use (light: could move to the top)
 
     sc = scenario_from_mapping(copy.deepcopy(scenario), "<model>") if isinstance(scenario, dict) else load_scenario(scenario)
     veh = load_vehicle(sc.vehicle or DEFAULT_VEHICLE)

@@ -18,10 +18,10 @@ def plot_traces(traces: Mapping[tuple[str, str, str], Mapping[str, Any]], out_di
 
     traces: (row id, controller, gain set) -> kept trace of seed :data:`PLOT_SEED`.
     """
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib loads only when this runs
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib loads only when this runs
 
     paths = []
     for p in PLOTS:
@@ -72,10 +72,10 @@ def _align_time(tr: Mapping[str, Any], kind: str | None) -> float:
 
 def plot_ablations(res_rows: Sequence[Mapping[str, Any]], rank: Mapping[str, Any], out_dir: Path) -> Path | None:
     """Push peak z against each ablated factor, per controller; DA's lambda sweep beside them."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib loads only when this runs
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib loads only when this runs
 
     abl = [r for r in res_rows if r["section"] == "ablation"]
     if not abl:
@@ -152,10 +152,10 @@ def plot_ablations(res_rows: Sequence[Mapping[str, Any]], rank: Mapping[str, Any
 
 def plot_summary(res_rows: Sequence[Mapping[str, Any]], out_dir: Path, gain_sets: Sequence[str]) -> Path | None:
     """Bars of the results table: every controller, paper gains solid, tuned hatched; the paper's flights as marks."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib loads only when this runs
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib loads only when this runs
 
     lines = [(r, m) for r in res_rows if r["section"] == "table" for m in r["metrics"] if m["unit"] == "m"]
     if not lines:
@@ -200,10 +200,10 @@ def plot_summary(res_rows: Sequence[Mapping[str, Any]], out_dir: Path, gain_sets
 
 def plot_tuning(tuning: Mapping[str, Any], out_dir: Path) -> Path | None:
     """The objective of every trial per controller: filled = feasible, hollow = infeasible."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib loads only when this runs
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib loads only when this runs
 
     have = {c: t for c, t in tuning.items() if t and "trials" in t}
     if not have:

@@ -147,14 +147,14 @@ class PositionEkf:
     @property
     def x(self):  # noqa: ANN201 - np.ndarray, imported lazily
         """State [p (m), v (m/s), b (m/s^2)], world frame (a copy)."""
-        import numpy as np
+        import numpy as np  # noqa: PLC0415 - numpy loads only when this runs
 
         return np.array([self._x[i] for i in range(9)])
 
     @property
     def P(self):  # noqa: ANN201, N802 - the covariance is P everywhere in the docs
         """9x9 covariance of [p, v, b] (a copy; cross-axis terms are zero)."""
-        import numpy as np
+        import numpy as np  # noqa: PLC0415 - numpy loads only when this runs
 
         out = np.zeros((9, 9))
         for ax in range(3):

@@ -93,7 +93,7 @@ class _Slot:
 
 
 def _open_world(case: Case) -> Any:
-    from ..plants.pybullet_plant import PyBulletWorld, Workspace
+    from ..plants.pybullet_plant import PyBulletWorld, Workspace  # noqa: PLC0415 - pulls in PyBullet: only when this runs
 
     sc = resolve_scenario(case.scenario)
     veh = load_vehicle(case.vehicle or sc.vehicle or DEFAULT_VEHICLE)
@@ -110,7 +110,7 @@ def fly_stream(source: CaseSource, emit: Emit, size: int) -> None:
     of the world's CPU time (split evenly among the vehicles flying), ``wall_s`` the wall time
     from joining the world to leaving it.
     """
-    from ..plants.dynamics import lockstep
+    from ..plants.dynamics import lockstep  # noqa: PLC0415 - pulls in Cython and cython: only when this runs
 
     world: Any = None
     key: Any = None

@@ -119,7 +119,7 @@ class CaseFlight:
     """
 
     def __init__(self, case: Case | Mapping[str, Any], world: Any | None = None) -> None:
-        from ..loop.runner import SimRun  # imported here: workers import lazily
+        from ..loop.runner import SimRun  # noqa: PLC0415 - imported here: workers import lazily
 
         self.case = case if isinstance(case, Case) else Case.from_dict(case)
         self.row: dict[str, Any] = {
@@ -153,7 +153,7 @@ class CaseFlight:
     def finish(self) -> dict[str, Any]:
         """Metrics, extras and trace into the row (the caller adds cpu_s and wall_s); the run's
         plant leaves its world."""
-        from ..loop.runner import RunResult
+        from ..loop.runner import RunResult  # noqa: PLC0415 - pulls in PyBullet: only when this runs
 
         run, case, row = self.run, self.case, self.row
         if run is not None:

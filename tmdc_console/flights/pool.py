@@ -243,7 +243,7 @@ def run_cases(
     crashes = 0
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm  # noqa: PLC0415 - tqdm loads only when this runs
 
         bar = tqdm(total=len(cs), desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True, leave=True)
 

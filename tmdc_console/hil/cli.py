@@ -33,7 +33,7 @@ def _profile(args: argparse.Namespace, **overrides: Any) -> Any:
     base = args.profile or args.link
     if args.profile and args.link:
         overrides["url"] = args.link
-    from .profile import resolve_profile  # noqa: PLC0415
+    from .profile import resolve_profile
 
     return resolve_profile(base, **overrides)
 
@@ -44,8 +44,8 @@ def _add_link(p: argparse.ArgumentParser) -> None:
 
 
 def _provenance(profile: Any, scenario: Any, preset: str, gains: Any, arm: bool, hil_sim: bool) -> dict[str, Any]:
-    from .. import __version__  # noqa: PLC0415
-    from ..loop.headless import git_commit  # noqa: PLC0415
+    from .. import __version__
+    from ..loop.headless import git_commit
 
     prof = profile.model_dump(mode="json")
     if prof.get("signing"):
@@ -66,13 +66,13 @@ def _provenance(profile: Any, scenario: Any, preset: str, gains: Any, arm: bool,
 
 
 def _fly(args: argparse.Namespace) -> int:
-    from ..core import Gains  # noqa: PLC0415
-    from ..profiles import load_profile as load_gains  # noqa: PLC0415
-    from ..recording import Recorder  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
-    from .plant import MavlinkPlant  # noqa: PLC0415
-    from .session import AsyncRecorder, HilSession  # noqa: PLC0415
-    from .world import HilWorld  # noqa: PLC0415
+    from ..core import Gains
+    from ..profiles import load_profile as load_gains
+    from ..recording import Recorder
+    from ..scenarios import load_scenario
+    from .plant import MavlinkPlant
+    from .session import AsyncRecorder, HilSession
+    from .world import HilWorld
 
     overrides: dict[str, Any] = {}
     if args.test_hooks:
@@ -148,7 +148,7 @@ def _fly(args: argparse.Namespace) -> int:
 
 
 def _watch(args: argparse.Namespace) -> int:
-    from .plant import MavlinkPlant  # noqa: PLC0415
+    from .plant import MavlinkPlant
 
     plant = MavlinkPlant(_profile(args), dry_run=True)
     try:
@@ -169,7 +169,7 @@ def _watch(args: argparse.Namespace) -> int:
 
 
 def _kill(args: argparse.Namespace) -> int:
-    from .plant import MavlinkPlant  # noqa: PLC0415
+    from .plant import MavlinkPlant
 
     plant = MavlinkPlant(_profile(args), dry_run=True)
     try:
@@ -182,13 +182,13 @@ def _kill(args: argparse.Namespace) -> int:
 
 
 def _vehicle_arguments(p: argparse.ArgumentParser) -> None:
-    from ..testvehicle.cli import add_arguments  # noqa: PLC0415
+    from ..testvehicle.cli import add_arguments
 
     add_arguments(p)
 
 
 def _vehicle(args: argparse.Namespace) -> int:
-    from ..testvehicle.cli import run  # noqa: PLC0415
+    from ..testvehicle.cli import run
 
     return run(args)
 
@@ -206,7 +206,7 @@ def _keygen(args: argparse.Namespace) -> int:
 
 
 def _profiles(args: argparse.Namespace) -> int:
-    from .profile import HIL_DIR, ProfileError, load_profile  # noqa: PLC0415
+    from .profile import HIL_DIR, ProfileError, load_profile
 
     for f in sorted(HIL_DIR.glob("*.yaml")):
         try:
@@ -219,7 +219,7 @@ def _profiles(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``hil`` and its subcommands to the main CLI."""
-    from ..core.preset_names import PRESET_NAMES  # noqa: PLC0415
+    from ..core.preset_names import PRESET_NAMES
 
     hil = subparsers.add_parser("hil", help="hardware in the loop over MAVLink: fly, watch, kill, test vehicle")
     sub = hil.add_subparsers(dest="hil_command", required=True)

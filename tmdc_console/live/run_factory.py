@@ -29,9 +29,9 @@ def build_run(
     ``scenario`` -- with the console's ``pilot`` when ``manual``. ``folder``: where it records
     (None: no recording)."""
     if link is not None:
-        from .link_run import LinkRun  # pymavlink only when a link is asked for: a quick start otherwise
+        from .link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
 
         return LinkRun(link, preset, gains, folder, run_info, pilot, trace_window=trace_window)
-    from .sim_run import ConsoleSimRun  # PyBullet only when the simulator flies
+    from .sim_run import ConsoleSimRun  # noqa: PLC0415 - PyBullet only when the simulator flies
 
     return ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, run_info, pilot, trace_window)

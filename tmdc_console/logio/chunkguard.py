@@ -23,7 +23,7 @@ from .inflate import MAX_CHUNK_BYTES, InflateError, inflate
 @functools.cache
 def guard_mcap() -> None:
     """Make rosbags' MCAP reader inflate chunks with :func:`.inflate.inflate` (once per process)."""
-    from rosbags.rosbag2 import storage_mcap
+    from rosbags.rosbag2 import storage_mcap  # noqa: PLC0415 - rosbags loads only when this runs
 
     for name in ("zstd", "lz4"):
         storage_mcap.DECOMPRESSORS[name] = functools.partial(_mcap_inflate, name)
@@ -37,8 +37,8 @@ def guard_ros1(reader: Any) -> None:
     """Bind every chunk of the ROS 1 bags an opened ``AnyReader`` holds to the uncompressed size
     (bytes) its record header declares; a declared size over the limit is refused here, before
     any chunk is inflated. Other readers (ROS 2) are left alone."""
-    from rosbags.rosbag1 import Reader as Reader1
-    from rosbags.rosbag1.reader import Header, RecordType
+    from rosbags.rosbag1 import Reader as Reader1  # noqa: PLC0415 - rosbags loads only when this runs
+    from rosbags.rosbag1.reader import Header, RecordType  # noqa: PLC0415 - rosbags loads only when this runs
 
     for bag in reader.readers:
         if not isinstance(bag, Reader1):
@@ -65,9 +65,9 @@ def _ros1_inflate(compression: str, declared: int, data: bytes) -> bytes:
 def compressed_storage(folder: Path) -> str | None:
     """'file' or 'message' if the ROS 2 bag folder's metadata.yaml says its storage is
     compressed, else None (also for a metadata.yaml that cannot be read: rosbags says why)."""
-    import yaml
+    import yaml  # noqa: PLC0415 - PyYAML loads only when this runs
 
-    from ..datafiles import parse_yaml
+    from ..datafiles import parse_yaml  # noqa: PLC0415 - pulls in PyYAML: only when this runs
 
     try:
         doc = parse_yaml((folder / "metadata.yaml").read_text(encoding="utf-8"))

@@ -316,7 +316,7 @@ def compare_log(
     progress: bool = False,
 ) -> CompareResult:
     """Fly the log again in simulation, align and compare (see the module docstring)."""
-    from ..loop.runner import SimRun
+    from ..loop.runner import SimRun  # noqa: PLC0415 - pulls in PyBullet: only when this runs
 
     if align not in ("auto", "event", "xcorr"):
         raise ValueError(f"align must be auto, event or xcorr, got {align!r}")
@@ -379,7 +379,7 @@ def compare_log(
         phase=tr.phase,
         flying=tr.flying,
     )
-    from .trace import to_trace
+    from .trace import to_trace  # noqa: PLC0415 - on use (light: could move to the top)
 
     log_trace = to_trace(log, g=g)
     residuals = _residuals(g, log_trace, sim_log_trace)
@@ -433,7 +433,7 @@ def _residuals(g: Any, lt: Trace, st: Trace) -> dict[str, dict[str, float]]:
 
 
 def _progress(run: Any, on: bool) -> Any:
-    from .rosbag import progress_bar
+    from .rosbag import progress_bar  # noqa: PLC0415 - on use (light: could move to the top)
 
     bar = progress_bar(round(run.expected_duration(), 1), "simulating", "sim s")
     if bar is None:  # not a terminal: no bar lines in a log file

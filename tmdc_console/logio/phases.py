@@ -352,7 +352,7 @@ def _external_accel(g: Grid, phases: list[Phase]) -> tuple[np.ndarray | None, bo
     used = False
     hover = _phase_mask(g, phases, ("hover",)) & np.isfinite(g.thrust)
     if "thrust" in g.have and "quat" in g.have and hover.sum() > r:
-        from .frames import rotate_body_to_world
+        from .frames import rotate_body_to_world  # noqa: PLC0415 - on use (light: could move to the top)
 
         th_hover = float(np.median(g.thrust[hover]))
         if th_hover > 1.0:

@@ -116,7 +116,7 @@ class Layout:
     """The wanted fields of one message type, per layout (see the module docstring)."""
 
     def __init__(self, fielddefs: dict[str, Any], msgtype: str, scalars: list[str], arrays: list[Want], ros1: bool) -> None:
-        from rosbags.typesys.base import normalize_fieldname
+        from rosbags.typesys.base import normalize_fieldname  # noqa: PLC0415 - rosbags loads only when this runs
 
         self.fielddefs, self.msgtype, self.ros1 = fielddefs, msgtype, ros1
         self._fields: dict[str, list[tuple[str, Any]]] = {}

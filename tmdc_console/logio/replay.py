@@ -88,7 +88,7 @@ def _phase_setpoint(log: FlightLog, t: float, p: np.ndarray, yaw: float) -> Setp
 
 def _hover_thrust(log: FlightLog, g: Any) -> float | None:
     """The log's hover thrust (%): the median logged thrust in its hovers, else while airborne."""
-    from .phases import phase_indices
+    from .phases import phase_indices  # noqa: PLC0415 - on use (light: could move to the top)
 
     for kinds in (("hover",), ("hover", "move", "takeoff", "land")):
         sel = np.zeros(len(g.t), bool)
@@ -108,9 +108,9 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
 
     Raises :class:`LogError` when there is nothing to compare: no commanded thrust or attitude,
     or no airborne stretch."""
-    from .frames import quat_to_rpy
-    from .normalize import hold
-    from .phases import phase_indices
+    from .frames import quat_to_rpy  # noqa: PLC0415 - on use (light: could move to the top)
+    from .normalize import hold  # noqa: PLC0415 - on use (light: could move to the top)
+    from .phases import phase_indices  # noqa: PLC0415 - on use (light: could move to the top)
 
     ctrl = make_controller(controller, gains)
     r = ctrl.gains.rates

@@ -461,19 +461,19 @@ def progress_bar(total: int, desc: str, unit: str = "msg") -> Any:
     """A tqdm bar on stderr if stderr is a terminal, else None (no bar lines in a log file)."""
     if not sys.stderr.isatty():
         return None
-    from tqdm import tqdm
+    from tqdm import tqdm  # noqa: PLC0415 - tqdm loads only when this runs
 
     return tqdm(total=total, unit=unit, unit_scale=True, desc=desc, file=sys.stderr, leave=False)
 
 
 def _read(path: Path, fmt: str, mapping: Mapping | None, progress: bool, roles: set[str] | None, all_topics: bool) -> BagContents:
-    from rosbags.highlevel import AnyReader  # here: reading a ULog does not pay for rosbags' import
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 - here: reading a ULog does not pay for rosbags' import
 
-    from .msgdefs import fallback_typestore
+    from .msgdefs import fallback_typestore  # noqa: PLC0415 - pulls in rosbags: only when this runs
 
     notes: list[str] = []
     if path.is_dir():
-        from ..recording.recovery import recovered_note
+        from ..recording.recovery import recovered_note  # noqa: PLC0415 - pulls in mcap: only when this runs
 
         if (note := recovered_note(path)) is not None:
             notes.append(f"recovered: {note}")

@@ -97,7 +97,7 @@ def _columns(fields: dict[str, np.ndarray], spec: str) -> list[str] | None:
 
 def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool = False) -> BagContents:
     """Read a ULog's topics and the role series. Raises :class:`LogError` naming the file."""
-    from pyulog import ULog
+    from pyulog import ULog  # noqa: PLC0415 - pyulog loads only when this runs
 
     cut = check_ulog(path)
     notes: list[str] = []

@@ -115,7 +115,7 @@ def run_headless(
     bar = None
     try:
         if progress:
-            from tqdm import tqdm
+            from tqdm import tqdm  # noqa: PLC0415 - tqdm loads only when this runs
 
             bar = tqdm(
                 total=round(run.expected_duration(), 1),
@@ -151,7 +151,7 @@ def run_headless(
             events = [(t, ev.kind) for t, ev in result.plan.fired]
             crash = result.metrics.crash
             title = f"{sc.name} - {controller} - seed {seed}" + (f" - CRASH: {crash['reason']}" if crash else "")
-            from ..analysis.plots import plot_run  # matplotlib: after the flight, not before its first tick
+            from ..analysis.plots import plot_run  # noqa: PLC0415 - matplotlib: after the flight, not before its first tick
 
             result.files["plot"] = plot_run(result.trace, events, out_dir / "run.png", title)
     return result

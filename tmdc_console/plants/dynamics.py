@@ -12,6 +12,7 @@ in N per rotor, the flight controller's thrust set point in % of the maximum tot
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import cython
@@ -66,7 +67,7 @@ class FlightController:
     _out: cython.double[4]  # the last per-rotor command (N)
 
     def __init__(self, spec: object) -> None:
-        import numpy as np
+        import numpy as np  # noqa: PLC0415 - numpy loads only when this runs
 
         fc = spec.flight_controller
         self.dt = 1.0 / fc.rate_hz
@@ -389,7 +390,7 @@ class VehicleDynamics:
         land: object,
         crash_cls: object,
     ) -> None:
-        from .quiet_pybullet import pb
+        from .quiet_pybullet import pb  # noqa: PLC0415 - pulls in PyBullet: only when this runs
 
         spec = plant.spec
         self._pb = pb
@@ -723,8 +724,6 @@ class VehicleDynamics:
         """The physics produced a non-finite state: that ends the flight as a crash, and the
         body is put back at rest where it last was, so no NaN reaches the sensors, the EKF or
         the telemetry; pushes, fan and gusts stop. Returns the state to carry on from."""
-        import math
-
         bad = [
             name for name, x in (("position", pos), ("velocity", v), ("angular velocity", w)) if not all(map(math.isfinite, x))
         ]

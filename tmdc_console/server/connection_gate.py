@@ -185,13 +185,13 @@ def gated_http_protocol(gate: ConnectionGate, impl: str = "auto") -> type[asynci
     picks without the optional zttp)."""
     if impl == "auto":
         try:
-            import httptools  # noqa: F401
+            import httptools  # noqa: F401, PLC0415
         except ImportError:
             impl = "h11"
         else:
             impl = "httptools"
     if impl == "httptools":
-        from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+        from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol  # noqa: PLC0415 - uvicorn loads only when this runs
 
         class GatedHttpTools(GatedProtocol, HttpToolsProtocol):
             def on_headers_complete(self) -> None:
@@ -201,7 +201,7 @@ def gated_http_protocol(gate: ConnectionGate, impl: str = "auto") -> type[asynci
         GatedHttpTools.gate = gate
         return GatedHttpTools
     if impl == "h11":
-        from uvicorn.protocols.http.h11_impl import H11Protocol
+        from uvicorn.protocols.http.h11_impl import H11Protocol  # noqa: PLC0415 - uvicorn loads only when this runs
 
         class GatedH11(GatedProtocol, H11Protocol):
             def handle_events(self) -> None:

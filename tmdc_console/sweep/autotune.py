@@ -73,7 +73,7 @@ def autotune(
     ts: TuneSpec, out: Path, workers: int = 2, runner: Runner = local_runner, progress: bool = True, save_as: Path | None = None
 ) -> dict[str, Any]:
     """Search, then evaluate base vs best on the held-out seeds; write the profile and a report."""
-    import optuna
+    import optuna  # noqa: PLC0415 - optuna loads only when this runs
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
@@ -144,10 +144,10 @@ def autotune(
 
 
 def _plot(history: list[dict[str, Any]], before: float, after: float, out: Path) -> Path:
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib loads only when this runs
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib loads only when this runs
 
     costs = [h["cost"] for h in history]
     fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)

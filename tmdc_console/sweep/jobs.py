@@ -49,7 +49,7 @@ def inspect_spec(name_or_path: str | Path) -> SpecInfo:
     """Load and validate a spec (a name in sim/sweeps/ or a file, read once); SweepError names
     what is wrong. A sweep's cases are built here too: a scenario parameter without its event is
     refused now, not in the job's log."""
-    from .design import build_cases  # the flights' modules load when a spec is first inspected
+    from .design import build_cases  # noqa: PLC0415 - the flights' modules load when a spec is first inspected
 
     spec = load_spec(name_or_path)
     if isinstance(spec, TuneSpec):

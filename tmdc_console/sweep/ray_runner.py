@@ -17,7 +17,7 @@ from .spec import SweepError
 
 def _ray():  # noqa: ANN202 - the ray module
     try:
-        import ray
+        import ray  # noqa: PLC0415 - Ray loads only when this runs
     except ImportError:
         raise SweepError("--ray needs Ray: pip install 'tmdc-console[ray]' (the local pool needs nothing)") from None
     return ray
@@ -47,7 +47,7 @@ def ray_runner(address: str | None = "auto"):  # noqa: ANN201 - a runner callabl
         rows: list[dict[str, Any] | None] = [None] * len(cases)
         bar = None
         if progress:
-            from tqdm import tqdm
+            from tqdm import tqdm  # noqa: PLC0415 - tqdm loads only when this runs
 
             bar = tqdm(total=len(cases), desc=f"{desc} [ray]", unit="run", file=sys.stderr, dynamic_ncols=True)
         try:

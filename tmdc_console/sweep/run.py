@@ -8,9 +8,11 @@ already there is never flown again. The table, maps and plots are rebuilt from t
 from __future__ import annotations
 
 import csv
+import importlib
 import json
 import math
 import multiprocessing as mp
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -39,7 +41,7 @@ def local_runner(
     """Local processes; cases that share a vehicle and workspace fly several vehicles per
     PyBullet world, each world kept full (:mod:`tmdc_console.flights.batch`: the same rows as one by one). While
     the last cases fly, the core a finished worker leaves warms the plotting for the maps."""
-    from ..flights.batch import world_size
+    from ..flights.batch import world_size  # noqa: PLC0415 - on use (light: could move to the top)
 
     return run_cases(
         cases, workers=workers, progress=progress, desc=desc, on_row=on_row,
@@ -49,9 +51,6 @@ def local_runner(
 
 def _warm_plotting() -> None:
     """Import matplotlib's Figure in a background thread (half a second of CPU, on a free core)."""
-    import importlib
-    import threading
-
     threading.Thread(target=importlib.import_module, args=("matplotlib.figure",), daemon=True).start()
 
 
@@ -173,7 +172,7 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
     if not spec.maps:
         return {}
     # a Figure renders to a file on its own: pyplot (and its backend machinery) would add ~0.6 s
-    from matplotlib.figure import Figure  # noqa: F401 - imported before forking, the children share it
+    from matplotlib.figure import Figure  # noqa: F401, PLC0415 - imported before forking, the children share it
 
     (out / "maps").mkdir(exist_ok=True)
     jobs = []  # (file key, path, title, metric, x name, y name, xs, ys, grid)
@@ -253,7 +252,7 @@ def _draw_map(
 ) -> None:
     """One heat map of ``grid`` (rows ys, columns xs), each cell labelled with its value, the
     colour bar with the metric's unit, and ``marks`` (where the paper's gains lie, ...)."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # noqa: PLC0415 - matplotlib loads only when this runs
 
     fig = Figure(figsize=(max(6.4, 1.6 + 0.9 * len(xs)), max(4.2, 1.2 + 0.7 * len(ys))), layout="constrained")
     ax = fig.subplots()
@@ -281,7 +280,7 @@ def _draw_map(
 def plot_oat(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> Path | None:
     """The paper's ablation figure: each metric against each parameter's values, one line per
     controller (mean over seeds; a crashed run is marked with an x at the top)."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # noqa: PLC0415 - matplotlib loads only when this runs
 
     params = list(spec.parameters)
     metrics = list(spec.metrics)

@@ -90,7 +90,7 @@ class LogsTab:
 
     def refresh_logs(self) -> None:
         """The newest recordings, with download links when the console has them."""
-        from ..recording.catalogue import list_recordings
+        from ..recording.catalogue import list_recordings  # noqa: PLC0415 - on use (light: could move to the top)
 
         recs = list_recordings(self.session.logs_dir)[:12]
         cur = self.session.recording_dir

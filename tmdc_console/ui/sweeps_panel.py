@@ -177,7 +177,7 @@ class SweepsPanel:
             return
         rs, img = item
         try:
-            from PIL import Image
+            from PIL import Image  # noqa: PLC0415 - Pillow loads only when this runs
 
             with Image.open(img) as im:
                 self.result_image.image = np.asarray(im.convert("RGB"))
