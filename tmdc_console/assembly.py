@@ -55,7 +55,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        from .recording.catalogue import recover_at_start  # noqa: PLC0415 - on use (light: could move to the top)
+        from .recording.catalogue import recover_at_start  # noqa: PLC0415 - the MCAP reader once the app starts, not at import
 
         app.state.recovered = recover_at_start(cfg.logs_dir, cfg.import_limits)  # recordings a killed console left unfinished
         sess = Session(
@@ -82,7 +82,7 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             server, app.state.viser_secret = viser_proxy.start_internal_server()
             app.state.viser = server
             app.state.viser_port = server.get_port()
-            from .ui.panels import ConsoleUI  # noqa: PLC0415 - on use (light: could move to the top)
+            from .ui.panels import ConsoleUI  # noqa: PLC0415 - viser's GUI only when the console has a UI
 
             sign = credentials.sign if cfg.token else str
             ui = ConsoleUI(server, sess, jobs, download_link=lambda name: sign(download_path(name)))

@@ -16,8 +16,11 @@ import copy
 from pathlib import Path
 from typing import Any
 
+from ..core import Gains, spec
 from ..datafiles import parse_yaml
+from ..scenarios import load_scenario, scenario_from_mapping
 from ..scenarios.model import resolve_scenario_path
+from ..vehicle import DEFAULT_VEHICLE, load_vehicle
 
 #: columns, in the order of the paper's table (TMDC, DA, GT) plus the project's MI
 CONTROLLERS: tuple[str, ...] = ("tmdc", "da", "mi", "tmaf-gt")
@@ -212,7 +215,6 @@ GROUP_CONTROLLERS = {"alpha": ("tmdc", "tmaf-gt"), "beta": ("tmdc", "tmaf-gt")} 
 
 
 def _scaled(keys: list[str], factor: float) -> dict[str, float]:
-    from ..core import Gains  # noqa: PLC0415 - on use (light: could move to the top)
 
     g = Gains()
     return {k: round(float(g.get(k)) * factor, 6) for k in keys}
@@ -350,9 +352,6 @@ def model_overrides(controller: str, scenario: str | dict[str, Any]) -> dict[str
     """
     if controller not in ("da", "mi"):
         return {}
-    from ..core import Gains, spec  # noqa: PLC0415 - on use (light: could move to the top)
-    from ..scenarios import load_scenario, scenario_from_mapping  # noqa: PLC0415 - on use (light: could move to the top)
-    from ..vehicle import DEFAULT_VEHICLE, load_vehicle  # noqa: PLC0415 - on use (light: could move to the top)
 
     sc = scenario_from_mapping(copy.deepcopy(scenario), "<model>") if isinstance(scenario, dict) else load_scenario(scenario)
     veh = load_vehicle(sc.vehicle or DEFAULT_VEHICLE)

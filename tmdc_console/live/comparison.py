@@ -143,7 +143,7 @@ class Comparison:
     def load_overlay(self, path: str | Path, offset: float = 0.0) -> dict[str, Any]:
         """Import a flight log (bag, MCAP, ULog, or one of our recordings) as A on the plots,
         shifted by ``offset`` s. Returns the log's summary. Raises LogError."""
-        from .log_import import import_for_overlay  # noqa: PLC0415 - on use (light: could move to the top)
+        from .log_import import import_for_overlay  # noqa: PLC0415 - the isolated importer, when a log is loaded
 
         self.importing = str(path)
         try:  # in a child process under import_limits: this thread only waits for it

@@ -24,7 +24,7 @@ class ImportedLog:
 
 def read_for_overlay(path: Path) -> ImportedLog:
     """Import ``path`` and keep what the overlay draws (runs in the child)."""
-    from ..logio import load_log, log_metrics, to_trace  # noqa: PLC0415 - on use (light: could move to the top)
+    from ..logio import load_log, log_metrics, to_trace  # noqa: PLC0415 - in the import's child process: the log readers never load in the console
 
     log = load_log(path)
     return ImportedLog(to_trace(log), log.summary(), log_metrics(log).as_dict())

@@ -42,7 +42,8 @@ from .errors import LogError
 from .loader import grid
 from .model import FlightLog, Phase
 from .normalize import interp
-from .trace import log_metrics
+from .rosbag import progress_bar
+from .trace import log_metrics, to_trace
 
 MAX_LAG = 10.0  # s
 HANDOVER = 0.2  # m: the scenario engine's take-off hand-over below the hover height
@@ -379,7 +380,6 @@ def compare_log(
         phase=tr.phase,
         flying=tr.flying,
     )
-    from .trace import to_trace  # noqa: PLC0415 - on use (light: could move to the top)
 
     log_trace = to_trace(log, g=g)
     residuals = _residuals(g, log_trace, sim_log_trace)
@@ -433,7 +433,6 @@ def _residuals(g: Any, lt: Trace, st: Trace) -> dict[str, dict[str, float]]:
 
 
 def _progress(run: Any, on: bool) -> Any:
-    from .rosbag import progress_bar  # noqa: PLC0415 - on use (light: could move to the top)
 
     bar = progress_bar(round(run.expected_duration(), 1), "simulating", "sim s")
     if bar is None:  # not a terminal: no bar lines in a log file

@@ -37,11 +37,15 @@ from scipy.ndimage import median_filter
 from scipy.signal import lfilter
 
 from ..core.gains import GRAVITY
+from ..plants.flight_controller import FlightController
 from ..vehicle import VehicleSpec, vehicle_from_mapping
 from .errors import LogError
+from .frames import rotate_world_to_body
 from .loader import grid
+from .mapping import shipped_mappings
 from .model import FlightLog
 from .normalize import Grid
+from .ulog import _shipped
 
 TAU_GRID = np.geomspace(0.005, 0.3, 60)
 MIN_SPEED = 0.3  # m/s of horizontal speed needed to fit drag
@@ -102,8 +106,6 @@ def _unloaded_hover(log: FlightLog, g: Grid) -> np.ndarray:
 
 def thrust_missing(log: FlightLog) -> str:
     """Why a log has no thrust, naming what was looked for."""
-    from .mapping import shipped_mappings  # noqa: PLC0415 - on use (light: could move to the top)
-    from .ulog import _shipped  # noqa: PLC0415 - on use (light: could move to the top)
 
     maps = [_shipped()] if log.format == "ulog" else shipped_mappings()
     looked = []
@@ -192,7 +194,6 @@ def fit_drag(log: FlightLog, g: Grid, mass: float, rotor: float) -> tuple[tuple[
     """Linear drag (N per m/s, body x and y) from body-frame specific force against velocity."""
     if "f_body" not in g.have or "quat" not in g.have:
         return None, 0
-    from .frames import rotate_world_to_body  # noqa: PLC0415 - on use (light: could move to the top)
 
     sel = (
         _flight_mask(log, g) & np.isfinite(g.quat).all(axis=1) & np.isfinite(g.v).all(axis=1) & np.isfinite(g.f_body).all(axis=1)
@@ -214,8 +215,6 @@ def fit_drag(log: FlightLog, g: Grid, mass: float, rotor: float) -> tuple[tuple[
 def fit_vibration(log: FlightLog, base: VehicleSpec) -> tuple[float | None, int, str]:
     """Rotor vibration amplitude (m/s^2 peak per rotor at hover thrust), samples used, and a note."""
     from scipy.ndimage import uniform_filter1d  # noqa: PLC0415 - scipy loads only when this runs
-
-    from ..plants.flight_controller import FlightController  # noqa: PLC0415 - on use (light: could move to the top)
 
     if not log.has("imu") or len(log["imu"]) < 20:
         return None, 0, "no IMU in the log"

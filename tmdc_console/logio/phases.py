@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from .frames import GRAVITY
+from .frames import GRAVITY, rotate_body_to_world
 from .model import LogEvent, Phase, Series
 from .normalize import Grid
 from .smoothing import mad_sigma, moving_average, rolling_median, runs
@@ -352,8 +352,6 @@ def _external_accel(g: Grid, phases: list[Phase]) -> tuple[np.ndarray | None, bo
     used = False
     hover = _phase_mask(g, phases, ("hover",)) & np.isfinite(g.thrust)
     if "thrust" in g.have and "quat" in g.have and hover.sum() > r:
-        from .frames import rotate_body_to_world  # noqa: PLC0415 - on use (light: could move to the top)
-
         th_hover = float(np.median(g.thrust[hover]))
         if th_hover > 1.0:
             f = np.zeros((len(g.t), 3))

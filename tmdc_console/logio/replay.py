@@ -36,8 +36,10 @@ import numpy as np
 from ..core import GRAVITY, AxisMode, Estimate, Setpoint, make_controller
 from ..core.attitude import force_from_attitude
 from .errors import LogError
+from .frames import quat_to_rpy
 from .model import FlightLog
-from .normalize import make_grid
+from .normalize import hold, make_grid
+from .phases import phase_indices
 
 TAKEOFF_VZ, LAND_VZ, HANDOVER = 0.2, -0.1, 0.2  # m/s, m/s, m
 MIN_SAMPLES = 50  # airborne samples needed to compare anything
@@ -88,7 +90,6 @@ def _phase_setpoint(log: FlightLog, t: float, p: np.ndarray, yaw: float) -> Setp
 
 def _hover_thrust(log: FlightLog, g: Any) -> float | None:
     """The log's hover thrust (%): the median logged thrust in its hovers, else while airborne."""
-    from .phases import phase_indices  # noqa: PLC0415 - on use (light: could move to the top)
 
     for kinds in (("hover",), ("hover", "move", "takeoff", "land")):
         sel = np.zeros(len(g.t), bool)
@@ -108,9 +109,6 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
 
     Raises :class:`LogError` when there is nothing to compare: no commanded thrust or attitude,
     or no airborne stretch."""
-    from .frames import quat_to_rpy  # noqa: PLC0415 - on use (light: could move to the top)
-    from .normalize import hold  # noqa: PLC0415 - on use (light: could move to the top)
-    from .phases import phase_indices  # noqa: PLC0415 - on use (light: could move to the top)
 
     ctrl = make_controller(controller, gains)
     r = ctrl.gains.rates

@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from ..core import GainError, Gains
+from ..flights.batch import world_size
 from ..flights.case import Case, crashed, metric_unit, metric_value, resolve_gains
 from ..flights.pool import run_cases
 from ..jsonio import json_default
@@ -41,7 +42,6 @@ def local_runner(
     """Local processes; cases that share a vehicle and workspace fly several vehicles per
     PyBullet world, each world kept full (:mod:`tmdc_console.flights.batch`: the same rows as one by one). While
     the last cases fly, the core a finished worker leaves warms the plotting for the maps."""
-    from ..flights.batch import world_size  # noqa: PLC0415 - on use (light: could move to the top)
 
     return run_cases(
         cases, workers=workers, progress=progress, desc=desc, on_row=on_row,

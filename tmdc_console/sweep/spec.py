@@ -60,7 +60,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..core import PRESETS, GainError, Gains, spec, specs
+from ..core.gains import block_names
 from ..datafiles import describe_validation, read_yaml, resolve_data_file
+from ..flights.case import metric_value
+from ..flights.case import metric_value as mv
 
 SWEEP_DIR = Path(__file__).resolve().parent.parent.parent / "sim" / "sweeps"
 
@@ -188,7 +191,6 @@ class SweepSpec(_M):
                 raise ValueError(f"parameters.{name}: give values or a range, not scale (it is not a gain)")
             if len(gain_keys(name)) > 1 and not p.relative:
                 raise ValueError(f"parameters.{name}: a pattern matching several gains needs scale (factors), not values")
-        from ..flights.case import metric_value  # noqa: PLC0415 - on use (light: could move to the top)
 
         probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
         for mname, path in self.metrics.items():
@@ -289,12 +291,10 @@ class TuneSpec(_M):
             lo, hi = p.range
             if lo < s.min or hi > s.max:
                 raise ValueError(f"space.{name}: range {list(p.range)} leaves the declared {s.min:g} .. {s.max:g} {s.unit}")
-        from ..core.gains import block_names  # noqa: PLC0415 - on use (light: could move to the top)
 
         for b in self.blocks:
             if b not in block_names():
                 raise ValueError(f"blocks: unknown block {b!r}")
-        from ..flights.case import metric_value as mv  # noqa: PLC0415 - on use (light: could move to the top)
 
         probe = {"ok": True, "metrics": {"phases": [], "events": []}, "extra": {}}
         for m in self.cost.metrics:
@@ -324,7 +324,6 @@ class TuneSpec(_M):
 
 
 def _block_specs(block: str) -> list:
-    from ..core import specs  # noqa: PLC0415 - on use (light: could move to the top)
 
     # z-axis gains (and the unsuffixed ones): what a vertical suite can tell apart
     return [s for s in specs() if s.block == block and s.kind == "gain" and s.name[-2:] not in ("_x", "_y")]

@@ -13,6 +13,7 @@ from typing import Any
 
 import viser
 
+from ..hil.profile import HIL_DIR
 from ..live.session import Session
 from .link_text import link_lines
 from .markup import code, md, text
@@ -26,7 +27,6 @@ class LinkTab:
 
     def __init__(self, gui: viser.GuiApi, session: Session, submit: Submit, plant_md: viser.GuiMarkdownHandle) -> None:
         self.gui, self.session, self._submit, self.plant_md = gui, session, submit, plant_md
-        from ..hil.profile import HIL_DIR  # noqa: PLC0415 - on use (light: could move to the top)
 
         gui.add_markdown(
             "Fly a vehicle on a MAVLink link (PX4-style offboard attitude) instead of the simulator. "

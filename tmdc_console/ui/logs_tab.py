@@ -14,6 +14,7 @@ from typing import Any
 import viser
 
 from ..live.session import ALIGNS, Session
+from ..recording.catalogue import list_recordings
 from .markup import code, md, text
 from .widgets import Submit
 
@@ -90,7 +91,6 @@ class LogsTab:
 
     def refresh_logs(self) -> None:
         """The newest recordings, with download links when the console has them."""
-        from ..recording.catalogue import list_recordings  # noqa: PLC0415 - on use (light: could move to the top)
 
         recs = list_recordings(self.session.logs_dir)[:12]
         cur = self.session.recording_dir
