@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from tmdc_console.core import specs
+from tmdc_console.ui.gains_tab import matches
 from tmdc_console.ui.plots import PLOTS
 
 from .browser import ARGS, CHROMIUM, PLOTTED_JS, VIEW_STORAGE_KEY
@@ -207,6 +208,17 @@ def test_console_in_a_real_browser(console):
             gains = [s for s in specs() if s.kind == "gain"]
             tmaf = [s for s in gains if s.block == "tmaf"]
             wait_for(lambda: sliders.count() == len(tmaf), 30, "TMAF's sliders")
+            # a filter searches every block, and the Block dropdown says so; cleared, TMAF is back
+            picked = page.get_by_label("Block").first.input_value()
+            text_input(page, "Filter").fill("kp_z")
+            wait_for(lambda: sliders.count() == sum(matches(s, "kp_z") for s in gains) > 1, 30, "every block's kp_z")
+            wait_for(lambda: page.get_by_label("Block").first.input_value() == "all blocks", 10, "the dropdown on all blocks")
+            text_input(page, "Filter").fill("")
+            wait_for(
+                lambda: sliders.count() == len(tmaf) and page.get_by_label("Block").first.input_value() == picked,
+                30,
+                "TMAF again",
+            )
             # "all blocks": a slider for every declared gain, no more, no less
             pick_option(page, "Block", "all blocks")
             wait_for(lambda: sliders.count() == len(gains), 30, "every gain's slider")
@@ -332,8 +344,7 @@ def test_console_in_a_real_browser(console):
             api(base, "/api/gains/profiles/save", {"name": "e2e"})
             page.wait_for_timeout(5500)  # the dropdown lists the profiles folder every 5 s
             api(base, "/api/gains/tmaf.alpha_z", {"value": 0.7}, method="PUT")
-            page.get_by_role("tab", name="Gains").click()
-            page.get_by_text("Profiles", exact=True).click()
+            page.get_by_role("tab", name="Gains").click()  # its Profiles folder is open in every new tab
             pick_option(page, "Saved profiles", "e2e")
             page.get_by_role("button", name="Load profile...").click()
             page.get_by_text("Against the gains in force it would change").wait_for(timeout=20_000)

@@ -135,7 +135,7 @@ class GainsTab:
                 )
                 sl.on_update(lambda ev, k=sp.key: ev.client and self._set_gain(ev, k, float(ev.target.value)))
                 self.sliders[sp.key] = self.rows[sp.key] = sl
-        with gui.add_folder("Profiles", expand_by_default=False):
+        with gui.add_folder("Profiles", expand_by_default=True):  # open in every new tab: saving is a daily act
             self.profile_name = gui.add_text("Profile name", initial_value="my-tuning")
             gui.add_button("Save profile").on_click(
                 lambda ev: self._submit(
@@ -152,6 +152,12 @@ class GainsTab:
     # ---- filtering ------------------------------------------------------------------------------
     def _apply_filter(self) -> None:
         query = self.filter.value.strip()
+        # a filter searches every block: the dropdown says so, and gets its block back once cleared
+        if query and self.block_pick.value != ALL:
+            self._picked_before_filter = self.block_pick.value
+            self.block_pick.value = ALL
+        elif not query and getattr(self, "_picked_before_filter", None) is not None:
+            self.block_pick.value, self._picked_before_filter = self._picked_before_filter, None
         chosen = self.block_options.get(self.block_pick.value)  # None: all blocks
         for block in block_order():
             keys = [sp.key for sp in specs() if sp.block == block]
