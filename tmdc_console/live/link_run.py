@@ -38,6 +38,7 @@ CAPS = Capabilities(
     streams_setpoints=True,
     exclusive=True,
     confirm_arm=True,
+    replayable=False,  # a real vehicle's flight does not repeat from its commands
 )
 
 

@@ -42,8 +42,7 @@ def replay_doc(session: Session) -> dict[str, Any]:
     """What :func:`replay` needs to fly ``session``'s flight again, as plain data (YAML-ready).
     ValueError when the flight cannot be replayed (a vehicle on a link)."""
     run = session.run
-    script = getattr(run, "script", None)
-    if script is None:
+    if not run.caps.replayable:
         raise ValueError("only a simulated flight can be replayed headless (a vehicle on a link has no simulator to replay)")
     return {
         "format": FORMAT,
@@ -54,7 +53,7 @@ def replay_doc(session: Session) -> dict[str, Any]:
         "preset": run.start_preset,
         "gains": {k: v for k, (_, v) in run.start_gains.diff().items()},
         "duration": float(run.time),
-        "script": [e.as_dict() for e in list(script)],
+        "script": [e.as_dict() for e in list(run.script)],
     }
 
 

@@ -42,6 +42,8 @@ class Capabilities:
     exclusive: bool
     #: arming moves a real vehicle: it needs the user's explicit confirmation, before take-off
     confirm_arm: bool
+    #: it writes down every command it is given (``script``), so a replay flies it again exactly
+    replayable: bool
 
 
 #: what a scene shows of a payload: name, kg, offset (m, body FLU), size (m)

@@ -27,6 +27,7 @@ CAPS = Capabilities(
     streams_setpoints=False,
     exclusive=False,
     confirm_arm=False,
+    replayable=True,
 )
 
 

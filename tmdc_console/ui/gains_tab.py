@@ -97,6 +97,7 @@ class GainsTab:
         g = session.gains
         row = gui.add_button_group("All gains", options=("Reset all to paper", "Undo"))
         row.on_click(self._on_all_gains)
+        self._picked_before_filter: str | None = None  # the block chosen before a filter took over
         self.filter = gui.add_text("Filter", initial_value="", hint="Words in a gain's name, description, unit or block.")
         self.filter.on_update(lambda ev: self._apply_filter())
         order = block_order()
@@ -156,7 +157,7 @@ class GainsTab:
         if query and self.block_pick.value != ALL:
             self._picked_before_filter = self.block_pick.value
             self.block_pick.value = ALL
-        elif not query and getattr(self, "_picked_before_filter", None) is not None:
+        elif not query and self._picked_before_filter is not None:
             self.block_pick.value, self._picked_before_filter = self._picked_before_filter, None
         chosen = self.block_options.get(self.block_pick.value)  # None: all blocks
         for block in block_order():
