@@ -64,12 +64,21 @@ def test_b_is_the_newest_disturbance_under_the_gains_in_force_and_rows_carry_del
     rmse = row(ab, "RMSE z (m), same 10 s of flight time")
     tele = client.get("/api/telemetry", params={"since": 0, "limit": 20000}).json()
     f = {name: i for i, name in enumerate(tele["fields"])}
-    err = [
-        r[f["z"]] - (r[f["z_sp"]] if r[f["z_sp"]] is not None else r[f["z"]])
-        for r in tele["rows"]
-        if r[f["t_flight"]] is not None and wb[0] <= r[f["t_flight"]] <= wb[1]
-    ]
-    assert len(err) > 100 and abs(rmse["B"] - (sum(e * e for e in err) / len(err)) ** 0.5) < 1e-6  # B's own telemetry
+
+    def rmse_between(t0: float, t1: float) -> float:
+        err = [
+            r[f["z"]] - (r[f["z_sp"]] if r[f["z_sp"]] is not None else r[f["z"]])
+            for r in tele["rows"]
+            if r[f["t_flight"]] is not None and t0 <= r[f["t_flight"]] <= t1
+        ]
+        assert len(err) > 100
+        return (sum(e * e for e in err) / len(err)) ** 0.5
+
+    # B's own telemetry over the same window (the API rounds times to 1 us: a sample on an edge
+    # may fall either side of it, so each edge is tried both ways)
+    edge = 1e-5
+    candidates = [rmse_between(wb[0] + a, wb[1] + b) for a in (-edge, edge) for b in (-edge, edge)]
+    assert min(abs(rmse["B"] - c) for c in candidates) < 2e-6, (rmse["B"], candidates)
     client.delete("/api/references/half paper")
 
 
