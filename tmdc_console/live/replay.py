@@ -57,8 +57,10 @@ def replay_doc(session: Session) -> dict[str, Any]:
     }
 
 
-def write_replay(session: Session, folder: Path) -> Path:
-    """Write :func:`replay_doc` of ``session`` into ``folder`` as ``replay_<sim time>.yaml``."""
+def write_replay(session: Session) -> Path:
+    """Write :func:`replay_doc` of ``session`` as ``replay_<sim time>.yaml`` beside its
+    recording (in ``logs/replays/`` when it records nothing). Loop thread: one instant."""
+    folder = session.recording_dir.parent if session.recording_dir is not None else session.logs_dir / "replays"
     doc = replay_doc(session)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"replay_t{doc['duration']:09.3f}.yaml"

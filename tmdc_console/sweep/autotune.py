@@ -19,12 +19,9 @@ from ..core.gains import round_to_step
 from ..flights.case import Case, crashed, metric_value, resolve_gains
 from ..jsonio import json_default
 from ..profiles import save_profile
-from .progress import write_progress
+from .progress import BEST_SO_FAR, write_progress
 from .run import Runner, local_runner
 from .spec import Cost, SweepError, TuneSpec
-
-#: the best trial's gains so far, written after each better trial (kept when a run is cancelled)
-BEST_SO_FAR = "best_so_far.yaml"
 
 
 def suite_cost(rows: list[dict[str, Any]], cost: Cost) -> tuple[float, dict[str, Any]]:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .progress import PROGRESS_FILE, read_progress
+from .progress import BEST_SO_FAR, PROGRESS_FILE, read_progress
 from .spec import RESULT_FOLDERS, SWEEP_DIR, SweepError, TuneSpec, load_spec
 
 LOG_FILE = "job.log"
@@ -104,6 +104,11 @@ class Job:
         except OSError:
             lines = []
         return lines[-1] if lines else f"exit status {self.proc.returncode}"
+
+    def best_so_far(self) -> Path | None:
+        """An auto-tune's best gains so far (written after each better trial), if there are any."""
+        path = self.out / BEST_SO_FAR
+        return path if self.spec.kind == "autotune" and path.is_file() else None
 
     def to_dict(self) -> dict[str, Any]:
         state = self.state

@@ -10,6 +10,8 @@ from pathlib import Path
 from typing import Any
 
 PROGRESS_FILE = "progress.json"
+#: an auto-tune's best trial's gains so far, written after each better trial (kept when it is cancelled)
+BEST_SO_FAR = "best_so_far.yaml"
 
 
 def write_progress(out: Path, done: int, total: int, stage: str, best: dict[str, Any] | None = None) -> None:

@@ -80,7 +80,6 @@ class FlyTab:
     def _reproduce(self, ev: Any) -> None:
         """Write the replay file on the loop (one instant of the flight) and say the command."""
         s = self.session
-        folder = s.recording_dir.parent if s.recording_dir is not None else s.logs_dir / "replays"
 
         def done(fut: Any) -> None:
             if ev.client is None:
@@ -94,7 +93,7 @@ class FlyTab:
             ev.client.add_notification("Replay file written", f"Run: {cmd}", color="green", auto_close_seconds=20.0)
             self.replay_md.content = md(f"Reproduce headless: {code(cmd)}")
 
-        s.submit(lambda ss: write_replay(ss, folder), wait=False).add_done_callback(done)
+        s.submit(write_replay, wait=False).add_done_callback(done)
 
     def _on_flight(self, ev: Any) -> None:
         action = ev.target.value

@@ -15,7 +15,6 @@ import numpy as np
 import viser
 
 from ..live.session import Session
-from ..sweep.autotune import BEST_SO_FAR
 from ..sweep.jobs import JobBusy, JobRunner, SpecInfo, shipped_specs
 from ..sweep.results import ResultSet, image_label, list_results
 from ..sweep.spec import SweepError
@@ -143,7 +142,7 @@ class SweepsPanel:
         d = job.to_dict()
         self.job_md.content = md(job_line(d))
         running = d["state"] == "running"
-        self.best_button.visible = d["kind"] == "autotune" and d["state"] != "finished" and (job.out / BEST_SO_FAR).is_file()
+        self.best_button.visible = d["state"] != "finished" and job.best_so_far() is not None
         self.progress.visible = running or d["state"] == "finished"
         self.progress.value = 100.0 * d["done"] / max(d["total"], 1) if running else 100.0
         self.progress.animated = running
@@ -190,10 +189,10 @@ class SweepsPanel:
 
     def _load_best_so_far(self, ev: Any) -> None:
         job = self.jobs.jobs[-1] if self.jobs is not None and self.jobs.jobs else None
-        if job is None or not (job.out / BEST_SO_FAR).is_file():
+        path = job.best_so_far() if job is not None else None
+        if path is None:
             self._notify(ev, "Nothing to load", "no auto-tune has finished a trial yet", "yellow")
             return
-        path = job.out / BEST_SO_FAR
         self._submit(
             ev, lambda s: s.book.load_profile_file(path, note=f"auto-tune {job.spec.name}, best so far"), "Best so far loaded"
         )

@@ -105,8 +105,7 @@ def scenarios() -> list[str]:
     summary="Write this simulated flight as a replay file: `tmdc-console replay FILE` flies it again headless, tick for tick",
 )
 def reproduce(session: SessionDep) -> dict[str, Any]:
-    folder = session.recording_dir.parent if session.recording_dir is not None else session.logs_dir / "replays"
-    path = run_on_loop(session, lambda s: write_replay(s, folder))  # a link's flight: 409
+    path = run_on_loop(session, write_replay)  # a link's flight: 409
     st = session.status
     return {
         "path": str(path),

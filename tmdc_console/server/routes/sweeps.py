@@ -9,7 +9,6 @@ from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
 from pydantic import Field
 
-from ...sweep.autotune import BEST_SO_FAR
 from ...sweep.jobs import JobBusy, shipped_specs
 from ...sweep.results import ResultSet, list_results
 from ...sweep.spec import SweepError
@@ -100,8 +99,8 @@ def load_best_so_far(job_id: int, runner: JobsDep, session: SessionDep) -> dict[
         job = runner.get(job_id)
     except KeyError:
         raise HTTPException(status_code=404, detail=f"no job {job_id}") from None
-    path = job.out / BEST_SO_FAR
-    if job.spec.kind != "autotune" or not path.is_file():
+    path = job.best_so_far()
+    if path is None:
         raise HTTPException(
             status_code=404, detail=f"job {job_id} has no best gains yet (an auto-tune writes them after its first trial)"
         )
