@@ -93,7 +93,7 @@ def test_console_on_udpin_flies_on_the_vehicle_not_on_a_spoofer(procs, plants, t
         # the console never sent the spoofer anything: no HEARTBEAT, TIMESYNC, COMMAND_LONG
         assert [m.get_type() for m in _received(spoofer, 0.5)] == []
         assert st.signing is signed and (st.signing_note == "") is signed
-        tab = "\n".join(link_lines(st.as_dict()))  # the Link tab
+        tab = "\n".join(link_lines(st))  # the Link tab
         assert f"**{sent}** frames from others dropped" in tab and st.peer in tab
         assert ("UNSIGNED LINK" in tab) is not signed
     finally:

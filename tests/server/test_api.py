@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from tmdc_console.core import specs
+from tmdc_console.live.status import Status
 
 from .conftest import airborne, wait_for
 
@@ -139,6 +140,16 @@ def test_kill_drops_motors_in_the_air(client):
     airborne(client, 0.6)
     assert client.post("/api/flight/kill").json()["flight"] == "disarmed"
     wait_for(lambda: client.get("/api/session").json()["z"] < 0.05 or client.get("/api/session").json()["crash"], timeout=30)
+    assert_status_is_whole(client.app.state.session.status)
+
+
+def assert_status_is_whole(st: Status) -> None:
+    """The loop builds its status unvalidated (``model_construct``): it must fill every field of
+    the model, and no other, with values the model accepts -- here with a KILL in force."""
+    assert st.killed is not None and st.motors == "off"
+    assert st.model_fields_set == set(Status.model_fields) and not st.model_extra
+    again = Status.model_validate(st.model_dump())
+    assert again.model_dump() == st.model_dump()
 
 
 def test_events_metrics_and_tuning_steps(client):

@@ -399,7 +399,7 @@ def test_the_internal_viser_port_answers_only_the_relay(live):
     for kwargs in ({}, {"additional_headers": {"X-TMDC-Relay": "guess"}}, {"origin": f"http://127.0.0.1:{app.state.viser_port}"}):
         got, code = asyncio.run(direct(**kwargs))
         assert got == [] and code == 1008, (kwargs, len(got), code)
-    assert app.state.session.status["armed"] is False
+    assert app.state.session.status.armed is False
 
 
 # ---- the same attacks from a real browser page ---------------------------------------------------
@@ -462,7 +462,7 @@ def test_a_page_on_another_site_cannot_drive_the_console_from_chromium(live, tmp
 
     evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Evil)
     threading.Thread(target=evil.serve_forever, daemon=True).start()
-    before = app.state.session.status["flight"], app.state.session.status["armed"], app.state.session.paused
+    before = app.state.session.status.flight, app.state.session.status.armed, app.state.session.paused
     with sync_playwright() as pw:
         browser = pw.chromium.launch(
             executable_path=CHROMIUM,
@@ -482,4 +482,4 @@ def test_a_page_on_another_site_cannot_drive_the_console_from_chromium(live, tmp
     assert report["telemetry"] == {"opened": False, "messages": 0}, report
     assert rebound_status == 403
     s = app.state.session
-    assert (s.status["flight"], s.status["armed"], s.paused) == before
+    assert (s.status.flight, s.status.armed, s.paused) == before

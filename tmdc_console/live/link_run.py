@@ -19,13 +19,14 @@ from ..core.frames import euler_to_quat
 from ..core.types import Command, Estimate, Setpoint
 from ..hil.plant import LinkState, MavlinkPlant
 from ..hil.session import AsyncRecorder
+from ..hil.status import LinkStatus
 from ..loop.runner import trace_row
 from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
 from .pilot import ManualPilot
-from .runs import Capabilities, FanView, PayloadView
+from .runs import Capabilities, Conditions, FanView, PayloadView
 
 CALL_HZ = 80.0  # controller calls per second, as in the simulation (the TMAF rate)
 
@@ -169,11 +170,11 @@ class LinkRun:
             return "the vehicle on the link is armed: land and disarm (or kill) before switching"
         return None
 
-    def link_status(self) -> dict[str, Any] | None:
-        return self.plant.status().as_dict()
+    def link_status(self) -> LinkStatus | None:
+        return self.plant.status()
 
-    def conditions(self) -> dict[str, Any]:
-        return {"seed": None, "battery": None}  # a real vehicle: no seed; its battery is in the link status
+    def conditions(self) -> Conditions:
+        return Conditions(seed=None, battery=None)  # a real vehicle: no seed; its battery is in the link status
 
     def live_recorder(self) -> Recorder | None:
         return self.recorder.recorder if self.recorder is not None else None  # behind its writer thread

@@ -48,7 +48,7 @@ def replay_doc(session: Session) -> dict[str, Any]:
         "format": FORMAT,
         "vehicle": session.vehicle.name,
         "workspace": session.workspace,
-        "scenario": session.status.get("scenario") if not session.manual else None,
+        "scenario": session.status.scenario if not session.manual else None,
         "seed": int(run.seed),
         "preset": run.start_preset,
         "gains": {k: v for k, (_, v) in run.start_gains.diff().items()},

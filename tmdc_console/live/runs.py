@@ -11,11 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from ..analysis.metrics import Trace
 from ..core import Gains
 from ..core.types import Command, Estimate, Setpoint
+from ..hil.status import LinkStatus
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
@@ -46,8 +47,20 @@ class Capabilities:
     replayable: bool
 
 
-#: what a scene shows of a payload: name, kg, offset (m, body FLU), size (m)
-PayloadView = tuple[str, float, tuple[float, float, float], float]
+class PayloadView(NamedTuple):
+    """What a scene shows of a payload."""
+
+    name: str
+    mass: float  #: kg
+    offset: tuple[float, float, float]  #: m, body FLU
+    size: float  #: m, the box's edge
+
+
+class Conditions(NamedTuple):
+    """What else decides a flight besides its commands; None where the plant has no such thing."""
+
+    seed: int | None  #: the simulated flight's noise seed
+    battery: float | None  #: thrust for the same command, 1 = a full battery
 
 
 @dataclass(frozen=True)
@@ -128,12 +141,11 @@ class Run(Protocol):
     def refuse_switch(self) -> str | None:
         """Why the plant cannot be swapped now (a vehicle armed), or None."""
 
-    def link_status(self) -> dict[str, Any] | None:
+    def link_status(self) -> LinkStatus | None:
         """The link's state, or None without one."""
 
-    def conditions(self) -> dict[str, Any]:
-        """What else decides the flight: ``seed`` (its noise), ``battery`` (thrust for the
-        same command, 1 = full); None where the plant has no such thing."""
+    def conditions(self) -> Conditions:
+        """What else decides the flight (seed, battery)."""
 
     def live_recorder(self) -> Recorder | None:
         """The recorder writing this flight now (None: not recording, or it stopped)."""

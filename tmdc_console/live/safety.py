@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .runs import Run
+from .status import Fault, LoopView, SafeState
 
 log = logging.getLogger(__name__)
 
@@ -118,19 +119,20 @@ class Safety:
         log.error("safe state: %s", reason)
 
     # ---- what the page shows ------------------------------------------------------------------
-    def loop_view(self, health: LoopHealth, cycles: int, state: str | None = None, **extra: Any) -> dict[str, Any]:
+    def loop_view(self, health: LoopHealth, cycles: int, state: str | None = None, **extra: Any) -> LoopView:
+        """The loop's health for the status; ``extra``: a stuck loop's ``stuck_s`` and ``stage``."""
         if state is None:
             state = "stuck" if health.stuck_since is not None else ("restarted" if health.restarts else "running")
-        return {
-            "state": state,
-            "cycles": cycles,
-            "faults": self.fault_count,
-            "last_fault": self.faults[-1] if self.faults else None,
-            "restarts": health.restarts,
-            "note": self.loop_note,
-            "safe_state": self.safe_state,
+        return LoopView.model_construct(
+            state=state,
+            cycles=cycles,
+            faults=self.fault_count,
+            last_fault=Fault.model_construct(**self.faults[-1]) if self.faults else None,
+            restarts=health.restarts,
+            note=self.loop_note,
+            safe_state=SafeState.model_construct(**self.safe_state) if self.safe_state is not None else None,
             **extra,
-        }
+        )
 
     def alert(self, health: LoopHealth, recorder_error: str | None) -> str | None:
         """One line for the page when something needs the user's attention, else None."""

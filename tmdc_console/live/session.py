@@ -18,8 +18,8 @@ The session is a composition; each part is handed what it needs and never import
   reports a stuck one (on a link, a loop stuck for :data:`STUCK_AFTER` s triggers the failsafe,
   since its set points have stopped).
 
-Nothing may take the loop down: a tick that raises is a fault, reported (``status["loop"]``,
-``status["alert"]``), and the loop goes on (see :mod:`.safety`); a scheduled event that cannot
+Nothing may take the loop down: a tick that raises is a fault, reported (``status.loop``,
+``status.alert``), and the loop goes on (see :mod:`.safety`); a scheduled event that cannot
 be applied is skipped as an error event; a failing recorder stops the recording; a failing
 telemetry publication is counted; none of them stops the flight.
 """
@@ -41,6 +41,7 @@ import numpy as np
 
 from ..analysis.metrics import Trace
 from ..core import Gains
+from ..hil.status import LinkStatus as LinkSnapshot
 from ..isolated import ChildLimits
 from ..loop.headless import provenance
 from ..loop.runner import check_scenario
@@ -59,6 +60,7 @@ from .run_factory import build_run
 from .runs import Run
 from .safety import LoopHealth, Safety
 from .sim_run import SPEEDS
+from .status import KillRecord, LoopView, Status, link_view
 from .steps import AXES, StepResult, TuningSteps
 from .telemetry import INDEX, TelemetryRing, telemetry_row
 from .timeline import Timeline
@@ -95,7 +97,8 @@ class Session:
         self.link = link
         self.telemetry = TelemetryRing()
         self.scene = SceneState()
-        self.status: dict[str, Any] = {}
+        #: rebuilt ten times a second (and after each command); set by the first run below
+        self.status: Status
         #: this flight's events, disturbances and tuning actions alike, each with its response
         self.timeline = Timeline()
         #: sim time of the latest arming (flight time counts from it); None before the first
@@ -242,7 +245,6 @@ class Session:
         self.telemetry.append(
             telemetry_row(tr, run.last_estimate, run.last_setpoint, cmd, self.motors_on, self.flight_time(tr.t))
         )
-        fan = run.fan()
         self.scene = SceneState(
             t=tr.t,
             p=tuple(float(x) for x in tr.p),
@@ -250,7 +252,8 @@ class Session:
             p_sp=tuple(float(x) for x in run.last_setpoint.p),
             rotor_thrust=tuple(float(x) for x in tr.rotor_thrust),
             payloads=run.payloads(),
-            fan=(fan.on, fan.center, fan.radius, self.vehicle.airframe.gear_height) if fan is not None else None,
+            fan=run.fan(),
+            gear_height=self.vehicle.airframe.gear_height,
             crashed=run.crash_reason,
         )
         self.book.mark_applied(tr.t)
@@ -497,7 +500,7 @@ class Session:
         try:  # the loop is dead: nothing else is touching its objects
             self._refresh_status()
         except Exception:  # noqa: BLE001 - what killed the loop may break the status too
-            self.status = self.status | {"loop": self._loop_view(), "alert": self._alert()}
+            self.status = self.status.model_copy(update={"loop": self._loop_view(), "alert": self._alert()})
 
     def _loop_stuck(self, seconds: float, stage: str) -> None:
         """Supervisor thread, every 50 ms while the loop has not beaten for STUCK_AFTER s."""
@@ -506,14 +509,14 @@ class Session:
         self.safety.loop_note = f"control loop stuck in {stage} for {seconds:.1f} s"
         if self.run.caps.streams_setpoints and not self.safety.in_safe_state(self.run):
             self._to_safe_state(f"the control loop was stuck in {stage} for {seconds:.1f} s: set points stopped")
-        self.status = self.status | {"loop": self._loop_view(state="stuck", stuck_s=round(seconds, 2), stage=stage)}
-        self.status["alert"] = self._alert()
+        loop = self._loop_view(state="stuck", stuck_s=round(seconds, 2), stage=stage)
+        self.status = self.status.model_copy(update={"loop": loop, "alert": self._alert()})
 
     def _loop_recovered(self, seconds: float) -> None:
         log.warning("control loop running again after %.2f s stuck", seconds)
         self.safety.loop_note = f"control loop was stuck for {seconds:.1f} s, running again"
 
-    def _loop_view(self, state: str | None = None, **extra: Any) -> dict[str, Any]:
+    def _loop_view(self, state: str | None = None, **extra: Any) -> LoopView:
         return self.safety.loop_view(self._health(), self.loop.cycles, state, **extra)
 
     def _alert(self) -> str | None:
@@ -527,7 +530,7 @@ class Session:
         self.run.reconnect()
         self.pilot.disarm()
 
-    def link_status(self) -> dict[str, Any] | None:
+    def link_status(self) -> LinkSnapshot | None:
         return self.run.link_status()
 
     # ---- commands (all run on the loop thread through submit) -----------------------------------
@@ -587,33 +590,36 @@ class Session:
         pe = list(self.pace.errors)
         crash = run.crash_reason
         motors = self.motors_on
-        self.status = {
-            "t": round(run.time, 3),
-            "flight_t": None if self.armed_at is None else round(run.time - self.armed_at, 3),
-            "armed_at": self.armed_at,
-            "speed": self.speed,
-            "paused": self.paused,
-            "preset": self.preset,
-            "vehicle": self.vehicle.name,
-            "scenario": self._scenario.name if self._scenario else "manual",
-            "flight": self.pilot.state if self.manual else ("done" if run.finished else "scenario"),
-            "armed": (self.pilot.armed if self.manual else True) and self.killed is None and crash is None,
-            "crash": crash,
-            "z": round(float(self.scene.p[2]), 4),
-            "plant": run.caps.kind,
-            "thrust": round(run.last_command.thrust, 2) if run.last_command and motors else 0.0,
-            "motors": "on" if motors else "off",
-            "payloads": [p[0] for p in run.payloads()],
-            **run.conditions(),
-            "link": run.link_status(),
-            "recording": str(self.recording_dir) if self.recording_dir else None,
-            "recording_error": run.recorder_error,
-            "killed": self.killed,
-            "loop": self._loop_view(),
-            "alert": self._alert(),
-            "pacing_error_ms_median": round(1000 * statistics.median(pe), 3) if pe else None,
-            "pacing_error_ms_p95": round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
-        }
+        cond = run.conditions()
+        link = run.link_status()
+        self.status = Status.model_construct(
+            t=round(run.time, 3),
+            flight_t=None if self.armed_at is None else round(run.time - self.armed_at, 3),
+            armed_at=self.armed_at,
+            speed=self.speed,
+            paused=self.paused,
+            preset=self.preset,
+            vehicle=self.vehicle.name,
+            scenario=self._scenario.name if self._scenario else "manual",
+            flight=self.pilot.state if self.manual else ("done" if run.finished else "scenario"),
+            armed=(self.pilot.armed if self.manual else True) and self.killed is None and crash is None,
+            crash=crash,
+            z=round(float(self.scene.p[2]), 4),
+            plant=run.caps.kind,
+            thrust=round(run.last_command.thrust, 2) if run.last_command and motors else 0.0,
+            motors="on" if motors else "off",
+            payloads=[p.name for p in run.payloads()],
+            seed=cond.seed,
+            battery=cond.battery,
+            link=link_view(link) if link is not None else None,
+            recording=str(self.recording_dir) if self.recording_dir else None,
+            recording_error=run.recorder_error,
+            killed=KillRecord.model_construct(**self.killed) if self.killed is not None else None,
+            loop=self._loop_view(),
+            alert=self._alert(),
+            pacing_error_ms_median=round(1000 * statistics.median(pe), 3) if pe else None,
+            pacing_error_ms_p95=round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
+        )
 
     def live_metrics(self, window: float = 10.0) -> dict[str, Any]:
         """See :func:`~.views.live_metrics`."""
@@ -638,7 +644,7 @@ class Session:
             "kept": refs.now_label(),
             "flight_started": started or self._run_started,
             "recording": self.recording_dir.parent.name if self.recording_dir else None,
-            "scenario": self.status.get("scenario", ""),
+            "scenario": self.status.scenario,
             "vehicle": self.vehicle.name,
             "preset": self.preset,
             "presets_flown": sorted({p for p in presets if p}),
@@ -668,7 +674,7 @@ class Session:
         """A and B side by side, like with like (see :meth:`Comparison.ab_metrics`), B being
         this flight under the gains in force."""
         gains = self.book.in_force()
-        label = f"live: {self.status.get('scenario', '')} flight, {self.preset}, {gains_label(gains)}" + (
+        label = f"live: {self.status.scenario} flight, {self.preset}, {gains_label(gains)}" + (
             f", flight time {self.flight_time(self.run.time):.0f} s" if self.armed_at is not None else ", not armed yet"
         )
         b = None

@@ -7,13 +7,14 @@ from pathlib import Path
 from typing import Any
 
 from ..core import Gains
+from ..hil.status import LinkStatus
 from ..loop.runner import SimRun
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event, Scenario
 from ..vehicle import VehicleSpec
 from .pilot import ManualPilot
-from .runs import Capabilities, FanView, PayloadView
+from .runs import Capabilities, Conditions, FanView, PayloadView
 from .script import Script, ScriptEntry
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -110,7 +111,9 @@ class ConsoleSimRun(SimRun):
         return self.plant.truth()
 
     def payloads(self) -> tuple[PayloadView, ...]:
-        return tuple((pl.name, pl.mass, tuple(float(x) for x in pl.offset), pl.size) for pl in self.plant.payloads.values())
+        return tuple(
+            PayloadView(pl.name, pl.mass, tuple(float(x) for x in pl.offset), pl.size) for pl in self.plant.payloads.values()
+        )
 
     def fan(self) -> FanView | None:
         fan = self.plant.fan
@@ -141,11 +144,11 @@ class ConsoleSimRun(SimRun):
     def refuse_switch(self) -> str | None:
         return None
 
-    def link_status(self) -> dict[str, Any] | None:
+    def link_status(self) -> LinkStatus | None:
         return None
 
-    def conditions(self) -> dict[str, Any]:
-        return {"seed": int(self.seed), "battery": round(float(self.plant.battery_factor), 4)}
+    def conditions(self) -> Conditions:
+        return Conditions(seed=int(self.seed), battery=round(float(self.plant.battery_factor), 4))
 
     def live_recorder(self) -> Recorder | None:
         return self.recorder

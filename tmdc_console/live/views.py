@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .runs import FanView, PayloadView
 from .steps import StepResult
 from .telemetry import INDEX, TelemetryRing
 from .timeline import Timeline
@@ -24,10 +25,12 @@ class SceneState:
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     p_sp: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotor_thrust: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
-    #: (name, kg, offset m body FLU, size m) of each payload carried
-    payloads: tuple[tuple[str, float, tuple[float, float, float], float], ...] = ()
-    #: (on, centre m, radius m, the vehicle's gear height m), or None without a fan
-    fan: tuple[bool, tuple[float, float], float, float] | None = None
+    #: each payload carried
+    payloads: tuple[PayloadView, ...] = ()
+    #: the fan, or None without one
+    fan: FanView | None = None
+    #: body origin above the ground contact when landed (m): where the ground is drawn from
+    gear_height: float = 0.0
     crashed: str | None = None
 
 

@@ -13,4 +13,5 @@ def kill_now(session: Session, reason: str) -> dict[str, Any]:
     both callers give: the motor state, the kill record and the link's status (None without)."""
     killed = session.kill(reason)
     # the motors are off now; the pilot's own state follows on the loop's next pass
-    return {"flight": "disarmed", "motors": "off", "killed": killed, "link": session.link_status()}
+    link = session.link_status()
+    return {"flight": "disarmed", "motors": "off", "killed": killed, "link": link.as_dict() if link is not None else None}

@@ -81,16 +81,18 @@ class LinkTab:
             self.link_banner.content = "*Simulator: nothing to arm or send.*"
             self.link_md.content = ""
             return
-        live = not st["dry_run"] and st["state"] in ("arming", "armed")
-        if st["state"] in ("failsafe", "killed"):
-            banner = f"**{text(st['state'].upper())}** — nothing streams until Reconnect. {text((st.get('last_failsafe') or {}).get('reason') or '')}"
+        state = st.state.value
+        live = not st.dry_run and state in ("arming", "armed")
+        if state in ("failsafe", "killed"):
+            why = st.last_failsafe.reason if st.last_failsafe is not None else ""
+            banner = f"**{text(state.upper())}** — nothing streams until Reconnect. {text(why)}"
         elif live:
-            banner = f"**LIVE — {text(st['state'].upper())}**: commands are being SENT to the vehicle on {code(st['url'])}"
-        elif st["dry_run"]:
-            banner = f"**DRY RUN** on {code(st['url'])} — set points computed and logged as *would send* ({st.get('would_send', 0)}); nothing is sent or armed"
+            banner = f"**LIVE — {text(state.upper())}**: commands are being SENT to the vehicle on {code(st.url)}"
+        elif st.dry_run:
+            banner = f"**DRY RUN** on {code(st.url)} — set points computed and logged as *would send* ({st.would_send}); nothing is sent or armed"
         else:
-            banner = f"**Dry run OFF**, not armed ({text(st['state'])}) on {code(st['url'])}: arming will send set points"
-        if not st.get("signing"):
+            banner = f"**Dry run OFF**, not armed ({text(state)}) on {code(st.url)}: arming will send set points"
+        if not st.signing:
             banner += " · **unsigned link** (see below)"
         self.link_banner.content = md(banner)
         self.plant_md.content = md(banner)

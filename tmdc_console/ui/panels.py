@@ -372,26 +372,21 @@ class TabView:
 
     def _refresh_status(self) -> None:
         st = self.session.status
-        flag = f" — **CRASH: {text(st['crash'])}** (Reset to fly again)" if st.get("crash") else ""
-        if st.get("alert"):
-            flag += f"\n\n⚠ **{text(st['alert'])}**"
-        pause = " ⏸ paused" if st.get("paused") else ""
-        ft = st.get("flight_t")
+        flag = f" — **CRASH: {text(st.crash)}** (Reset to fly again)" if st.crash else ""
+        if st.alert:
+            flag += f"\n\n⚠ **{text(st.alert)}**"
+        pause = " ⏸ paused" if st.paused else ""
         clock = (
-            f"**flight {ft:.1f} s** · sim clock {st.get('t', 0):.1f} s"
-            if ft is not None
-            else f"**not armed** · sim clock {st.get('t', 0):.1f} s"
+            f"**flight {st.flight_t:.1f} s** · sim clock {st.t:.1f} s"
+            if st.flight_t is not None
+            else f"**not armed** · sim clock {st.t:.1f} s"
         )
-        payloads = ", ".join(text(p) for p in st.get("payloads") or []) or "none"
-        conditions = (
-            f" · seed {st['seed']} · battery {st['battery']:.0%}"
-            if st.get("seed") is not None and st.get("battery") is not None
-            else ""
-        )
+        payloads = ", ".join(text(p) for p in st.payloads) or "none"
+        conditions = f" · seed {st.seed} · battery {st.battery:.0%}" if st.seed is not None and st.battery is not None else ""
         self.status_md.content = md(
-            f"{clock} (x{st.get('speed', 1):g}){pause} · **{text(st.get('flight', ''))}** · {code(st.get('preset', ''))} · "
-            f"{text(st.get('vehicle', ''))} · {text(st.get('scenario', ''))}\n\n"
-            f"z = {st.get('z', 0):.3f} m · motors **{text(st.get('motors', 'off'))}**, thrust {st.get('thrust', 0):.1f} % · "
+            f"{clock} (x{st.speed:g}){pause} · **{text(st.flight)}** · {code(st.preset)} · "
+            f"{text(st.vehicle)} · {text(st.scenario)}\n\n"
+            f"z = {st.z:.3f} m · motors **{text(st.motors)}**, thrust {st.thrust:.1f} % · "
             f"payloads: {payloads}{conditions}{flag}"
         )
 

@@ -236,34 +236,34 @@ class SceneView:
             self._update_fan(st)
 
     def _update_payloads(self, st: SceneState) -> None:
-        names = {name for name, *_ in st.payloads}
+        names = {pl.name for pl in st.payloads}
         for name in list(self._payload_handles):
             if name not in names:
                 self._payload_handles.pop(name).remove()  # type: ignore[attr-defined]
-        for name, _mass, offset, size in st.payloads:
-            if name not in self._payload_handles:
-                self._payload_handles[name] = self.server.scene.add_box(
-                    f"/vehicle/payload_{name}", color=PAYLOAD_GREEN, dimensions=(size, size, size), position=offset
+        for pl in st.payloads:
+            if pl.name not in self._payload_handles:
+                self._payload_handles[pl.name] = self.server.scene.add_box(
+                    f"/vehicle/payload_{pl.name}", color=PAYLOAD_GREEN, dimensions=(pl.size,) * 3, position=pl.offset
                 )
         if self._spec.gripper is not None:
             jaw = np.array(self._spec.gripper.jaw)
-            held = any(np.linalg.norm(np.array(off) - jaw) < 0.15 for _, _, off, _ in st.payloads)
+            held = any(np.linalg.norm(np.array(pl.offset) - jaw) < 0.15 for pl in st.payloads)
             self._set_jaw(held, self._spec.gripper.finger_length)
 
     def _update_fan(self, st: SceneState) -> None:
-        if st.fan is None or not st.fan[0]:
+        if st.fan is None or not st.fan.on:
             if self._fan_handle is not None:
                 self._fan_handle.remove()  # type: ignore[attr-defined]
                 self._fan_handle = None
             return
         if self._fan_handle is None:
-            _, center, radius, gear = st.fan
+            fan = st.fan
             self._fan_handle = self.server.scene.add_cylinder(
                 "/fan",
-                radius=radius,
+                radius=fan.radius,
                 height=2.5,
                 color=(120, 170, 255),
-                position=(center[0], center[1], -gear + 1.25),
+                position=(fan.center[0], fan.center[1], -st.gear_height + 1.25),
                 opacity=0.15,
             )
 

@@ -10,6 +10,7 @@ from pydantic import Field
 
 from ...hil.link import LinkError, parse_url, serial_device
 from ...hil.profile import HIL_DIR
+from ...live.session import Session
 from ..deps import SessionDep, StrictBody, run_on_loop, unprocessable
 from ..schemas import LinkStatus, NoLink, PlantAnswer, returns
 
@@ -38,7 +39,13 @@ def status(session: SessionDep) -> dict[str, Any]:
     st = session.link_status()
     if st is None:
         raise HTTPException(status_code=404, detail="the console is flying the simulator (PUT /api/link to connect a vehicle)")
-    return st
+    return st.as_dict()
+
+
+def link_dict(session: Session) -> dict[str, Any] | None:
+    """The link's status as the API writes it; None in simulation."""
+    st = session.link_status()
+    return st.as_dict() if st is not None else None
 
 
 @router.get("/profiles", summary="Link profiles shipped in hil/")
@@ -80,7 +87,7 @@ def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
     if req.link is not None:
         check_link(req.link)
     run_on_loop(session, lambda s: s.use_plant(req.link))
-    return {"plant": session.run.caps.kind, "link": session.link_status()}
+    return {"plant": session.run.caps.kind, "link": link_dict(session)}
 
 
 @router.put(
@@ -88,7 +95,7 @@ def use_plant(req: PlantRequest, session: SessionDep) -> dict[str, Any]:
 )
 def dry_run(req: DryRunRequest, session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.set_dry_run(req.on))
-    return session.link_status() or {}
+    return link_dict(session) or {}
 
 
 @router.post(
@@ -96,4 +103,4 @@ def dry_run(req: DryRunRequest, session: SessionDep) -> dict[str, Any]:
 )
 def reconnect(session: SessionDep) -> dict[str, Any]:
     run_on_loop(session, lambda s: s.reconnect())
-    return session.link_status() or {}
+    return link_dict(session) or {}

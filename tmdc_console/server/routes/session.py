@@ -41,35 +41,35 @@ class VehicleRequest(StrictBody):
     "/session", **returns(SessionState), summary="Session state: time, speed, flight state, preset, vehicle, crash, pacing"
 )
 async def get_state(session: SessionDep) -> dict[str, Any]:  # a snapshot read: no worker thread needed
-    return dict(session.status) | {"last_gain_change": session.book.last_gain_change}
+    return session.status.model_dump(exclude_unset=True) | {"last_gain_change": session.book.last_gain_change}
 
 
 @router.post("/session/pause", **returns(Status))
-def pause(session: SessionDep) -> dict[str, Any]:
+def pause(session: SessionDep) -> Status:
     run_on_loop(session, lambda s: s.pause(True))
-    return session.status | {"paused": True}
+    return session.status.model_copy(update={"paused": True})
 
 
 @router.post("/session/resume", **returns(Status))
-def resume(session: SessionDep) -> dict[str, Any]:
+def resume(session: SessionDep) -> Status:
     run_on_loop(session, lambda s: s.pause(False))
-    return session.status | {"paused": False}
+    return session.status.model_copy(update={"paused": False})
 
 
 @router.post("/session/step", **returns(Status), summary="Advance a little while paused")
-def single_step(req: StepRequest, session: SessionDep) -> dict[str, Any]:
+def single_step(req: StepRequest, session: SessionDep) -> Status:
     run_on_loop(session, lambda s: s.single_step(req.seconds))
     return session.status
 
 
 @router.put("/session/speed", **returns(Status))
-def set_speed(req: SpeedRequest, session: SessionDep) -> dict[str, Any]:
+def set_speed(req: SpeedRequest, session: SessionDep) -> Status:
     run_on_loop(session, lambda s: s.set_speed(float(req.speed)))
-    return session.status | {"speed": req.speed}
+    return session.status.model_copy(update={"speed": req.speed})
 
 
 @router.post("/session/reset", **returns(Status), summary="A new flight: manual, or a scenario file")
-def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
+def reset(req: ResetRequest, session: SessionDep) -> Status:
     if req.scenario is not None and req.scenario not in scenarios():
         raise unprocessable(["body", "scenario"], f"no scenario named {req.scenario!r}; shipped: {', '.join(scenarios())}")
     if req.scenario is not None and session.run.caps.scenarios:
@@ -82,7 +82,7 @@ def reset(req: ResetRequest, session: SessionDep) -> dict[str, Any]:
 
 
 @router.put("/session/vehicle", **returns(Status), summary="Fly another vehicle file (starts a new flight)")
-def set_vehicle(req: VehicleRequest, session: SessionDep) -> dict[str, Any]:
+def set_vehicle(req: VehicleRequest, session: SessionDep) -> Status:
     if req.name not in vehicles():
         raise unprocessable(["body", "name"], f"no vehicle named {req.name!r}; shipped: {', '.join(vehicles())}")
     run_on_loop(session, lambda s: s.set_vehicle(req.name))
@@ -110,6 +110,6 @@ def reproduce(session: SessionDep) -> dict[str, Any]:
     return {
         "path": str(path),
         "command": f"tmdc-console replay {shlex.quote(str(path))}",
-        "seed": st.get("seed"),
-        "t": st.get("t"),
+        "seed": st.seed,
+        "t": st.t,
     }

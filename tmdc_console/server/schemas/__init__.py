@@ -2,27 +2,13 @@
 (``/openapi.json``, ``/docs``). Each is built from the dict its handler returns and written back
 unchanged (see :class:`.common.Body`)."""
 
+from ...live.status import Failsafe, KillRecord, LinkStatus, LoopView, Status
 from .common import Body, Number, returns
 from .comparison import AbMetrics, AbRow, ActiveReference, KeptReference, Overlay, References
 from .events import InjectedEvent, LiveMetrics, StepResult, TimelineEvent
 from .files import Job, Recording, SweepResult, SweepSpec, TelemetryRows
 from .gains import GainDiff, GainsApplied, GainSpec, GainsView, ProfileLoaded, ProfilePreview, ProfileSaved, TunedLoaded
-from .session import (
-    Failsafe,
-    GainChange,
-    KillAnswer,
-    KillRecord,
-    LinkStatus,
-    LoopView,
-    NoLink,
-    PilotAnswer,
-    PlantAnswer,
-    PresetAnswer,
-    Reproduction,
-    SessionState,
-    Setpoint,
-    Status,
-)
+from .session import GainChange, KillAnswer, NoLink, PilotAnswer, PlantAnswer, PresetAnswer, Reproduction, SessionState, Setpoint
 
 __all__ = [
     "AbMetrics",
