@@ -62,6 +62,17 @@ def tab(base: str, init: str = "") -> Iterator[object]:
             ctx.close()
 
 
+#: an element's box on the page (CSS px)
+BOX = "e => { const r = e.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; }"
+BOXES = f"es => es.map({BOX})"
+#: the panel's buttons a user reaches for after a KILL or a crash
+PANEL_BUTTONS = ("KILL motors", "Pause", "Reset")
+
+
+def overlap(a: list[float], b: list[float]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
 def flying(base: str) -> None:
     api(base, "/api/session/reset", {})
     api(base, "/api/flight/takeoff", {"z": 1.0})
@@ -77,14 +88,21 @@ def test_the_top_bar_kill_fires_on_press_on_the_shortcut_and_on_enter(console):
     base = console
     with tab(base) as page:
         flying(base)
+        before = [
+            page.frame_locator("#console").get_by_role("button", name=n).first.evaluate(f"e => ({BOX})(e)") for n in PANEL_BUTTONS
+        ]
         box = page.locator("#kill").bounding_box()
         page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
         page.mouse.down()  # pressed, not released: a click would still be waiting
         wait_for(lambda: motors_off(base), 10, "KILL on pointerdown")
         page.mouse.up()
 
-        flying(base)
+        # the panel's alert appeared (KILLED ...): what a user presses next did not move
         frame = page.frame_locator("#console")
+        frame.get_by_text("motors off").first.wait_for(timeout=10_000)
+        assert [frame.get_by_role("button", name=n).first.evaluate(f"e => ({BOX})(e)") for n in PANEL_BUTTONS] == before
+
+        flying(base)
         frame.get_by_role("button", name="Take off").focus()  # the focus inside the console's frame
         page.keyboard.press("Control+Shift+K")
         wait_for(lambda: motors_off(base), 10, "KILL on Ctrl+Shift+K from inside the frame")
@@ -102,6 +120,15 @@ def test_a_software_renderer_starts_with_plots_only_and_says_why(console):
         frame = page.frame_locator("#console")
         frame.get_by_text("draws WebGL in software").first.wait_for(timeout=30_000)
         assert frame.locator("canvas:not(.uplot canvas)").evaluate_all("cs => cs.every(c => c.offsetParent === null)")
+        # the toasts (ours, and viser's own about software WebGL) cover nothing pressed in a hurry
+        toasts = frame.locator(".mantine-Notification-root").evaluate_all(BOXES)
+        assert toasts, "no toast shown"
+        pressed = [
+            frame.get_by_role("button", name=name).first.evaluate(f"e => ({BOX})(e)")
+            for name in ("KILL motors", "Pause", "Reset")
+        ]
+        pressed.append(frame.get_by_text("sim clock").first.evaluate(f"e => ({BOX})(e)"))  # the status line
+        assert not [(t, b) for t in toasts for b in pressed if overlap(t, b)], (toasts, pressed)
 
 
 def test_frames_that_fall_behind_step_the_view_down_but_a_chosen_view_is_kept(console):

@@ -35,6 +35,8 @@ _INDEX = {c: i for i, c in enumerate(ALPHABET)}
 ASSET_PREFIX = "/viser/assets/"
 #: our own boot module (in web/): publishes the zstd module, then imports the app
 BOOT_SCRIPT = "/web/viser-boot.js"
+#: the console's own rules for viser's page (where its toasts go)
+CONSOLE_STYLE = "/web/viser-console.css"
 
 
 class ViserPageError(RuntimeError):
@@ -106,6 +108,7 @@ def unpack(page: str) -> ViserPage:
     body = (
         head
         + f'<link rel="stylesheet" href="{ASSET_PREFIX}{css.name}">\n'
+        + f'<link rel="stylesheet" href="{CONSOLE_STYLE}">\n'
         + f'<script type="module" src="{BOOT_SCRIPT}" data-zstd="{ASSET_PREFIX}{zstd.name}" data-app="{ASSET_PREFIX}{js.name}"></script>'
         + page[tag.end() :]
     )

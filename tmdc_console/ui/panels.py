@@ -6,7 +6,7 @@ page has processed it (a round trip through the page's message queue) before the
 page -- software WebGL, a busy CPU -- therefore gets fewer, fresh frames instead of a backlog
 that grows without bound, and its clicks are not stuck behind seconds of queued drawing.
 
-- Main panel (docked right): session controls, status and KILL (here), then tabs Fly
+- Main panel (docked right): KILL, session controls and the status (here), then tabs Fly
   (:mod:`.fly_tab`), Gains (:mod:`.gains_tab`: one slider per declared gain), Scenario
   (:mod:`.scenario_tab`), Tune (:mod:`.tune_tab`, with :mod:`.sweeps_panel`), Logs
   (:mod:`.logs_tab`: A/B references, recordings) and Link (:mod:`.link_tab`).
@@ -269,16 +269,18 @@ class TabView:
     def _build_main(self) -> None:
         gui = self.gui
         gui.main_panel.dock_right()
-        self.status_md = gui.add_markdown("starting ...")
-        ctl = gui.add_button_group("Simulation", options=("Pause", "Resume", "Step 0.1 s", "Reset"))
-        ctl.on_click(self._on_sim_control)
-        self.speed = gui.add_dropdown("Speed", options=tuple(f"x{s:g}" for s in SPEEDS), initial_value=f"x{self.session.speed:g}")
-        self.speed.on_update(lambda ev: ev.client and self._submit(ev, lambda s, v=float(ev.target.value[1:]): s.set_speed(v)))
-        self.plant_md = gui.add_markdown("")
+        # the buttons first, the texts after them: a status that grows (a crash, an alert) moves
+        # nothing a user presses in a hurry
         self.kill = gui.add_button(
             "KILL motors", color="red", hint="Motors off at once, in the air too (the vehicle falls); on a link, a forced disarm."
         )
         self.kill.on_click(self._on_kill)
+        ctl = gui.add_button_group("Simulation", options=("Pause", "Resume", "Step 0.1 s", "Reset"))
+        ctl.on_click(self._on_sim_control)
+        self.speed = gui.add_dropdown("Speed", options=tuple(f"x{s:g}" for s in SPEEDS), initial_value=f"x{self.session.speed:g}")
+        self.speed.on_update(lambda ev: ev.client and self._submit(ev, lambda s, v=float(ev.target.value[1:]): s.set_speed(v)))
+        self.status_md = gui.add_markdown("starting ...")
+        self.plant_md = gui.add_markdown("")
         tabs = gui.add_tab_group()
         with tabs.add_tab("Fly", viser.Icon.PLANE):
             self.fly = FlyTab(gui, self.session, self._submit, self.scene)
