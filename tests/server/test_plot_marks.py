@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tmdc_console.ui.plots import MARKS, mark_class, with_marks
+from tmdc_console.ui.plots import MARKS, PLOTS, mark_class, with_marks, y_range
 
 KINDS = ["push", "grasp", "gains", "kill", "release", "error", "setpoint", "fan", "crash"]
 
@@ -57,3 +57,20 @@ def test_kill_and_faults_have_their_own_class_and_unknown_kinds_fall_into_the_la
     assert names[mark_class("kill")] == names[mark_class("error")] == "events: KILL, fault"
     assert mark_class("push") == mark_class("grasp") != mark_class("gains") != mark_class("kill")
     assert mark_class("something new") == len(MARKS) - 1
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_thrust_axis_shows_every_sample_and_no_impossible_thrust(seed):
+    """Hover, KILL (thrust 0), a full-throttle climb, in random windows: the axis holds every
+    sample, at least its minimum span, and never runs below 0 % or above 100 %."""
+    rng = np.random.default_rng(seed)
+    spec = next(p for p in PLOTS if p.name == "thrust")
+    prev = None
+    for _ in range(30):
+        kind = rng.integers(3)
+        data = [rng.normal(52, 2, 50), np.zeros(50), np.clip(rng.normal(95, 5, 50), 0, 100)][kind]
+        lo, hi = float(data.min()), float(data.max())
+        prev = y_range(lo, hi, prev, spec.min_span, spec.bounds)
+        assert prev[0] <= lo and hi <= prev[1], (lo, hi, prev)
+        assert prev[1] - prev[0] >= spec.min_span
+        assert 0.0 <= prev[0] and prev[1] <= 100.0, prev

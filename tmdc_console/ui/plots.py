@@ -45,11 +45,20 @@ class PlotSpec:
     min_span: float  # y units: the axis never shows less, so its ticks stay distinct
     ref: tuple[str, ...] = ()  # keys of the A series overlaid (see references.SERIES)
     height: int = 140
+    #: what the quantity can be at all (y units): the axis never runs past it
+    bounds: tuple[float, float] = (-math.inf, math.inf)
 
 
 PLOTS = (
     PlotSpec("z", "z (m)", (("z", "#1f77b4", "z"), ("z*", "#222222", "z_sp")), 0.1, ("z",)),
-    PlotSpec("thrust", "thrust %", (("thrust", "#d62728", "thrust"), ("Γ", "#ff9f40", "gamma")), 4.0, ("thrust", "gamma")),
+    PlotSpec(
+        "thrust",
+        "thrust %",
+        (("thrust", "#d62728", "thrust"), ("Γ", "#ff9f40", "gamma")),
+        4.0,
+        ("thrust", "gamma"),
+        bounds=(0.0, 100.0),
+    ),
     PlotSpec("tmaf", "dΓ %, e_a", (("dΓ (%)", "#2ca02c", "d_gamma"), ("e_a (m/s²)", "#9467bd", "e_a")), 0.5, ("d_gamma", "e_a")),
     PlotSpec("xy", "error (m)", (("x - x*", "#1f77b4", "x_err"), ("y - y*", "#ff7f0e", "y_err")), 0.04, ("x_err", "y_err")),
     PlotSpec(
@@ -98,18 +107,26 @@ def nice_step(span: float) -> float:
     return next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
 
 
-def y_range(lo: float, hi: float, prev: tuple[float, float] | None, min_span: float) -> tuple[float, float]:
+def y_range(
+    lo: float,
+    hi: float,
+    prev: tuple[float, float] | None,
+    min_span: float,
+    bounds: tuple[float, float] = (-math.inf, math.inf),
+) -> tuple[float, float]:
     """A y range for data in [lo, hi]: at least ``min_span`` wide, rounded outward to a nice
-    step; ``prev`` is kept while the data stays inside it and fills more than a third of it."""
+    step and cut at ``bounds`` (a thrust axis shows no negative thrust, however its data sit);
+    ``prev`` is kept while the data stays inside it and fills more than a third of it."""
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        return prev or (-min_span / 2, min_span / 2)
+        return prev or (max(-min_span / 2, bounds[0]), min(min_span / 2, bounds[1]))
     need = max(hi - lo, min_span)
     if prev is not None and prev[0] <= lo and hi <= prev[1] and (prev[1] - prev[0]) <= 3.0 * need:
         return prev
     mid = 0.5 * (lo + hi)
     span = need * 1.3
     step = nice_step(span)
-    return (math.floor((mid - span / 2) / step) * step, math.ceil((mid + span / 2) / step) * step)
+    y0, y1 = math.floor((mid - span / 2) / step) * step, math.ceil((mid + span / 2) / step) * step
+    return (max(y0, min(bounds[0], lo)), min(y1, max(bounds[1], hi)))
 
 
 class LivePlots:
@@ -197,7 +214,7 @@ class LivePlots:
                     ys.append(a)
             both = np.concatenate([y[np.isfinite(y)] for y in ys] or [np.zeros(1)])
             lo, hi = (float(both.min()), float(both.max())) if both.size else (math.nan, math.nan)
-            yr = y_range(lo, hi, self.ranges.get(p.name), p.min_span)
+            yr = y_range(lo, hi, self.ranges.get(p.name), p.min_span, p.bounds)
             self._chart(PLOTS.index(p), p, yr).data = with_marks(x, ys, marks, yr)
 
 
