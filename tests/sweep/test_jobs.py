@@ -13,7 +13,9 @@ import yaml
 
 from tests.server.clients import local_client
 from tmdc_console.assembly import ConsoleConfig, create_app
+from tmdc_console.core import Gains
 from tmdc_console.flights.batch import MAX_BATCH
+from tmdc_console.profiles import load_profile
 
 from .conftest import sweep_spec, tune_panel
 
@@ -171,11 +173,17 @@ def test_a_spec_is_resolved_and_read_once_on_its_way_into_a_job(kind, short_scen
         if getattr(mod, "resolve_data_file", None) is real_resolve:  # wherever a module took it from
             monkeypatch.setattr(mod, "resolve_data_file", resolve)
     monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: started.append(cmd) or Finished())
-    job = jobs.JobRunner(tmp_path / "logs").start(str(path))
+    live = Gains().with_updates({"tmaf.alpha_z": 1.25})  # the console's gains as it starts the job
+    job = jobs.JobRunner(tmp_path / "logs").start(str(path), live_gains=live)
     assert reads == [path] and [p for p in resolved if p == path] == [path]
     assert job.spec.kind == kind and job.out == tmp_path / "logs" / ("sweeps" if kind == "sweep" else "autotune") / "once"
     cmd = started[0]
     assert cmd[cmd.index("tmdc_console.cli") + 1 :][:2] == [kind, str(path)]
+    if kind == "sweep":  # its maps mark the console's gains, handed over as a profile
+        mark = cmd[cmd.index("--mark") + 1 :][:2]
+        assert mark[0] == "the console's gains" and load_profile(mark[1])[0] == live
+    else:
+        assert "--mark" not in cmd
     assert job.spec.runs == (4 if kind == "sweep" else 2 * 2 + 2 * 3)
 
 

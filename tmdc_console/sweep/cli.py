@@ -18,12 +18,14 @@ def _runner(args: argparse.Namespace):  # noqa: ANN202
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from ..profiles import load_profile
     from .run import run_sweep
     from .spec import load_sweep
 
     spec = load_sweep(args.spec)
     out = Path(args.out or Path("logs") / spec.folder / spec.name)
-    res = run_sweep(spec, out, workers=args.workers, runner=_runner(args), progress=not args.quiet)
+    mark = {label: load_profile(path)[0] for label, path in args.mark}
+    res = run_sweep(spec, out, workers=args.workers, runner=_runner(args), progress=not args.quiet, mark=mark)
     crashes = sum(1 for r in res["table"] if r["crash"])
     print(f"{spec.name}: {res['total']} cases ({res['ran']} flown now, {res['skipped']} already done), {crashes} crashed")
     for name, path in res["files"].items():
@@ -68,6 +70,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--workers", type=int, default=os.cpu_count() or 2, help="local processes (default: all cores)")
         p.add_argument("--ray", default=None, metavar="ADDRESS", help="run on Ray instead: a cluster address, 'auto', or 'local'")
         p.add_argument("--quiet", "-q", action="store_true")
+        if name == "sweep":
+            p.add_argument(
+                "--mark",
+                nargs=2,
+                action="append",
+                default=[],
+                metavar=("LABEL", "PROFILE"),
+                help="also mark a profile's gains on the maps, with this label (repeatable)",
+            )
         if name == "autotune":
             p.add_argument("--save-profile", default=None, help="also write the tuned profile here (e.g. sim/profiles/mine.yaml)")
         p.set_defaults(func=fn)

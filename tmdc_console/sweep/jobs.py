@@ -20,10 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..core import Gains
+from ..profiles import save_profile
 from .progress import BEST_SO_FAR, PROGRESS_FILE, read_progress
 from .spec import RESULT_FOLDERS, SWEEP_DIR, SweepError, TuneSpec, load_spec
 
 LOG_FILE = "job.log"
+#: the console's gains when a sweep started (its maps mark them), in the sweep's folder
+LIVE_GAINS_FILE = "console_gains.yaml"
 
 
 @dataclass(frozen=True)
@@ -141,7 +145,9 @@ class JobRunner:
     def running(self) -> Job | None:
         return next((j for j in self.jobs if j.state == "running"), None)
 
-    def start(self, spec: str | Path) -> Job:
+    def start(self, spec: str | Path, live_gains: Gains | None = None) -> Job:
+        """Start ``spec`` in its own process group. ``live_gains``: the console's gains now, which a
+        sweep's maps then mark (as "the console's gains") beside the paper's."""
         info = inspect_spec(spec)  # refuse a bad spec here, with its message, not in a log file
         with self._lock:
             busy = self.running()
@@ -152,6 +158,9 @@ class JobRunner:
             (out / PROGRESS_FILE).unlink(missing_ok=True)
             cmd = [sys.executable, "-m", "tmdc_console.cli", info.kind, str(info.path), "--out", str(out)]
             cmd += ["--workers", str(self.workers), "--quiet"]
+            if live_gains is not None and info.kind == "sweep":
+                marked = save_profile(out / LIVE_GAINS_FILE, live_gains, {"note": "the console's gains when the sweep started"})
+                cmd += ["--mark", "the console's gains", str(marked)]
             if self.niceness and shutil.which("nice"):
                 cmd = ["nice", "-n", str(self.niceness), *cmd]
             with (out / LOG_FILE).open("w", encoding="utf-8") as log:

@@ -78,10 +78,12 @@ def run_sweep(
     runner: Runner = local_runner,
     progress: bool = True,
     limit: int | None = None,
+    mark: dict[str, Gains] | None = None,
 ) -> dict[str, Any]:
     """Fly every case of ``spec`` not already in ``out/cases.jsonl``; write the table.
 
     limit: fly at most this many new cases (then stop, as an interruption would).
+    mark: more gains to mark on the maps, by label (the console marks its own live gains).
     Returns {"table": rows, "ran": n new, "skipped": n resumed, "files": {...}}.
     """
     out.mkdir(parents=True, exist_ok=True)
@@ -112,7 +114,7 @@ def run_sweep(
             runner([c for _, _, c in todo], workers, progress=progress, desc=f"sweep {spec.name}", on_row=on_row)
     table = [_table_row(spec, done[k]) for k, _, _ in keyed if k in done]
     files = write_table(spec, table, out)
-    files.update(write_maps(spec, table, out))
+    files.update(write_maps(spec, table, out, mark))
     if spec.design == "oat":
         plot = plot_oat(spec, table, out)
         if plot is not None:
@@ -164,9 +166,9 @@ def _aggregate(values: list[float | None], crashes: list[bool], metric: str) -> 
     return float(np.mean(good)) if good else math.nan
 
 
-def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[str, Path]:
+def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path, mark: dict[str, Gains] | None = None) -> dict[str, Path]:
     """One heat map per ``maps`` entry and controller: mean over seeds (crashed runs count in
-    crash_rate only). With several maps and a fork-capable OS, all but the first are drawn at
+    crash_rate only), marking the paper's gains, the base profile's and those in ``mark``. With several maps and a fork-capable OS, all but the first are drawn at
     once in forked processes (a map is 0.2-0.4 s of CPU, after the last case); a map whose
     process fails is drawn here instead, so an error still says what went wrong."""
     if not spec.maps:
@@ -189,8 +191,10 @@ def write_maps(spec: SweepSpec, table: list[dict[str, Any]], out: Path) -> dict[
                     cell = [r for r in rows if r.get(m.x) == x and r.get(m.y) == y]
                     grid[iy, ix] = _aggregate([r.get(m.metric) for r in cell], [r["crash"] for r in cell], m.metric)
             path = out / "maps" / f"map{i}_{m.metric}_{ctrl}.png"
-            base = resolve_gains(spec.gains.get(ctrl))
-            marks = _marks(m.x, m.y, xs, ys, base, from_profile=bool(spec.gains.get(ctrl)))
+            shown = {"the paper's gains": Gains()}
+            if spec.gains.get(ctrl):
+                shown["base profile"] = resolve_gains(spec.gains[ctrl])
+            marks = _marks(m.x, m.y, xs, ys, shown | (mark or {}))
             label = f"{m.metric} ({metric_unit(spec.metrics.get(m.metric, m.metric))})"
             jobs.append((f"map{i}_{ctrl}", path, f"{spec.name}: {m.metric} [{ctrl}]", label, m.x, m.y, xs, ys, grid, marks))
     forked = []
@@ -224,11 +228,11 @@ def _nominal(key: str, gains: Gains) -> float | None:
         return None
 
 
-def _marks(x: str, y: str, xs: list, ys: list, base: Gains, from_profile: bool) -> list[tuple[str, float, float]]:
-    """Where the paper's gains (and a profile's, when the sweep starts from one) fall on a
-    map: (label, x, y) in the map's cell coordinates, for each that falls inside it."""
+def _marks(x: str, y: str, xs: list, ys: list, shown: dict[str, Gains]) -> list[tuple[str, float, float]]:
+    """Where each of ``shown`` (label: gains) falls on a map: (label, x, y) in the map's cell
+    coordinates, for each inside it and not on the same spot as one before it."""
     out = []
-    for label, gains in [("the paper's gains", Gains())] + ([("base profile", base)] if from_profile else []):
+    for label, gains in shown.items():
         vx, vy = _nominal(x, gains), _nominal(y, gains)
         if vx is None or vy is None or not (xs[0] <= vx <= xs[-1] and ys[0] <= vy <= ys[-1]):
             continue
@@ -237,6 +241,10 @@ def _marks(x: str, y: str, xs: list, ys: list, base: Gains, from_profile: bool) 
         if not any(abs(cx - m[1]) < 1e-9 and abs(cy - m[2]) < 1e-9 for m in out):
             out.append((label, cx, cy))
     return out
+
+
+#: how the marked gains are drawn, in order (the paper's, a base profile's, the console's)
+MARKERS = ("*", "o", "s")
 
 
 def _draw_map(
@@ -268,10 +276,10 @@ def _draw_map(
             r, g, b, _ = im.cmap(im.norm(v)) if math.isfinite(v) else (1, 1, 1, 1)
             ink = "k" if 0.3 * r + 0.59 * g + 0.11 * b > 0.5 else "w"
             ax.text(ix, iy, "crash" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", color=ink, fontsize=8)
-    for (label, cx, cy), marker in zip(marks, ("*", "o"), strict=False):
+    for (label, cx, cy), marker in zip(marks, MARKERS, strict=False):
         ax.plot(cx, cy, marker, ms=16, mfc="none", mec="#d62728", mew=2.0, label=label)
     if marks:
-        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2, fontsize=8, frameon=False)
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=3, fontsize=8, frameon=False)
     fig.colorbar(im, ax=ax, label=metric)
     ax.set_title(title)
     fig.savefig(path, dpi=110)

@@ -119,7 +119,7 @@ class SweepsPanel:
         if s is None or self.jobs is None:
             return
         try:
-            job = self.jobs.start(s.path)
+            job = self.jobs.start(s.path, live_gains=self.session.gains)
         except (SweepError, JobBusy) as exc:
             self._notify(ev, "Not started", str(exc), "red")
             return

@@ -74,7 +74,7 @@ def start_job(body: JobRequest, runner: JobsDep, session: SessionDep) -> dict[st
     # a shipped name, or a file in the logs folder: the API reaches no other file (the CLI does)
     spec = body.spec if body.spec in names else confined_path(session.logs_dir, body.spec, ["body", "spec"])
     try:
-        return runner.start(spec).to_dict()
+        return runner.start(spec, live_gains=session.gains).to_dict()
     except SweepError as exc:
         raise unprocessable(["body", "spec"], str(exc)) from None
     except JobBusy as exc:
