@@ -27,12 +27,13 @@ def _pair(cells: Mapping[str, Any], ctrl: str, unit: str) -> str:
         c = cells.get(ctrl, {}).get(gs)
         if c is None:
             continue
-        s = fmt(c["mean"], unit)
+        # one bracket for both counts: "[7 crash] [3 no value]" would be a Markdown reference link
+        counts = []
         if c.get("n_crashed"):
-            s += f" [{c['n_crashed']} {FAIL}]"
+            counts.append(f"{c['n_crashed']} {FAIL}")
         if c.get("n_missing"):
-            s += f" [{c['n_missing']} no value]"
-        parts.append(s)
+            counts.append(f"{c['n_missing']} no value")
+        parts.append(fmt(c["mean"], unit) + (f" [{', '.join(counts)}]" if counts else ""))
     return " / ".join(parts) if parts else "n/a"
 
 
