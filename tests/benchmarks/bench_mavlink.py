@@ -1,4 +1,4 @@
-"""MAVLink HIL benchmark (on demand, not collected by pytest): prints numbers for the README.
+"""MAVLink HIL benchmark (on demand, not collected by pytest): prints numbers for ``docs/hil.md``.
 
     python tests/benchmarks/bench_mavlink.py [--hover 20] [--links udp,pty]
 

@@ -1,6 +1,6 @@
 """Closed loop on a vertical point mass whose mass the controller is never told.
 
-Numbers printed here are the ones quoted in the README (run with ``pytest -s``).
+Numbers printed here are the ones quoted in ``docs/controller.md`` (run with ``pytest -s``).
 """
 
 import numpy as np

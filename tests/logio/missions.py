@@ -1,4 +1,4 @@
-"""Synthetic flights in the shapes other teams log, for the readers and the README table.
+"""Synthetic flights in the shapes other teams log, for the readers and the log-review table (``docs/flight-logs.md``).
 
 A :class:`Mission` is a path through knots (t, x, y, z) with minimum-jerk moves between them,
 flown by an ideal vehicle: p, v, a exact at 1 kHz, the attitude that produces the horizontal
@@ -118,7 +118,7 @@ class Mission:
         return np.where(lagged & self.is_armed(t), 2, 1)
 
     def detector_flights(self) -> list[tuple[float | None, float | None]]:
-        """The land detector's flights (what the log itself says): the truth of the README table."""
+        """The land detector's flights (what the log itself says): the truth of the log-review table."""
         return [
             (None if a is None else round(a + self.detector_lag, 3), None if b is None else round(b + self.detector_lag, 3))
             for a, b in self.flights()

@@ -1,11 +1,11 @@
-"""The README's log-review table: truth against what ``tmdc-console logs`` finds, per fixture.
+"""The log-review table of ``docs/flight-logs.md``: truth against what ``tmdc-console logs`` finds, per fixture.
 
 Real logs: the fixtures in ``logs/fixtures/real-logs`` with the truth their README measured.
 Synthetic: the :mod:`.missions` written as mavros ROS 1 bags, mavros ROS 2 bags (sqlite3 and
 MCAP) and PX4 uXRCE-DDS ROS 2 bags (px4_msgs) with rosbags; their truth is what the writer put
 in (the land detector's times, the hover thrust, the grasp).
 
-    python -m tests.logio.review_table      # print both tables (to paste into the README)
+    python -m tests.logio.review_table      # print both tables (to paste into docs/flight-logs.md)
 """
 
 from __future__ import annotations
@@ -196,7 +196,7 @@ def synthetic_rows(written: dict[str, tuple[Path, M.Mission]]) -> list[Row]:
 
 
 def tables(written: dict[str, tuple[Path, M.Mission]]) -> str:
-    """Both tables as the README shows them."""
+    """Both tables as ``docs/flight-logs.md`` shows them."""
     return (
         "Real logs (recorded by others, `logs/fixtures/real-logs`):\n\n"
         + markdown(real_rows())

@@ -1,5 +1,5 @@
 """The review on bags in the shapes other teams record -- mavros ROS 1, mavros ROS 2 (sqlite3 and
-MCAP), PX4's uXRCE-DDS bridge (px4_msgs) -- written with rosbags, and the README's log table.
+MCAP), PX4's uXRCE-DDS bridge (px4_msgs) -- written with rosbags, and the manual's log-review table.
 
 Synthetic, so they check the readers (every state, thrust and motor topic, both storages,
 empty and single-message topics), not the detectors; the real logs do that
@@ -22,7 +22,7 @@ from . import missions as M
 from . import review_table as RT
 from . import writers as W
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+PAGE = Path(__file__).resolve().parents[2] / "docs" / "flight-logs.md"
 
 
 @pytest.fixture(scope="module")
@@ -30,10 +30,10 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, M
     return RT.write_all(tmp_path_factory.mktemp("synthetic"))
 
 
-def test_readme_log_table_is_generated_from_the_fixtures(written: dict) -> None:
-    """The README quotes, verbatim, the truth-vs-detected tables built from every fixture
-    (``python -m tests.logio.review_table`` prints them)."""
-    assert RT.tables(written).strip() in README.read_text()
+def test_log_review_page_table_is_generated_from_the_fixtures(written: dict) -> None:
+    """The flight-log page (``docs/flight-logs.md``) quotes, verbatim, the truth-vs-detected tables
+    built from every fixture (``python -m tests.logio.review_table`` prints them)."""
+    assert RT.tables(written).strip() in PAGE.read_text()
 
 
 @pytest.mark.parametrize("name", list(RT.SYNTHETIC))

@@ -1,5 +1,5 @@
 """Closed loop on the full simulated vehicle (PyBullet + flight controller + sensors + EKF)
-with the paper's gains. Numbers print with ``pytest -s``; the README quotes them."""
+with the paper's gains. Numbers print with ``pytest -s``; ``docs/simulation.md`` quotes them."""
 
 import pytest
 

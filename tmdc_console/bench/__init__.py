@@ -8,7 +8,7 @@ sweeps fly too. ``Case``, ``metric_value``, ``run_case`` and ``run_cases`` are n
 - :mod:`.tuner` -- :func:`tune`: equal-budget, chatter-constrained search per controller.
 - :mod:`.stats` -- from result rows to cells, derived lines, failures and rankings.
 - :mod:`.markdown`, :mod:`.results_json`, :mod:`.figures` -- results.md, results.json, the PNGs.
-- :mod:`.readme_table` -- the README section from a results JSON.
+- :mod:`.readme_table` -- the tables of ``docs/benchmark.md`` from a results JSON.
 - :mod:`.suite` -- the whole benchmark (``tmdc-console bench``).
 """
 

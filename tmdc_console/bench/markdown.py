@@ -1,5 +1,5 @@
 """The benchmark's markdown: results.md (every table of a run, its provenance and its cost) and
-the formatting the README's tables share (:mod:`.readme_table`)."""
+the formatting the benchmark page's tables share (:mod:`.readme_table`)."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
-"""The README's benchmark tables, generated from a results document (``results.json``).
+"""The benchmark page's tables (``docs/benchmark.md``), generated from a results document (``results.json``).
 
     python -m tmdc_console.bench.readme_table sim/bench/results.json
 
-prints the tables the README quotes -- the paper's results table beside the simulation's
+prints the tables the page quotes -- the paper's results table beside the simulation's
 (paper gains / tuned gains per controller), the payload and take-off/hover/land summaries,
 the gains side by side, DA's lambda sweep, the ranking against the loop rates and the run's
 cost -- so a reader can regenerate them from the committed JSON, or from a rerun, and compare.
@@ -110,7 +110,7 @@ def cost_line(doc: Mapping[str, Any]) -> str:
 
 
 def readme_tables(doc: Mapping[str, Any]) -> str:
-    """Every generated table of the README section, in order (the README quotes this verbatim;
+    """Every generated table of the benchmark page, in order (``docs/benchmark.md`` quotes this verbatim;
     every other metric is in ``results.md``)."""
     parts = [
         "### The paper's table beside the simulation",

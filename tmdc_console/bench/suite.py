@@ -5,7 +5,7 @@
 
 Outputs in ``out``: ``results.json`` (every cell's per-seed values, the cases that produced
 them, the gains, the tuning trials, rankings, failures, cost), ``results.md`` (the tables),
-``readme_table.md`` (the README's section tables) and the figures (PNG). The tuned profiles
+``readme_table.md`` (the tables ``docs/benchmark.md`` quotes) and the figures (PNG). The tuned profiles
 go to ``sim/profiles/tuned_<controller>.yaml`` on a full run and to ``out/profiles/`` on a
 quick one, so a smoke run never overwrites the shipped profiles.
 """

@@ -148,7 +148,7 @@ def make_typestore() -> Typestore:
 
 
 def topics_markdown() -> str:
-    """The topic table as Markdown (for the README and ``--help`` texts)."""
+    """The topic table as Markdown (for the recording format in ``docs/simulation.md`` and ``--help`` texts)."""
     rows = ["| topic | type | content |", "|---|---|---|"]
     rows += [f"| `{name}` | `{info.msgtype}` | {info.description} |" for name, info in TOPICS.items()]
     return "\n".join(rows)

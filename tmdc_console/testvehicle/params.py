@@ -2,7 +2,7 @@
 
 Names, defaults and ranges follow PX4's parameter reference (``commander_params.yaml``,
 ``mc_pos_control_params.c``, ``navigator/*_params.c``); defaults the test vehicle changes are
-marked ``ours`` (the README lists them). Integers travel the way PX4 sends them, "bytewise" in
+marked ``ours`` (``docs/test-vehicle.md`` lists them). Integers travel the way PX4 sends them, "bytewise" in
 PARAM_VALUE's float (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE, announced in
 AUTOPILOT_VERSION), which is what MAVSDK and QGroundControl decode for a PX4 autopilot.
 """

@@ -3,7 +3,7 @@
 ``python -m tmdc_console.testvehicle --link URL [--mode sim|hil]`` (or ``tmdc-console hil
 vehicle``). No PX4 or ArduPilot SITL runs here, so this follows the MAVLink message definitions
 (common.xml) and PX4's own rules (its commander and navigator source, its parameter reference);
-what was checked against what, and what still differs from PX4, is in the README's HIL section.
+what was checked against what, and what still differs from PX4, is in ``docs/test-vehicle.md``.
 
 Modes:
 
