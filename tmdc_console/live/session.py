@@ -27,17 +27,13 @@ telemetry publication is counted; none of them stops the flight.
 from __future__ import annotations
 
 import logging
-import math
 import shutil
-import statistics
 import threading
 import time
 from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..analysis.metrics import Trace
 from ..core import Gains
@@ -52,19 +48,20 @@ from ..scenarios.model import MAX_DURATION, Event
 from ..vehicle import DEFAULT_VEHICLE, VehicleSpec, load_vehicle
 from . import references as refs
 from .commands import CancelledByKill, CommandQueue
-from .comparison import AB_WINDOW_S, ALIGNS, PREVIOUS, Comparison
-from .gain_book import GainBook, gains_flown, gains_label
+from .comparison import ALIGNS, PREVIOUS, Comparison
+from .flight_ab import ab_metrics, keep_flight
+from .gain_book import GainBook
 from .loop import LoopThread, Pace
 from .pilot import ManualPilot
 from .run_factory import build_run
 from .runs import Run
 from .safety import LoopHealth, Safety
 from .sim_run import SPEEDS
-from .status import KillRecord, LoopView, Status, link_view
+from .status import LoopView, Status, status_of
 from .steps import AXES, StepResult, TuningSteps
-from .telemetry import INDEX, TelemetryRing, telemetry_row
-from .timeline import Timeline
-from .views import SceneState, live_metrics, metrics_snapshot
+from .telemetry import TelemetryRing, telemetry_row
+from .timeline import Timeline, describe_event
+from .views import SceneState, live_metrics
 
 log = logging.getLogger(__name__)
 
@@ -121,7 +118,8 @@ class Session:
         self._stop = threading.Event()
         self._wake = threading.Event()  # set by submit: the loop stops waiting and drains
         self._commands: CommandQueue[Session] = CommandQueue(self._wake)
-        self._scenario: Scenario | None = None
+        #: the scenario flown; None: a manual flight (the console's pilot)
+        self.scenario: Scenario | None = None
         self._fault_status_at = 0.0
         self.loop = LoopThread(self, lambda: self.run, self.pace, self._stop, self._wake, lambda: self.supervisor.beat())
         self.supervisor = Supervisor(
@@ -189,7 +187,7 @@ class Session:
     @property
     def manual(self) -> bool:
         """A manual flight (the console's pilot), not a scenario's plan."""
-        return self._scenario is None
+        return self.scenario is None
 
     # ---- the loop -----------------------------------------------------------------------------
     def submit(self, fn: Callable[[Session], Any], wait: bool = True, timeout: float = 5.0) -> Any:
@@ -211,7 +209,7 @@ class Session:
         self.supervisor.beat()
 
     def blocked(self) -> bool:
-        return self.run.crash_reason is not None or (self._scenario is not None and self.run.finished)
+        return self.run.crash_reason is not None or (self.scenario is not None and self.run.finished)
 
     def idle(self) -> None:
         self._refresh_status()
@@ -299,15 +297,15 @@ class Session:
         run.set_motors(scenario is not None)  # a manual flight starts disarmed: its status says so at once
         with self.safety.lock:  # KILL always acts on the run in force
             old = getattr(self, "run", None)
-            self.run, self.pilot, self._scenario = run, pilot, scenario
+            self.run, self.pilot, self.scenario = run, pilot, scenario
             self.recording_dir = folder / "recording" if folder is not None else None
             self.safety.new_flight()
         self.telemetry.clear()
         self.scene = SceneState(t=run.time)  # until its first tick, not the last flight's pose
-        self._run_started = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
+        self.run_started = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
         self.timeline = Timeline()
         #: (sim time s, the gains in force) when this flight began
-        self._start_gains = (run.time, self.book.in_force())
+        self.start_gains = (run.time, self.book.in_force())
         self.armed_at = None
         self._was_armed = False
         self.steps.clear()
@@ -316,7 +314,7 @@ class Session:
 
     def _on_event(self, t: float, ev: Event) -> None:
         params = ev.params.model_dump()
-        self._add_event(ev.kind, params, _describe_event(ev.kind, params), t)
+        self._add_event(ev.kind, params, describe_event(ev.kind, params), t)
 
     def use_plant(self, link: str | None) -> None:
         """Switch between the simulator (None) and a MAVLink link (URL or profile name), in dry
@@ -500,7 +498,7 @@ class Session:
         try:  # the loop is dead: nothing else is touching its objects
             self._refresh_status()
         except Exception:  # noqa: BLE001 - what killed the loop may break the status too
-            self.status = self.status.model_copy(update={"loop": self._loop_view(), "alert": self._alert()})
+            self.status = self.status.model_copy(update={"loop": self.loop_view(), "alert": self.alert()})
 
     def _loop_stuck(self, seconds: float, stage: str) -> None:
         """Supervisor thread, every 50 ms while the loop has not beaten for STUCK_AFTER s."""
@@ -509,17 +507,17 @@ class Session:
         self.safety.loop_note = f"control loop stuck in {stage} for {seconds:.1f} s"
         if self.run.caps.streams_setpoints and not self.safety.in_safe_state(self.run):
             self._to_safe_state(f"the control loop was stuck in {stage} for {seconds:.1f} s: set points stopped")
-        loop = self._loop_view(state="stuck", stuck_s=round(seconds, 2), stage=stage)
-        self.status = self.status.model_copy(update={"loop": loop, "alert": self._alert()})
+        loop = self.loop_view(state="stuck", stuck_s=round(seconds, 2), stage=stage)
+        self.status = self.status.model_copy(update={"loop": loop, "alert": self.alert()})
 
     def _loop_recovered(self, seconds: float) -> None:
         log.warning("control loop running again after %.2f s stuck", seconds)
         self.safety.loop_note = f"control loop was stuck for {seconds:.1f} s, running again"
 
-    def _loop_view(self, state: str | None = None, **extra: Any) -> LoopView:
+    def loop_view(self, state: str | None = None, **extra: Any) -> LoopView:
         return self.safety.loop_view(self._health(), self.loop.cycles, state, **extra)
 
-    def _alert(self) -> str | None:
+    def alert(self) -> str | None:
         return self.safety.alert(self._health(), self.run.recorder_error)
 
     # ---- link controls ----------------------------------------------------------------------------
@@ -586,40 +584,7 @@ class Session:
 
     # ---- views (any thread; they read snapshots) -----------------------------------------------
     def _refresh_status(self) -> None:
-        run = self.run
-        pe = list(self.pace.errors)
-        crash = run.crash_reason
-        motors = self.motors_on
-        cond = run.conditions()
-        link = run.link_status()
-        self.status = Status.model_construct(
-            t=round(run.time, 3),
-            flight_t=None if self.armed_at is None else round(run.time - self.armed_at, 3),
-            armed_at=self.armed_at,
-            speed=self.speed,
-            paused=self.paused,
-            preset=self.preset,
-            vehicle=self.vehicle.name,
-            scenario=self._scenario.name if self._scenario else "manual",
-            flight=self.pilot.state if self.manual else ("done" if run.finished else "scenario"),
-            armed=(self.pilot.armed if self.manual else True) and self.killed is None and crash is None,
-            crash=crash,
-            z=round(float(self.scene.p[2]), 4),
-            plant=run.caps.kind,
-            thrust=round(run.last_command.thrust, 2) if run.last_command and motors else 0.0,
-            motors="on" if motors else "off",
-            payloads=[p.name for p in run.payloads()],
-            seed=cond.seed,
-            battery=cond.battery,
-            link=link_view(link) if link is not None else None,
-            recording=str(self.recording_dir) if self.recording_dir else None,
-            recording_error=run.recorder_error,
-            killed=KillRecord.model_construct(**self.killed) if self.killed is not None else None,
-            loop=self._loop_view(),
-            alert=self._alert(),
-            pacing_error_ms_median=round(1000 * statistics.median(pe), 3) if pe else None,
-            pacing_error_ms_p95=round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
-        )
+        self.status = status_of(self)
 
     def live_metrics(self, window: float = 10.0) -> dict[str, Any]:
         """See :func:`~.views.live_metrics`."""
@@ -628,71 +593,18 @@ class Session:
     def trace(self) -> Trace:
         return self.run.trace()
 
-    # ---- A/B references (the flight's side; the rest is ``session.compare``) --------------------
+    # ---- A/B references (the flight's side, :mod:`.flight_ab`; the rest is ``session.compare``) ----
     def keep_reference(self, name: str, select: bool = True) -> refs.Reference:
-        """Keep this flight (as far as the telemetry ring reaches) as reference ``name``: saved
-        under logs/references/, so it outlives a restart; with ``select`` it becomes A. Any
-        thread (it only reads snapshots); call it off the loop, the file takes a moment."""
-        rows = self.telemetry.newer_than(-math.inf)
-        if rows.shape[0] < 2:
-            raise ValueError("nothing flown yet to keep")
-        started = self.recording_dir.parent.name[:17] if self.recording_dir else ""
-        if started:
-            started = datetime.strptime(started[:15], "%Y%m%d-%H%M%S").strftime("%Y-%m-%d %H:%M:%S")
-        presets = [self.preset] + [e.params.get("to") for e in self.timeline.events if e.kind == "preset"]
-        meta = {
-            "kept": refs.now_label(),
-            "flight_started": started or self._run_started,
-            "recording": self.recording_dir.parent.name if self.recording_dir else None,
-            "scenario": self.status.scenario,
-            "vehicle": self.vehicle.name,
-            "preset": self.preset,
-            "presets_flown": sorted({p for p in presets if p}),
-            "gains_changed": {k: v[1] for k, v in self.gains.diff().items()},
-            "gains_flown": self._gains_flown(rows),
-            "armed_at": self.armed_at,
-            "sim_t": float(rows[-1, INDEX["t"]]),
-        }
-        return self.compare.keep(name, rows, self.armed_at, meta, self._metrics_snapshot(), select)
-
-    def _gains_flown(self, rows: np.ndarray) -> dict[str, Any]:
-        """The gains this flight flew over the telemetry ``rows`` (from arming, if it armed)."""
-        t0 = self.armed_at if self.armed_at is not None else float(rows[0, INDEX["t"]])
-        segments = [self._start_gains] + [(e.t, e.gains) for e in list(self.timeline.events)]
-        before = [seg for seg in segments if seg[0] <= t0]
-        at_t0 = (t0, before[-1][1] if before else self._start_gains[1])
-        return gains_flown([at_t0] + [seg for seg in segments if seg[0] > t0], float(rows[-1, INDEX["t"]]))
-
-    def _metrics_snapshot(self) -> dict[str, Any]:
-        return metrics_snapshot(self.live_metrics(), self.timeline)
+        """See :func:`.flight_ab.keep_flight`."""
+        return keep_flight(self, name, select)
 
     def reference_shift(self) -> tuple[float, str]:
         """Seconds to subtract from B's flight time to read A, and how it was lined up."""
         return self.compare.shift(self.timeline.as_list())
 
     def ab_metrics(self) -> dict[str, Any]:
-        """A and B side by side, like with like (see :meth:`Comparison.ab_metrics`), B being
-        this flight under the gains in force."""
-        gains = self.book.in_force()
-        label = f"live: {self.status.scenario} flight, {self.preset}, {gains_label(gains)}" + (
-            f", flight time {self.flight_time(self.run.time):.0f} s" if self.armed_at is not None else ", not armed yet"
-        )
-        b = None
-        if self.armed_at is not None:
-            rows = self.telemetry.window(AB_WINDOW_S + 1.0)
-            rows = rows[rows[:, INDEX["t"]] >= self.armed_at]
-            b = refs.from_rows("B", rows, self.armed_at, {}, {}) if rows.shape[0] >= 2 else None
-        return self.compare.ab_metrics(b, self.timeline.as_list(), gains, label)
-
-
-def _describe_event(kind: str, params: dict[str, Any]) -> str:
-    """A short label for a scenario event on the timeline."""
-    if kind == "push":
-        f = params.get("force") or (0, 0, 0)
-        return f"push {math.sqrt(sum(x * x for x in f)):.0f} N for {params.get('duration', 0):g} s"
-    if kind == "grasp":
-        return f"grasp {params.get('mass', 0):g} kg" + (f" ({params['where']})" if params.get("where") else "")
-    return kind
+        """See :func:`.flight_ab.ab_metrics`."""
+        return ab_metrics(self)
 
 
 __all__ = ["ALIGNS", "SPEEDS", "CancelledByKill", "SceneState", "Session", "StepResult"]

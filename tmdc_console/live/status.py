@@ -8,12 +8,17 @@ on the way out as it does every response."""
 
 from __future__ import annotations
 
-from typing import Literal
+import statistics
+from typing import TYPE_CHECKING, Literal
 
+import numpy as np
 from pydantic import Field
 
 from ..hil.status import LinkStatus as LinkSnapshot
 from ..records import Body, Number
+
+if TYPE_CHECKING:
+    from .session import Session
 
 
 class Failsafe(Body):
@@ -140,3 +145,42 @@ def link_view(st: LinkSnapshot) -> LinkStatus:
     d = st.as_dict()
     fs = d.pop("last_failsafe")
     return LinkStatus.model_construct(**d, last_failsafe=Failsafe.model_construct(**fs) if fs is not None else None)
+
+
+def status_of(session: Session) -> Status:
+    """What the status says of ``session`` now (loop thread, or a thread that owns the loop's
+    objects: the supervisor after the loop died)."""
+    s, run = session, session.run
+    pe = list(s.pace.errors)
+    crash = run.crash_reason
+    motors = s.motors_on
+    cond = run.conditions()
+    link = run.link_status()
+    return Status.model_construct(
+        t=round(run.time, 3),
+        flight_t=None if s.armed_at is None else round(run.time - s.armed_at, 3),
+        armed_at=s.armed_at,
+        speed=s.speed,
+        paused=s.paused,
+        preset=s.preset,
+        vehicle=s.vehicle.name,
+        scenario=s.scenario.name if s.scenario else "manual",
+        flight=s.pilot.state if s.manual else ("done" if run.finished else "scenario"),
+        armed=(s.pilot.armed if s.manual else True) and s.killed is None and crash is None,
+        crash=crash,
+        z=round(float(s.scene.p[2]), 4),
+        plant=run.caps.kind,
+        thrust=round(run.last_command.thrust, 2) if run.last_command and motors else 0.0,
+        motors="on" if motors else "off",
+        payloads=[p.name for p in run.payloads()],
+        seed=cond.seed,
+        battery=cond.battery,
+        link=link_view(link) if link is not None else None,
+        recording=str(s.recording_dir) if s.recording_dir else None,
+        recording_error=run.recorder_error,
+        killed=KillRecord.model_construct(**s.killed) if s.killed is not None else None,
+        loop=s.loop_view(),
+        alert=s.alert(),
+        pacing_error_ms_median=round(1000 * statistics.median(pe), 3) if pe else None,
+        pacing_error_ms_p95=round(1000 * float(np.percentile(pe, 95)), 3) if pe else None,
+    )

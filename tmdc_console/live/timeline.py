@@ -149,4 +149,14 @@ class Timeline:
             setattr(ev, k, v if not isinstance(v, float) or math.isfinite(v) else None)
 
 
-__all__ = ["KEEP", "TUNING_KINDS", "WINDOW_S", "Timeline", "TimelineEvent"]
+def describe_event(kind: str, params: dict[str, Any]) -> str:
+    """A short label for a scenario event on the timeline."""
+    if kind == "push":
+        f = params.get("force") or (0, 0, 0)
+        return f"push {math.sqrt(sum(x * x for x in f)):.0f} N for {params.get('duration', 0):g} s"
+    if kind == "grasp":
+        return f"grasp {params.get('mass', 0):g} kg" + (f" ({params['where']})" if params.get("where") else "")
+    return kind
+
+
+__all__ = ["KEEP", "TUNING_KINDS", "WINDOW_S", "Timeline", "TimelineEvent", "describe_event"]
