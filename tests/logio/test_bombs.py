@@ -18,7 +18,7 @@ from tmdc_console.assembly import ConsoleConfig, create_app
 from tmdc_console.isolated import ChildFailed, ChildLimits, run_isolated
 from tmdc_console.logio import LogError, load_log
 from tmdc_console.recording.catalogue import recover_at_start
-from tmdc_console.recording.mcapfile import scan
+from tmdc_console.recording.mcapscan import scan
 from tmdc_console.recording.recovery import recover
 
 from . import bombs as B

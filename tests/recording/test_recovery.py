@@ -22,7 +22,8 @@ from rosbags.highlevel import AnyReader
 from tmdc_console.cli import main as cli
 from tmdc_console.recording import Recorder, RecoveryError, load_recording, recover
 from tmdc_console.recording.catalogue import snapshot
-from tmdc_console.recording.mcapfile import MESSAGE_HEADER, scan, tail_for
+from tmdc_console.recording.mcapfile import MESSAGE_HEADER, tail_for
+from tmdc_console.recording.mcapscan import scan
 from tmdc_console.recording.recovery import is_live
 
 from .synthetic import Run

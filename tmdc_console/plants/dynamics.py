@@ -6,6 +6,10 @@ This is the only place these laws live. It is written in Cython's pure Python mo
 source runs as C, about 5x faster, with the same float operations in the same order, so the
 two give the same flights to the last bit (``tests/sim/test_compiled.py``).
 
+It is one module on purpose (about 900 lines): the flight controller, the rotation helpers and
+the dynamics call each other as C functions and C classes (``cython.cfunc``/``cclass``), which
+only works inside one module unless every signature is declared again in a ``.pxd`` file.
+
 Frames: world ENU/FLU, body FLU; PyBullet's base frame is the vehicle's CoG. Units SI, thrust
 in N per rotor, the flight controller's thrust set point in % of the maximum total thrust.
 """

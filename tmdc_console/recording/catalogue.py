@@ -17,7 +17,8 @@ from typing import Any
 
 from ..isolated import ChildFailed, ChildLimits, run_isolated
 from .bagfolder import bag_metadata, read_custom_data
-from .mcapfile import scan, tail_for
+from .mcapfile import tail_for
+from .mcapscan import scan
 from .recovery import Recovered, RecoveryError, is_live, recover, topic_info, unfinished_recordings
 
 log = logging.getLogger(__name__)

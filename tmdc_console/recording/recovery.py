@@ -15,7 +15,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .bagfolder import bag_metadata, read_custom_data, write_metadata_yaml
-from .mcapfile import McapContents, McapScanError, recover_mcap, scan
+from .mcapfile import McapContents, McapScanError
+from .mcapscan import recover_mcap, scan
 
 
 class RecoveryError(ValueError):
