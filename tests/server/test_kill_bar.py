@@ -129,6 +129,8 @@ def test_a_software_renderer_starts_with_plots_only_and_says_why(console):
         ]
         pressed.append(frame.get_by_text("sim clock").first.evaluate(f"e => ({BOX})(e)"))  # the status line
         assert not [(t, b) for t in toasts for b in pressed if overlap(t, b)], (toasts, pressed)
+        panel_left = min(b[0] for b in pressed)
+        assert all(t[2] < panel_left for t in toasts), (toasts, panel_left)  # nor any slider below them
 
 
 def test_frames_that_fall_behind_step_the_view_down_but_a_chosen_view_is_kept(console):
