@@ -21,6 +21,7 @@ from tmdc_console.logio.model import FlightLog
 from tmdc_console.vehicle import load_vehicle
 
 from . import missions as M
+from . import transformed_table as TR
 from . import writers as W
 
 REAL = Path(__file__).resolve().parents[2] / "logs" / "fixtures" / "real-logs"
@@ -111,7 +112,7 @@ def _times(log: FlightLog, kind: str) -> str:
 def _events(log: FlightLog) -> str:
     out = []
     for e in log.events:
-        if e.source != "detected":
+        if e.source != "detected" or e.kind == "takeoff":  # the take-off column has them
             continue
         if e.kind == "touchdown":
             peak = e.params.get("peak_accel")
@@ -122,7 +123,10 @@ def _events(log: FlightLog) -> str:
 
 
 def _hover(log: FlightLog) -> str:
-    fit = fit_vehicle(log, load_vehicle("paper_quad"))
+    try:
+        fit = fit_vehicle(log, load_vehicle("paper_quad"))
+    except LogError as exc:
+        return "refused: " + exc.problem.split(" (")[0]
     return "none" if fit.hover_thrust_pct is None else f"{fit.hover_thrust_pct:.1f}"
 
 
@@ -195,16 +199,19 @@ def synthetic_rows(written: dict[str, tuple[Path, M.Mission]]) -> list[Row]:
     return [_row(name, load_log(path), _truth(m)) for name, (path, m) in written.items()]
 
 
-def tables(written: dict[str, tuple[Path, M.Mission]]) -> str:
-    """Both tables as ``docs/flight-logs.md`` shows them."""
+def tables(written: dict[str, tuple[Path, M.Mission]], folder: Path) -> str:
+    """The three tables as ``docs/flight-logs.md`` shows them (``folder``: where the transformed
+    cases are written)."""
     return (
         "Real logs (recorded by others, `logs/fixtures/real-logs`):\n\n"
         + markdown(real_rows())
         + "\n\nSynthetic bags (written with rosbags in the real message shapes; they check the readers):\n\n"
         + markdown(synthetic_rows(written))
+        + "\n\nTransformed cases (flights recorded in the simulator and the real SITL ULog, written the ways logs differ):\n\n"
+        + TR.markdown(TR.rows(folder))
     )
 
 
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
-        sys.stdout.write(tables(write_all(Path(tmp))) + "\n")
+        sys.stdout.write(tables(write_all(Path(tmp)), Path(tmp)) + "\n")

@@ -55,8 +55,9 @@ def _check_flight(log, clock0: float) -> None:
     assert abs(t_truth(ld.start) - FLIGHT.t_land[0]) < 0.6 and abs(t_truth(ld.end) - FLIGHT.t_land[1]) < 0.6
     assert np.allclose(h0.target, (0.0, 0.3, 1.0), atol=0.01) and np.allclose(h1.target, (1.0, 0.3, 1.0), atol=0.01)
     det = [e for e in log.events if e.source == "detected"]
-    assert [e.kind for e in det] == ["grasp", "push", "touchdown"]
-    grasp, push, touchdown = det
+    assert [e.kind for e in det] == ["takeoff", "grasp", "push", "touchdown"]
+    takeoff, grasp, push, touchdown = det
+    assert takeoff.t == to.start, "the take-off event is the phases' own transition"
     assert grasp.confidence >= 0.7 and push.confidence >= 0.7, (grasp.confidence, push.confidence)
     assert not log.candidates, "nothing else looked like an event"
     assert touchdown.t == pytest.approx(ld.end) and not touchdown.params["hard"]

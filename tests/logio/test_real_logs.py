@@ -216,7 +216,11 @@ def test_truncated_real_logs_review_cleanly(case: tuple[str, dict], tmp_path: Pa
         if fb is not None:
             assert b < window[1] + tol and abs(fb + shift - b) < tol, (found, truth, shift)
     assert not [e for e in log.events if e.kind in ("grasp", "release", "push")]
-    fit_vehicle(log, load_vehicle("paper_quad"))
+    if any(p.kind != "ground" for p in log.phases):
+        fit_vehicle(log, load_vehicle("paper_quad"))
+    else:  # a cut with no flight in it: the fit refuses, plainly
+        with pytest.raises(LogError, match="no flight in the log"):
+            fit_vehicle(log, load_vehicle("paper_quad"))
     log_metrics(log)
     to_trace(log)
 
@@ -236,11 +240,14 @@ def test_a_single_pose_sample_is_refused_clearly(tmp_path: Path) -> None:
 
 
 def test_cli_on_a_cut_log_never_tracebacks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The reported crash: ``logs info|report|fit`` on a flight whose touchdown is the last sample."""
+    """The reported crash: ``logs info|report|fit`` on a flight whose touchdown is the last sample.
+    The land detector's "landed" comes 0.06 s after the last position sample: the log's state
+    ends airborne, and the fallback's landing is shown beside it, not emitted as an event."""
     path = cut_ulog(real("yuneec_parameterchange"), tmp_path / "cut.ulg", end=60.45)
     assert main(["logs", "info", str(path)]) == 0
     assert main(["logs", "report", str(path), "--out", str(tmp_path / "rep")]) == 0
     assert main(["logs", "fit", str(path), "--out", str(tmp_path / "fit.yaml")]) == 0
     out = capsys.readouterr().out
-    assert "touchdown" in out and "decided by: land detector" in out
+    assert "decided by: land detector" in out and "landing at none (log's state) vs 59.6" in out
+    assert "touchdown" not in out.split("events:")[1].split("\n")[0], "no event inside an airborne phase"
     assert "# fitted: hover thrust" in (tmp_path / "fit.yaml").read_text()

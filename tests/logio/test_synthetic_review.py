@@ -30,10 +30,10 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, M
     return RT.write_all(tmp_path_factory.mktemp("synthetic"))
 
 
-def test_log_review_page_table_is_generated_from_the_fixtures(written: dict) -> None:
+def test_log_review_page_table_is_generated_from_the_fixtures(written: dict, tmp_path: Path) -> None:
     """The flight-log page (``docs/flight-logs.md``) quotes, verbatim, the truth-vs-detected tables
-    built from every fixture (``python -m tests.logio.review_table`` prints them)."""
-    assert RT.tables(written).strip() in PAGE.read_text()
+    built from every fixture and transformed case (``python -m tests.logio.review_table`` prints them)."""
+    assert RT.tables(written, tmp_path).strip() in PAGE.read_text()
 
 
 @pytest.mark.parametrize("name", list(RT.SYNTHETIC))
@@ -72,15 +72,19 @@ def test_px4_motor_outputs_are_a_thrust_source(tmp_path: Path) -> None:
 
 
 def test_mavros_rc_out_with_the_pwm_range_of_a_mapping_file(tmp_path: Path) -> None:
-    """Without AttitudeTarget the thrust is the RC out PWM, over the range a mapping file gives
-    (else 1000-2000 us, said in the notes)."""
+    """Without AttitudeTarget the thrust is the RC out PWM, over the range a mapping file gives;
+    without one, the phases read the outputs against their own idle and hover, and the fit
+    refuses a hover thrust that would rest on an assumed 1000-2000 us range (said, with the
+    log's own levels)."""
     m = M.missions()["mavros-one-flight"]
     ts = W.typestore(ros1=True)
     bag = W.write_ros1(tmp_path / "rc.bag", _without(M.mavros_messages(m, ts, ros1=True), "/mavros/setpoint_raw/attitude"), ts)
     plain = load_log(bag)
     assert "/mavros/rc/out" in plain.info["thrust_source"] and any("1000-2000 us" in n for n in plain.notes)
     base = load_vehicle("paper_quad")
-    assert fit_vehicle(plain, base).hover_thrust_pct == pytest.approx(m.hover_pct, abs=0.5)
+    unranged = fit_vehicle(plain, base)
+    assert unranged.hover_thrust_pct is None and "range is not known" in unranged.kept["rotors.max_thrust"]
+    assert f"hover output is {1000 + 10 * m.hover_pct:.0f} us" in unranged.kept["rotors.max_thrust"]
     mapping = tmp_path / "rig.yaml"
     mapping.write_text(yaml.safe_dump({"roles": {"motors": [{"topic": "/mavros/rc/out", "range": [1100, 1900], "motors": 4}]}}))
     ranged = load_log(bag, mapping)

@@ -46,10 +46,13 @@ def cut_ulog(
     end: float | None = None,
     drop: tuple[str, ...] = (),
     single: tuple[str, ...] = (),
+    shift: dict[str, float] | None = None,
 ) -> Path:
     """Write ``dst``: ``src`` with the data messages outside [start, end] (s from the first
     position sample), of the topics in ``drop``, and all but the first of each topic in
-    ``single`` left out. Everything else is copied byte for byte."""
+    ``single`` left out; ``shift``: topic -> s added to its timestamps ("*": every topic, a
+    clock offset). Everything else is copied byte for byte."""
+    shift = shift or {}
     data = src.read_bytes()
     t0 = pose_start_us(data)
     lo = None if start is None else t0 + start * 1e6
@@ -57,6 +60,8 @@ def cut_ulog(
     names: dict[int, str] = {}
     seen: set[str] = set()
     out = bytearray(data[:HEADER])
+    if shift.get("*"):  # the header's start time moves with the clock
+        out[8:16] = struct.pack("<Q", struct.unpack_from("<Q", data, 8)[0] + int(shift["*"] * 1e6))
     for pos, stop, kind, payload in _messages(data):
         if kind == "A":
             names[struct.unpack_from("<H", payload, 1)[0]] = payload[3:].decode()
@@ -68,6 +73,11 @@ def cut_ulog(
             if (lo is not None and ts < lo) or (hi is not None and ts > hi):
                 continue
             seen.add(name)
+            dt = shift.get(name, 0.0) + shift.get("*", 0.0)
+            if dt:
+                new = payload[:2] + struct.pack("<Q", max(int(ts + dt * 1e6), 1)) + payload[10:]
+                out += data[pos : pos + 3] + new
+                continue
         out += data[pos:stop]
     dst.write_bytes(bytes(out))
     return dst

@@ -36,6 +36,8 @@ class ULogWriter:
         self.start_us = start_us
         self.formats: dict[str, list[tuple[str, str, int]]] = {}
         self.samples: list[tuple[int, str, tuple]] = []
+        self.params: dict[str, float | int] = {}
+        self.changes: list[tuple[int, str, float | int]] = []
 
     def add_format(self, name: str, fields: list[tuple[str, str, int]]) -> None:
         self.formats[name] = [("uint64_t", "timestamp", 1), *fields]
@@ -45,6 +47,19 @@ class ULogWriter:
         for v in values:
             flat.extend(np.atleast_1d(v).tolist())
         self.samples.append((int(timestamp_us), name, tuple(flat)))
+
+    def add_param(self, name: str, value: float | int, changed_at_us: int | None = None) -> None:
+        """An initial parameter, or (with ``changed_at_us``) a change logged among the data."""
+        if changed_at_us is None:
+            self.params[name] = value
+        else:
+            self.changes.append((int(changed_at_us), name, value))
+
+    @classmethod
+    def _param(cls, name: str, value: float | int) -> bytes:
+        key = (("int32_t " if isinstance(value, int) else "float ") + name).encode()
+        val = struct.pack("<i", value) if isinstance(value, int) else struct.pack("<f", value)
+        return cls._msg("P", bytes([len(key)]) + key + val)
 
     @staticmethod
     def _msg(kind: str, payload: bytes) -> bytes:
@@ -62,10 +77,16 @@ class ULogWriter:
             text = name + ":" + "".join(f"{t}[{n}] {f};" if n > 1 else f"{t} {f};" for t, f, n in fields)
             out += self._msg("F", text.encode())
             packers[name] = struct.Struct("<" + "".join(_TYPES[t] * n for t, _, n in fields))
+        for name, value in self.params.items():
+            out += self._param(name, value)
         for i, name in enumerate(self.formats):
             ids[name] = i
             out += self._msg("A", struct.pack("<BH", 0, i) + name.encode())
-        for _, name, flat in sorted(self.samples, key=lambda s: s[0]):
+        changes = sorted(self.changes)
+        for ts, name, flat in sorted(self.samples, key=lambda s: s[0]):
+            while changes and changes[0][0] <= ts:  # after the last sample before it
+                out += self._param(changes[0][1], changes[0][2])
+                changes.pop(0)
             out += self._msg("D", struct.pack("<H", ids[name]) + packers[name].pack(*flat))
         data = bytes(out[: len(out) - cut] if cut else out)
         path.write_bytes(data)

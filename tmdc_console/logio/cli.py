@@ -46,6 +46,21 @@ def phase_lines(log) -> list[str]:  # noqa: ANN001 - FlightLog
         out.append(
             f"  disagree: {d['what']} at {_fmt_t(d['state_s'], 'none')} (log's state) vs {_fmt_t(d['fallback_s'], 'none')} (fallback)"
         )
+    levels = log.info.get("levels") or {}
+    for note in levels.get("notes", []):
+        out.append(f"  learned: {note}")
+    if levels.get("pose_floor_m") is not None:
+        air = levels.get("pose_air_m")
+        out.append(
+            f"  learned: pose jitter floor {levels['pose_floor_m'] * 1000:.2f} mm"
+            + (f", {air * 1000:.2f} mm in the air" if air is not None else "")
+        )
+    if levels.get("vibration_rest") is not None:
+        fl = levels.get("vibration_flight")
+        out.append(
+            f"  learned: vibration {levels['vibration_rest']:.2f} m/s^2 at rest"
+            + (f", {fl:.2f} m/s^2 in flight" if fl is not None else "")
+        )
     return out
 
 
@@ -53,7 +68,10 @@ def event_text(e) -> str:  # noqa: ANN001 - LogEvent
     extra = ""
     if e.kind == "touchdown" and e.params.get("peak_accel") is not None:
         extra = f" peak {e.params['peak_accel']:.1f} m/s^2" + (" HARD" if e.params.get("hard") else "")
-    conf = f" ({e.confidence:.2f})" if e.source == "detected" and e.kind != "touchdown" else ""
+    if e.kind == "param":
+        was = e.params.get("was")
+        extra = f" {e.params.get('name')} {'?' if was is None else f'{was:.6g}'} -> {e.params.get('value'):.6g}"
+    conf = f" ({e.confidence:.2f})" if e.source == "detected" and e.kind not in ("touchdown", "takeoff") else ""
     return f"{e.kind} {e.t:.2f} s{extra}{conf}"
 
 
@@ -139,8 +157,17 @@ def _fit(args: argparse.Namespace) -> int:
     log = _load(args)
     result = fit_vehicle(log, _vehicle(args.vehicle), args.mass, args.name)
     for k, v in result.as_dict().items():
-        if k not in ("notes", "samples"):
+        if k not in ("notes", "samples", "autopilot"):
             print(f"{k:>24}: {v}")
+    ap = result.autopilot
+    if ap is not None and (ap.estimate_pct is not None or ap.param_pct is not None):
+        fit = "none" if result.hover_thrust_pct is None else f"{result.hover_thrust_pct:.1f} %"
+        est = f"{ap.estimate_pct:.1f} % ({ap.estimate_where})" if ap.estimate_pct is not None else "not logged"
+        par = f"{ap.param_pct:.1f} %" if ap.param_pct is not None else "not logged"
+        par += "".join(f", {c['value_pct']:.1f} % from {c['t_s']:.1f} s" for c in ap.param_changes)
+        print(f"{'hover thrust':>24}: fit {fit} | PX4 hover_thrust_estimate {est} | MPC_THR_HOVER {par}")
+        if ap.verdict:
+            print(f"{'trust':>24}: {ap.verdict}")
     for n in result.notes:
         print(f"note: {n}")
     out = Path(args.out or f"{Path(args.file).stem}_fit.yaml")

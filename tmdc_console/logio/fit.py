@@ -68,6 +68,7 @@ class FitResult:
     notes: list[str] = field(default_factory=list)
     fitted: dict[str, str] = field(default_factory=dict)  # vehicle-file key -> what it was fitted from
     kept: dict[str, str] = field(default_factory=dict)  # vehicle-file key -> why the base file's value stays
+    autopilot: AutopilotHover | None = None  # what the autopilot knew of its hover thrust
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -81,6 +82,7 @@ class FitResult:
             "samples": self.samples,
             "fitted": self.fitted,
             "kept": self.kept,
+            "autopilot": self.autopilot.as_dict() if self.autopilot is not None else None,
             "notes": self.notes,
         }
 
@@ -135,23 +137,41 @@ LEVEL_AZ, LEVEL_TILT = 1.0, np.radians(20.0)  # m/s^2, rad: "level flight" for a
 
 def fit_hover(log: FlightLog, g: Grid) -> tuple[float | None, int, str]:
     """Hover thrust (%) with the vehicle's own mass, the samples it rests on, and where from:
-    "hover", or "level flight" (|a_z| < 1 m/s^2, tilt < 20 deg in hover or move) for a log that
-    never hovers -- thrust x cos(tilt) x g / (g + a_z) is the hover thrust in any flight."""
+    "hover" -- thrust x cos(tilt) where the vehicle holds height (a hover phase: its vertical
+    acceleration is zero there by definition, and an accelerometer's bias must not move it) --
+    or "level flight" (|a_z| < 1 m/s^2, tilt < 20 deg in hover or move) for a log that never
+    hovers, where thrust x cos(tilt) x g / (g + a_z) is the hover thrust."""
     if "thrust" not in g.have:
         return None, 0, ""
     tilt = np.cos(g.rpy[:, 0]) * np.cos(g.rpy[:, 1]) if "quat" in g.have else np.ones(len(g.t))
     az = np.where(np.isfinite(g.a[:, 2]), g.a[:, 2], 0.0) if "a" in g.have else np.zeros(len(g.t))
     az = median_filter(az, size=int(g.rate) | 1, mode="nearest")  # the slow part: a climb, not noise
-    eff = g.thrust * tilt * GRAVITY / (GRAVITY + az)
+    eff = g.thrust * tilt
     sel = _unloaded_hover(log, g) & np.isfinite(g.thrust)
     where = "hover"
     if sel.sum() < g.rate:
+        eff = eff * GRAVITY / (GRAVITY + az)
         level = (np.abs(az) < LEVEL_AZ) & (tilt > np.cos(LEVEL_TILT)) & ("a" in g.have)
         sel = _flight_mask(log, g) & level & np.isfinite(g.thrust) & ~_loaded(log, g)
         where = "level flight"
     if sel.sum() < g.rate:
         return None, int(sel.sum()), ""
     return float(np.median(eff[sel])), int(sel.sum()), where
+
+
+def _unranged_motors(log: FlightLog, g: Grid) -> str:
+    """Why a thrust from motor outputs with no known range is no hover thrust ("" if it is not one):
+    their hover level is the log's own, in us, but a percentage needs the range."""
+    if "mean motor output" not in g.thrust_source or not log.has("motors"):
+        return ""
+    if log["motors"].meta.get("range_from") != "assumed":
+        return ""
+    lv = (log.info.get("levels") or {}).get("motors") or {}
+    level = f"; the log's own hover output is {lv['hover']:.0f} us over an idle of {lv['idle']:.0f} us" if lv.get("hover") else ""
+    return (
+        f"the thrust is the motor outputs ({log['motors'].topic}) and their range is not known (1000-2000 us would be"
+        f" an assumption){level}: give 'range' in a mapping file"
+    )
 
 
 def _flight_mask(log: FlightLog, g: Grid) -> np.ndarray:
@@ -253,6 +273,92 @@ def fit_vibration(log: FlightLog, base: VehicleSpec) -> tuple[float | None, int,
     )
 
 
+AGREE_PCT = 3.0  # %: a fit and the autopilot's own number this close agree
+MIN_HOLD_S = 5.0  # s: a fit resting on less held height than this yields to the autopilot's estimate
+
+
+@dataclass
+class AutopilotHover:
+    """What the autopilot knew of its hover thrust (%), beside the fit: PX4's own estimate
+    (``hover_thrust_estimate``, median of its valid samples where the vehicle holds height, else
+    over the flight), its ``MPC_THR_HOVER`` setting (and changes), and which to trust, why."""
+
+    estimate_pct: float | None = None
+    estimate_where: str = ""
+    param_pct: float | None = None
+    param_changes: list[dict[str, Any]] = field(default_factory=list)
+    verdict: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "estimate_pct": self.estimate_pct,
+            "estimate_where": self.estimate_where,
+            "param_pct": self.param_pct,
+            "param_changes": self.param_changes,
+            "verdict": self.verdict,
+        }
+
+
+def autopilot_hover(log: FlightLog, g: Grid, fit_pct: float | None, n_fit: int) -> AutopilotHover:
+    """The autopilot's hover thrust beside ``fit_pct`` (on ``n_fit`` grid samples) and the verdict."""
+    out = AutopilotHover()
+    params = log.info.get("params") or {}
+    if "MPC_THR_HOVER" in params:
+        out.param_pct = 100.0 * float(params["MPC_THR_HOVER"])
+    out.param_changes = [
+        {"t_s": e.t, "value_pct": 100.0 * e.params["value"]}
+        for e in log.events
+        if e.kind == "param" and e.params.get("name") == "MPC_THR_HOVER"
+    ]
+    if log.has("hover_estimate"):
+        he = log["hover_estimate"]
+        ok = np.isfinite(he["thrust"]) & (np.asarray(he["valid"], float) > 0.5 if "valid" in he else True)
+        hold = np.zeros(len(he.t), bool)
+        for ph in log.phases:
+            if ph.kind == "hover":
+                hold |= (he.t >= ph.start) & (he.t <= ph.end)
+        air = np.zeros(len(he.t), bool)
+        for ph in log.phases:
+            if ph.kind != "ground":
+                air |= (he.t >= ph.start) & (he.t <= ph.end)
+        for mask, where in ((ok & hold, "where the vehicle holds height"), (ok & air, "over the flight")):
+            if mask.sum() >= 3:
+                out.estimate_pct, out.estimate_where = float(np.median(he["thrust"][mask])), where
+                break
+    held_s = n_fit / g.rate
+    if fit_pct is None:
+        ref = out.estimate_pct if out.estimate_pct is not None else out.param_pct
+        out.verdict = (
+            f"no fit: trust the autopilot's {'estimate' if out.estimate_pct is not None else 'MPC_THR_HOVER setting'} ({ref:.1f} %)"
+            if ref is not None
+            else ""
+        )
+        return out
+    if out.estimate_pct is not None:
+        d = fit_pct - out.estimate_pct
+        if abs(d) <= AGREE_PCT:
+            out.verdict = f"the fit and PX4's estimate agree ({d:+.1f} %)"
+        elif held_s >= MIN_HOLD_S:
+            out.verdict = (
+                f"the fit differs from PX4's estimate by {d:+.1f} %: trust the fit, it rests on {held_s:.0f} s where the "
+                "vehicle holds height; the estimate follows every climb, ground effect and payload it flew through"
+            )
+        else:
+            out.verdict = (
+                f"the fit differs from PX4's estimate by {d:+.1f} %: trust the estimate, the fit rests on only "
+                f"{held_s:.1f} s of held height (under {MIN_HOLD_S:g} s)"
+            )
+    elif out.param_pct is not None:
+        d = fit_pct - out.param_pct
+        out.verdict = (
+            f"the fit and MPC_THR_HOVER agree ({d:+.1f} %)"
+            if abs(d) <= AGREE_PCT
+            else f"the fit differs from MPC_THR_HOVER by {d:+.1f} %: trust the fit, MPC_THR_HOVER is a setting "
+            f"(where PX4 starts its estimate), the fit what the vehicle needed to hold height for {held_s:.0f} s"
+        )
+    return out
+
+
 def _plain(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: _plain(v) for k, v in obj.items()}
@@ -264,7 +370,11 @@ def _plain(obj: Any) -> Any:
 
 
 def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, name: str | None = None) -> FitResult:
-    """Fit ``base`` (a vehicle file) to the log; see the module docstring."""
+    """Fit ``base`` (a vehicle file) to the log; see the module docstring. A log with no flight
+    (every phase on the ground) is refused (:class:`LogError`): nothing in it can be fitted."""
+    if not any(ph.kind != "ground" for ph in log.phases):
+        src = log.info.get("phase_source") or "the phase detector"
+        raise LogError(log.path, f"no flight in the log (only the ground, decided by {src}): nothing to fit")
     g = grid(log)
     notes: list[str] = []
     m = float(mass) if mass is not None else base.mass
@@ -273,6 +383,10 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
             f"mass kept at the base file's {base.mass:.3f} kg: the fitted max thrust is relative to it (pass a mass to fit it)"
         )
     hover, n_h, hover_from = fit_hover(log, g)
+    unranged = _unranged_motors(log, g)
+    if hover is not None and unranged:
+        notes.append(unranged)
+        hover, hover_from = None, ""
     tau, n_l, r2 = fit_lag(log, g)
     drag, n_d = fit_drag(log, g, m, base.drag.rotor)
     vib, n_v, vib_note = fit_vibration(log, base)
@@ -289,7 +403,7 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
             f"hover thrust {hover:.1f} % ({g.thrust_source}) on {n_h} {hover_from} samples, mass {m:.3f} kg"
         )
     else:
-        why = hover_missing(log, g) if hover is None else f"hover thrust {hover:.1f} % is not a hover"
+        why = unranged or (hover_missing(log, g) if hover is None else f"hover thrust {hover:.1f} % is not a hover")
         kept["rotors.max_thrust"] = f"hover thrust not identifiable: {why}"
     if mass is not None:
         gripper = base.gripper.mass if base.gripper else 0.0
@@ -300,10 +414,15 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
     else:
         kept["airframe.mass"] = "no mass given (--mass)"
     if tau is not None and (r2 < MIN_LAG_R2 or tau <= TAU_GRID[0] or tau >= TAU_GRID[-1]):
-        kept["rotors.motor_tau"] = (
-            f"thrust lag fit too poor (R^2 = {r2:.2f} on {n_l} samples, tau {tau * 1000:.0f} ms; needs R^2 >= {MIN_LAG_R2}"
-            f" inside {TAU_GRID[0] * 1000:.0f}-{TAU_GRID[-1] * 1000:.0f} ms)"
-        )
+        failed = []
+        if r2 < MIN_LAG_R2:
+            failed.append(f"R^2 = {r2:.3f} is under {MIN_LAG_R2}")
+        if tau <= TAU_GRID[0] or tau >= TAU_GRID[-1]:
+            failed.append(
+                f"tau {tau * 1000:.0f} ms is at the edge of the {TAU_GRID[0] * 1000:.0f}-{TAU_GRID[-1] * 1000:.0f} ms grid"
+                " (the best fit lies outside it: not an estimate)"
+            )
+        kept["rotors.motor_tau"] = f"thrust lag not fitted: {' and '.join(failed)} ({n_l} samples, R^2 = {r2:.3f})"
         tau = None
     elif tau is not None:
         data["rotors"]["motor_tau"] = min(max(tau, 0.001), 1.0)
@@ -336,7 +455,8 @@ def fit_vehicle(log: FlightLog, base: VehicleSpec, mass: float | None = None, na
     data = _plain(data)
     vehicle_from_mapping(dict(data), "<fitted vehicle>")  # must validate before anyone writes it
     samples = {"hover": n_h, "lag": n_l, "drag": n_d, "vibration": n_v}
-    return FitResult(hover, per_rotor, m, tau, drag, vib, data, base, samples, notes, fitted, kept)
+    ap = autopilot_hover(log, g, hover, n_h if hover_from == "hover" else 0)
+    return FitResult(hover, per_rotor, m, tau, drag, vib, data, base, samples, notes, fitted, kept, ap)
 
 
 def _annotate(text: str, marks: dict[str, str]) -> str:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .errors import LogError
 from .mapping import Mapping, load_mapping
-from .model import FlightLog
+from .model import FlightLog, LogEvent
 from .normalize import Grid, make_grid, normalise
 from .phases import MIN_CONFIDENCE, detect_events, detect_phases
 from .rosbag import read_bag
@@ -82,20 +82,37 @@ def load_log(
         st.span_s = duration
     log = FlightLog(path, contents.format, t0, duration, contents.topics, series, notes=notes)
     log.clock = clock_text(log, pose_header, ref)
-    log.events = events
+    log.events = sorted(events + param_events(contents.params, contents.param_changes, t0 + ref), key=lambda e: e.t)
+    events = log.events
     log.info["source_start_ns"] = contents.start_ns
     log.info["params"] = contents.params
     if detect and "pose" in series:
         g = grid(log)
-        found = detect_phases(g)
+        found = detect_phases(g, series.get("imu"))
         log.phases = found.phases
         log.info.update(phase_source=found.source, flights=found.flights, disagreements=found.disagreements)
+        log.info["levels"] = found.levels.as_dict() if found.levels is not None else None
         log.info["thrust_source"] = g.thrust_source or None
         landings = [b for _, b in found.flights.get("fallback", []) if b is not None]
         detected = detect_events(g, log.phases, series.get("imu"), landings)
         log.events = sorted(events + [e for e in detected if e.confidence >= min_confidence], key=lambda e: e.t)
         log.candidates = [e for e in detected if e.confidence < min_confidence]
     return log
+
+
+def param_events(initial: dict[str, float], changes: list[tuple[int, str, float]], t0_ns: float) -> list[LogEvent]:
+    """A logged ``param`` event per parameter change (``t0_ns``: the log's t = 0 on the file's
+    clock), with the value it had before. Changes stamped 0 (set before the logger's first
+    sample) are the parameter's starting value, not a change."""
+    was = dict(initial)
+    out = []
+    for ns, name, value in changes:
+        before = was.get(name)
+        was[name] = value
+        if ns <= 0 or before == value:
+            continue
+        out.append(LogEvent("param", (ns - t0_ns) / 1e9, {"name": name, "value": value, "was": before}, "logged"))
+    return out
 
 
 def _has_header_stamps(rs) -> bool:  # noqa: ANN001 - RawSeries or None

@@ -30,19 +30,23 @@ ROLE_SIGNALS: dict[str, tuple[str, ...]] = {
     "state": ("armed", "mode", "arming_state"),  # armed 1/0; arming_state: PX4's (2 = armed)
     "landed": ("landed", "landed_state"),  # landed 1/0 (NaN unknown); landed_state: MAVLink MAV_LANDED_STATE
     "events": ("kind", "params"),  # events logged by the vehicle or the console
+    "hover_estimate": ("thrust", "valid"),  # the autopilot's own hover-thrust estimate, %; valid 1/0 (PX4 hover_thrust_estimate)
 }
 
 
 @dataclass
 class Series:
     """One role's samples. ``t`` (N,) s on the common clock; ``data`` signal -> (N,) or (N,k) array
-    (lists for text); ``topic``/``msgtype`` say where it came from, ``frames`` what was converted."""
+    (lists for text); ``topic``/``msgtype`` say where it came from, ``frames`` what was converted,
+    ``meta`` what the importer knew of it (motors: ``range``, the output range the mapping or the
+    log gave, or None)."""
 
     t: np.ndarray
     data: dict[str, Any]
     topic: str
     msgtype: str
     frames: str = "enu/flu"
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.t)

@@ -180,32 +180,60 @@ def to_series(rs: RawSeries, t: np.ndarray, notes: list[str], inplace: bool = Fa
         ls = np.asarray(v["landed_state"], dtype=float)
         out["landed"] = np.where((ls >= 1) & (ls <= 4), (ls == 1).astype(float), np.nan)
     if rs.role == "motors" and "outputs" in v:
-        out["outputs"], out["level"] = _motor_level(rs, np.asarray(v["outputs"], dtype=float).reshape(len(t), -1), notes)
-    for name in ("channels", "armed", "landed", "mode_x", "mode_y", "mode_z"):
+        outputs = np.asarray(v["outputs"], dtype=float).reshape(len(t), -1)
+        out["outputs"], out["level"], range_from = _motor_level(rs, outputs, notes)
+        out["raw"] = _motor_raw(outputs[:, : spec.motors])
+    for name in ("channels", "armed", "landed", "mode_x", "mode_y", "mode_z", "valid"):
         if name in v:
             out[name] = np.asarray(v[name], dtype=float)
     for name, texts in rs.texts.items():
         out[name] = list(texts)
     fr = f"{w}/{b}" + (" -> enu/flu" if (w, b) != ("enu", "flu") else "")
-    return Series(t, out, rs.topic, rs.msgtype, fr)
+    meta = {"range": spec.range, "range_from": range_from} if rs.role == "motors" and "outputs" in v else {}
+    return Series(t, out, rs.topic, rs.msgtype, fr, meta)
 
 
 PX4_ARMED = 2  # vehicle_status.arming_state
 DEFAULT_PWM = (1000.0, 2000.0)  # us: a motor output's range when neither the mapping nor the log gives one
 
 
-def _motor_level(rs: RawSeries, x: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """The first ``motors`` outputs and their mean level 0..1 over the output range (NaN, and
-    anything below the range, such as PWM_DISARMED, count as stopped)."""
+def motor_range(rs: RawSeries, x: np.ndarray) -> tuple[tuple[float, float], str]:
+    """The output range the motors are read over and where it came from: the mapping's or the
+    log's; else outputs within -1..1 are normalised (0..1, or -1..1 where they go negative);
+    else PWM 1000-2000 us, ``"assumed"``."""
+    spec = rs.assignment.spec
+    if spec.range is not None:
+        return spec.range, "given"
+    ok = np.isfinite(x)
+    if ok.any() and float(np.abs(x[ok]).max()) <= 1.05:
+        return ((-1.0, 1.0) if float(x[ok].min()) < -0.05 else (0.0, 1.0)), "normalised"
+    return DEFAULT_PWM, "assumed"
+
+
+def _motor_level(rs: RawSeries, x: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray, str]:
+    """The first ``motors`` outputs, their mean level 0..1 over the output range (NaN, and
+    anything below the range, such as PWM_DISARMED, count as stopped) and where the range came from."""
     spec = rs.assignment.spec
     x = x[:, : spec.motors]
-    lo, hi = spec.range or DEFAULT_PWM
-    if spec.range is None:
+    (lo, hi), how = motor_range(rs, x)
+    if how == "assumed":
         notes.append(
             f"motors: {rs.topic} read as PWM {lo:g}-{hi:g} us (no range in the mapping or the log; give 'range' in a mapping file)"
         )
+    elif how == "normalised":
+        notes.append(f"motors: {rs.topic} within -1..1 with no range given: read as normalised {lo:g}..{hi:g}")
     level = np.clip((np.nan_to_num(x, nan=lo) - lo) / (hi - lo), 0.0, 1.0).mean(axis=1) if x.shape[1] else np.zeros(len(x))
-    return x, level
+    return x, level, how
+
+
+def _motor_raw(x: np.ndarray) -> np.ndarray:
+    """The mean of the motors' outputs as logged (their own units: PWM us or normalised), NaN
+    where every motor is NaN (PX4's actuator_motors: stopped); no range is assumed."""
+    out = np.full(len(x), np.nan)
+    ok = np.isfinite(x).any(axis=1) if x.shape[1] else np.zeros(len(x), bool)
+    if ok.any():
+        out[ok] = np.nanmean(x[ok], axis=1)
+    return out
 
 
 def _sorted(t: np.ndarray, s: Series) -> Series:
@@ -213,7 +241,7 @@ def _sorted(t: np.ndarray, s: Series) -> Series:
         return s
     order = np.argsort(t, kind="stable")
     data = {k: (np.asarray(x)[order] if isinstance(x, np.ndarray) else [x[i] for i in order]) for k, x in s.data.items()}
-    return Series(t[order], data, s.topic, s.msgtype, s.frames)
+    return Series(t[order], data, s.topic, s.msgtype, s.frames, s.meta)
 
 
 class Normalised(NamedTuple):
@@ -327,6 +355,8 @@ class Grid:
     have: set[str] = field(default_factory=set)
     thrust_source: str = ""
     topics: dict[str, str] = field(default_factory=dict)  # role -> the topic it came from
+    motor_raw: np.ndarray | None = None  # (N,) mean motor output as logged; None without motors
+    motor_range: tuple[float, float] | None = None  # the range the mapping or the log gave (None: none given)
 
 
 def _gapmask(src_t: np.ndarray, t: np.ndarray, max_gap: float) -> np.ndarray:
@@ -455,9 +485,12 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
             state[signal] = np.full(n, np.nan)
     mot = series.get("motors")
     motor = np.full(n, np.nan)
+    motor_raw = None
     if mot is not None and len(mot) and "level" in mot:
         motor = hold(mot.t, mot["level"], t, stale=COMMAND_STALE)
         have.add("motor")
+        if "raw" in mot:
+            motor_raw = hold(mot.t, mot["raw"], t, stale=COMMAND_STALE)
     sp = series.get("position_setpoint")
     if sp is not None and len(sp):
         p_sp, v_sp = hold(sp.t, sp["p"], t), hold(sp.t, sp["v"], t)
@@ -469,6 +502,7 @@ def make_grid(series: dict[str, Series], rate: float = 100.0, span: tuple[float,
     return Grid(
         t, rate, p, v, quat, rpy, f_body, gyro, a, thrust, p_sp, v_sp, yaw_sp, pos_mode,
         state["armed"], state["landed"], motor, have, source, {r: s.topic for r, s in series.items()},
+        motor_raw, mot.meta.get("range") if mot is not None else None,
     )  # fmt: skip
 
 

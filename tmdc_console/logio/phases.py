@@ -9,23 +9,27 @@ Ground or airborne is decided, in order, by
    5 s (or 5 of its periods) after its last message, the fallback decides beyond;
 2. its arming state (PX4 ``vehicle_status``, mavros ``/mavros/state``) with the position: a
    disarmed vehicle is on the ground, an armed one is airborne where the fallback says so;
-3. the fallback detector: *rest* = still (|v_z| < 0.05, |v_xy| < 0.10 m/s over 1 s) with no
-   flying cue (thrust or mean motor output below max(15 %, half its 90th percentile)) and, when
-   the log says so, disarmed; rest stretches of 1 s or more are ground, each at its own level
-   (an estimate drifting on the ground moves it), and so is any disarmed stretch. Without any
-   cue only rest within 0.15 m of the lowest, or within 2 s of the log's start or end, is ground
-   (a hover is still too: a log with neither state nor thrust that starts still is taken to start
-   on the ground). Airborne = 0.10 m above the level of the ground around it (left below
+3. the fallback detector: *rest* = still (|v_z| < 0.05, |v_xy| < 0.10 m/s over 1 s) and not
+   flying by the output levels learned from the log itself (:mod:`.levels`: the motors against
+   their own idle and hover, else the thrust's, else a one-level thrust on its 0-100 % scale),
+   or disarmed; rest stretches of 1 s or more are ground, each at its own level (an estimate
+   drifting on the ground moves it), and so is any disarmed stretch. Without an output to tell,
+   a rest stretch whose pose jitter is over 3 x the log's floor is a hover (when the log has
+   both kinds), and only rest within 0.15 m of the lowest, or within 2 s of the log's start or
+   end, is ground (a hover is still too: a log with neither state nor output that starts still
+   is taken to start on the ground). Airborne = 0.10 m above the level of the ground around it (left below
    0.05 m), for 1 s or more; lift-off and touchdown walk out to within 2 cm of that level and
    still (or below it). A log that starts or ends airborne has no take-off or landing in it; a
    log with no rest at all is airborne throughout.
 The source that decided is named on every phase (``Phase.source``); where the log's state and
 the fallback disagree (a take-off or landing more than 1 s apart, or found by one only),
-:func:`detect_phases` lists both.
+:func:`detect_phases` lists both: the state wins, the fallback is shown, never emitted.
 
 Velocities here are the smoothed position's derivative (an estimator's velocity can be biased).
 Inside a flight: *hover* = still for 1 s or more (|v_z| < 0.08, |v_xy| < 0.15 m/s, 0.5 s
-smoothing), consecutive hovers less than 5 cm apart merge; *takeoff* = lift-off until the climb
+smoothing) once the vehicle has climbed 0.1 m above its lift-off level and until it is back within
+0.1 m of its touchdown level (stillness below that is the ground a late state calls airborne),
+consecutive hovers less than 5 cm apart merge; *takeoff* = lift-off until the climb
 stops (0.1 m up, |v_z| < 0.08 m/s) or the first hover; *land* = from where the final descent
 starts (or the last hover) to touchdown; *move* = the rest of the flight between.
 
@@ -40,10 +44,12 @@ Events carry the evidence their kind leaves and a confidence (0..1); those below
   command, at lower confidence) -- above 1 m/s^2 and 6 robust sigmas, 0.05-3 s long, in a hover
   or move, not within 1.5 s of a set-point change or a grasp/release; spikes within 1.5 s after
   a push are its rebound;
-- *touchdown*: every landing, and every landing the fallback detector finds inside a flight
-  phase (a log cut before its land detector said "landed"; confidence 0.7), with the
-  IMU's peak |specific force - g| around it; above :data:`HARD_LANDING` it is flagged hard. A
-  touchdown is a landing, never a push: no push within 1.5 s before or 1 s after one.
+- *takeoff* / *touchdown*: on every transition out of / into ``ground`` -- from the same
+  decision as the phases, so a touchdown is never inside a flight phase (where the fallback
+  detector lands elsewhere, that is a disagreement, listed, not an event); the touchdown carries
+  the IMU's peak |specific force - g| over the flight's last 2 s and 0.5 s after (and when it
+  was); above :data:`HARD_LANDING` it is flagged hard. A touchdown is a landing, never a push:
+  no push within 1.5 s before or 1 s after one.
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from .frames import GRAVITY, rotate_body_to_world
+from .levels import QUIET, LogLevels, finish_levels, learn_levels, pose_jitter
 from .model import LogEvent, Phase, Series
 from .normalize import Grid
 from .smoothing import mad_sigma, moving_average, rolling_median, runs
@@ -61,10 +68,10 @@ from .smoothing import mad_sigma, moving_average, rolling_median, runs
 AIR_ENTER, AIR_LEAVE, AIR_MIN = 0.10, 0.05, 1.0  # m, m, s
 GROUND_BAND, GROUND_VZ = 0.02, 0.05  # m, m/s
 REST_VZ, REST_VXY, REST_MIN, REST_TOL, REST_ENDS = 0.05, 0.10, 1.0, 0.15, 2.0  # m/s, m/s, s, m, s
-CUE_MIN = 15.0  # %: a thrust or mean motor output above this (and half its 90th percentile) is flying
 STATE_MIN = 0.3  # s: shorter flickers of the log's own state are ignored
 HOVER_VZ, HOVER_VXY, HOVER_MIN, HOVER_MERGE = 0.08, 0.15, 1.0, 0.05  # m/s, m/s, s, m
 CLIMB = 0.10  # m: a take-off has climbed this much before it can end
+GROUND_LOOK = 30.0  # s: the ground's level before or after a flight is the median of this much of it
 DISAGREE_S = 1.0  # s: state and fallback boundaries further apart than this are shown both
 STEP_MIN, STEP_SIGMAS = 3.0, 6.0  # %, robust sigmas
 PUSH_MIN, PUSH_SIGMAS, PUSH_MAX_S, PUSH_REBOUND = 1.0, 6.0, 3.0, 1.5  # m/s^2, sigmas, s, s
@@ -82,6 +89,7 @@ class Detection:
     source: str
     flights: dict[str, list[tuple[float | None, float | None]]] = field(default_factory=dict)
     disagreements: list[dict[str, Any]] = field(default_factory=list)
+    levels: LogLevels | None = None
 
 
 # ---- ground or airborne ---------------------------------------------------------------------
@@ -93,34 +101,39 @@ def _hysteresis(h: np.ndarray, enter: float, leave: float) -> np.ndarray:
     return np.where(last >= 0, h[np.maximum(last, 0)] > enter, False)
 
 
-def _drop_short(mask: np.ndarray, value: bool, n_min: int) -> np.ndarray:
-    """Runs of ``value`` shorter than ``n_min`` samples flipped to the other value."""
+def _drop_short(mask: np.ndarray, value: bool, n_min: int, keep_ends: bool = False) -> np.ndarray:
+    """Runs of ``value`` shorter than ``n_min`` samples flipped to the other value (with
+    ``keep_ends``, not a run at the log's start or end: the log was cut there, no flicker)."""
     out = mask.copy()
     for a, b in runs(mask == value):
+        if keep_ends and (a == 0 or b == len(mask)):
+            continue
         if b - a < n_min:
             out[a:b] = not value
     return out
 
 
-def _flying_cue(g: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """(on, known): where the thrust or motor output says the vehicle is flying."""
-    level = g.thrust if np.isfinite(g.thrust).any() else g.motor * 100.0
-    known = np.isfinite(level)
-    if not known.any():
-        return np.zeros(len(g.t), bool), known
-    thr = max(CUE_MIN, 0.5 * float(np.percentile(level[known], 90)))
-    return known & (level > thr), known
-
-
-def fallback_airborne(g: Grid, z: np.ndarray, vz: np.ndarray, vxy: np.ndarray) -> tuple[np.ndarray, str]:
-    """The fallback detector's airborne mask (see the module docstring) and what it used."""
+def fallback_airborne(
+    g: Grid, z: np.ndarray, vz: np.ndarray, vxy: np.ndarray, cue: tuple[np.ndarray, np.ndarray, str] | None = None,
+    jitter: tuple[np.ndarray, float | None] | None = None,
+) -> tuple[np.ndarray, str]:  # fmt: skip
+    """The fallback detector's airborne mask (see the module docstring) and what it used.
+    ``cue``: (flying, known, name) from the log's learned output levels (:mod:`.levels`);
+    ``jitter``: the pose jitter (m) on the grid and its floor."""
     n, r = len(g.t), g.rate
-    cue_on, cue_known = _flying_cue(g)
+    cue_on, cue_known, cue_name = cue if cue is not None else (np.zeros(n, bool), np.zeros(n, bool), "")
     disarmed = np.isfinite(g.armed) & (g.armed < 0.5)
     still = (np.abs(moving_average(vz, r)) < REST_VZ) & (moving_average(vxy, r) < REST_VXY)
     rest = (still & ~cue_on) | disarmed
     rest_runs = [(a, b) for a, b in runs(rest) if (b - a) >= REST_MIN * r or disarmed[a:b].all()]
-    used = ["position"] + (["thrust/motors"] if cue_known.any() else []) + (["arming"] if np.isfinite(g.armed).any() else [])
+    used = ["position"] + ([cue_name] if cue_known.any() else []) + (["arming"] if np.isfinite(g.armed).any() else [])
+    if rest_runs and not cue_known.any() and jitter is not None and jitter[1] is not None:
+        # no output to tell: a still stretch shaking over QUIET x the pose's floor is a hover
+        jit, floor = jitter
+        quiet = [bool(np.nanmedian(jit[a:b]) <= QUIET * floor) if np.isfinite(jit[a:b]).any() else True for a, b in rest_runs]
+        if any(quiet) and not all(quiet):
+            rest_runs = [ab for ab, q in zip(rest_runs, quiet, strict=True) if q or disarmed[ab[0] : ab[1]].all()]
+            used.append(f"pose jitter (floor {floor * 1000:.1f} mm)")
     if rest_runs and not cue_known.any() and not disarmed.any():
         levels = [float(np.median(z[a:b])) for a, b in rest_runs]
         low = min(levels)
@@ -166,7 +179,7 @@ def _state_airborne(g: Grid, fallback: np.ndarray) -> tuple[np.ndarray | None, s
         if armed_known.any():
             name += f" and arming ({g.topics.get('state', '?')})"
         n_min = int(STATE_MIN * r)
-        return _drop_short(_drop_short(air, True, n_min), False, n_min), name
+        return _drop_short(_drop_short(air, True, n_min, True), False, n_min, True), name
     return None, ""
 
 
@@ -194,11 +207,13 @@ def _disagreements(state: list, fallback: list, what: tuple[str, str] = ("take-o
 
 
 # ---- the partition ----------------------------------------------------------------------------
-def detect_phases(g: Grid) -> Detection:
-    """The phases of a grid (a partition of its time span; see the module docstring)."""
+def detect_phases(g: Grid, imu: Series | None = None) -> Detection:
+    """The phases of a grid (a partition of its time span; see the module docstring), with the
+    levels learned from the log (``imu``: the log's IMU series, for its vibration levels)."""
     n, r = len(g.t), g.rate
     if n == 0:
         return Detection([], "")
+    levels, cue_on, cue_known = learn_levels(g)
     z = moving_average(g.p[:, 2], int(0.2 * r))
     # velocities from the position, not the log's own: an estimator's velocity can carry a bias
     # (0.1 m/s of "descent" in a steady hover) that its position does not
@@ -206,7 +221,11 @@ def detect_phases(g: Grid) -> Detection:
     v = np.gradient(p_s, g.t, axis=0) if n > 2 else np.zeros_like(p_s)
     vz = v[:, 2]
     vxy = np.hypot(v[:, 0], v[:, 1])
-    fb_air, fb_used = fallback_airborne(g, z, vz, vxy) if n >= 3 else (np.zeros(n, bool), "position")
+    jit = pose_jitter(g) if n > 2 else np.full(n, np.nan)
+    cue = (cue_on, cue_known, f"{levels.cue} levels" if levels.cue != "none" else "")
+    fb_air, fb_used = (
+        fallback_airborne(g, z, vz, vxy, cue, (jit, levels.pose_floor_m)) if n >= 3 else (np.zeros(n, bool), "position")
+    )
     state_air, state_name = _state_airborne(g, fb_air)
     flights = {"fallback": _flights(fb_air, g.t)}
     disagreements: list[dict[str, Any]] = []
@@ -238,18 +257,39 @@ def detect_phases(g: Grid) -> Detection:
 
     still = (np.abs(vz) < HOVER_VZ) & (vxy < HOVER_VXY)
     prev = 0
-    for a, b in runs(air):
+    air_runs = runs(air)
+    for k, (a, b) in enumerate(air_runs):
         add("ground", prev, a)
-        _flight(g, z, vz, still, a, b, a == 0, b == n, add)
+        nxt = air_runs[k + 1][0] if k + 1 < len(air_runs) else n
+        levels_at = (
+            _ground_level(z, prev, a, int(GROUND_LOOK * r), before=True),
+            _ground_level(z, b, nxt, int(GROUND_LOOK * r), before=False),
+        )
+        _flight(g, z, vz, still, a, b, a == 0, b == n, add, levels_at)
         prev = b
     add("ground", prev, n)
-    return Detection(phases, source, flights, disagreements)
+    hold = np.zeros(n, bool)
+    for i0, i1, ph in phase_indices(g, phases):
+        hold[i0:i1] |= ph.kind == "hover"
+    finish_levels(levels, g, air, hold, jit, imu)
+    return Detection(phases, source, flights, disagreements, levels)
+
+
+def _ground_level(z: np.ndarray, i0: int, i1: int, look: int, before: bool) -> float | None:
+    """The median height of the ground stretch [i0, i1) (its last / first ``look`` samples), or None."""
+    if i1 <= i0:
+        return None
+    seg = z[max(i0, i1 - look) : i1] if before else z[i0 : min(i1, i0 + look)]
+    seg = seg[np.isfinite(seg)]
+    return float(np.median(seg)) if seg.size else None
 
 
 def _flight(
-    g: Grid, z: np.ndarray, vz: np.ndarray, still: np.ndarray, a: int, b: int, start_air: bool, end_air: bool, add: Any
-) -> None:
-    """Take-off, hovers, moves and landing of one flight [a, b) (see the module docstring)."""
+    g: Grid, z: np.ndarray, vz: np.ndarray, still: np.ndarray, a: int, b: int, start_air: bool, end_air: bool, add: Any,
+    levels: tuple[float | None, float | None] = (None, None),
+) -> None:  # fmt: skip
+    """Take-off, hovers, moves and landing of one flight [a, b) (see the module docstring).
+    ``levels``: the height of the ground before and after it (m; None: none in the log)."""
     r = g.rate
     hovers: list[list[int]] = []
     for s, e in runs(still[a:b]):
@@ -263,13 +303,30 @@ def _flight(
                 hovers[-1][1] = e
                 continue
         hovers.append([s, e])
-    climbed = np.flatnonzero((z[a:b] - z[a] > CLIMB) & (vz[a:b] < HOVER_VZ))
-    to_end = a if start_air else a + int(climbed[0]) if climbed.size else b
+    # a still stretch before the vehicle has climbed CLIMB above its lift-off level, or after it
+    # came down within CLIMB of its touchdown level, holds no height: the ground a late or early
+    # state calls airborne, part of the take-off or the landing, not a hover
+    # (the ground's level: the lower of where the flight starts and the ground before it -- a
+    # state late to say airborne starts the flight in the air)
+    lift = min(z[a], levels[0]) if levels[0] is not None else z[a]
+    down = min(z[b - 1], levels[1]) if levels[1] is not None else z[b - 1]
+    if not start_air:
+        up = np.flatnonzero(z[a:b] - lift > CLIMB)
+        first_up = a + int(up[0]) if up.size else b
+        hovers = [[max(s, first_up), e] for s, e in hovers if e - max(s, first_up) >= HOVER_MIN * r]
+    if not end_air:
+        high_at = np.flatnonzero(z[a:b] - down > CLIMB)
+        last_up = a + int(high_at[-1]) + 1 if high_at.size else a
+        hovers = [[s, min(e, last_up)] for s, e in hovers if min(e, last_up) - s >= HOVER_MIN * r]
+    climbed = np.flatnonzero((z[a:b] - lift > CLIMB) & (vz[a:b] < HOVER_VZ))
+    to_end = a if start_air else max(a + int(climbed[0]), a + 1) if climbed.size else b
     if hovers and not start_air:
         # a climb straight (up only, less than 0.3 m sideways) into the first hover is all take-off
         to_end = hovers[0][0] if _monotone(g, z, a, hovers[0][0], +1) else min(to_end, hovers[0][0])
-    high = np.flatnonzero((z[a:b] - z[b - 1] > CLIMB) & (vz[a:b] > -HOVER_VZ))
-    ld_start = b if end_air else a + int(high[-1]) + 1 if high.size else a
+    if not start_air:
+        to_end = max(to_end, a + 1)  # a take-off there is, if only a sample (a state late to say airborne)
+    high = np.flatnonzero((z[a:b] - down > CLIMB) & (vz[a:b] > -HOVER_VZ))
+    ld_start = b if end_air else min(a + int(high[-1]) + 1, b - 1) if high.size else a
     if hovers and not end_air:
         last = hovers[-1][1]
         ld_start = last if _monotone(g, z, last, b, -1) else max(ld_start, last)
@@ -364,11 +421,12 @@ def _external_accel(g: Grid, phases: list[Phase]) -> tuple[np.ndarray | None, bo
 
 
 def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None, landings: list[float] | None = None) -> list[LogEvent]:
-    """Grasps/releases, pushes and touchdowns, each with its confidence (see the module docstring).
-    ``imu``: the log's IMU series, for the touchdown peak at its own rate. ``landings``: touchdown
-    times the fallback detector found (s); one with no landing phase within 1.5 s is a touchdown
-    too (a log whose land detector had not yet said "landed" when it ended), never a push."""
-    events = _touchdowns(g, phases, imu, landings or [])
+    """Take-offs and touchdowns (at the phases' transitions), grasps/releases and pushes, each with
+    its confidence (see the module docstring). ``imu``: the log's IMU series, for the touchdown
+    peak at its own rate. ``landings``: where the fallback detector lands (s): not events (the
+    phases decide), but no push is found around them either (an impact the log's state had not
+    yet called a landing when the log ended is no push)."""
+    events = _transitions(g, phases, imu)
     r = g.rate
     n = len(g.t)
     if n < int(8 * r):
@@ -415,8 +473,8 @@ def detect_events(g: Grid, phases: list[Phase], imu: Series | None = None, landi
         for ev in events:
             if ev.kind in ("grasp", "release") and ev.confidence >= MIN_CONFIDENCE:
                 quiet &= ~((g.t >= ev.t - 0.5) & (g.t <= ev.t + 1.5))
-        for td in (ev for ev in events if ev.kind == "touchdown"):
-            quiet &= ~((g.t >= td.t - 1.5) & (g.t <= td.t + 1.0))  # a touchdown's impact is a landing
+        for t_td in [ev.t for ev in events if ev.kind == "touchdown"] + list(landings or []):
+            quiet &= ~((g.t >= t_td - 1.5) & (g.t <= t_td + 1.0))  # a touchdown's impact is a landing
         last_push = -np.inf
         for s, e in runs((mag > thr) & fly & quiet):
             if g.t[s] < last_push + PUSH_REBOUND:
@@ -520,26 +578,37 @@ def _onset(x: np.ndarray, i_peak: int, i_min: int, frac: float = 0.2) -> int:
     return i
 
 
-def _touchdowns(g: Grid, phases: list[Phase], imu: Series | None, landings: list[float]) -> list[LogEvent]:
-    """A touchdown event at the end of every landing (and at every fallback landing no landing
-    phase explains), with the IMU's peak impact."""
-    spans = [(ph.start, ph.end, ph.index, "phases") for ph in phases if ph.kind == "land"]
-    flying = [(ph.start, ph.end) for ph in phases if ph.kind != "ground"]
-    for t in landings:  # only where the phases still fly: on their ground, a landing is no news
-        if not any(abs(t - b) < 1.5 for _, b, _, _ in spans) and any(a <= t <= b for a, b in flying):
-            spans.append((t - 1.5, t, None, "fallback detector"))
+def _transitions(g: Grid, phases: list[Phase], imu: Series | None) -> list[LogEvent]:
+    """A take-off event on every transition out of ``ground`` and a touchdown on every transition
+    into it (the same decision as the phases, never a second one), the touchdown with the IMU's
+    peak |specific force - g| over the last 2 s of the flight and 0.5 s after (``impact_s``: when)."""
     out = []
-    for start, t_touch, index, by in sorted(spans, key=lambda s: s[1]):
-        peak = None
-        t_peak = t_touch
-        if imu is not None and len(imu) and "accel" in imu:
-            sel = (imu.t >= start) & (imu.t <= t_touch + 0.5)
-            if sel.any():
-                dev = np.abs(np.linalg.norm(np.asarray(imu["accel"], dtype=float)[sel], axis=1) - GRAVITY)
-                j = int(np.nanargmax(dev)) if np.isfinite(dev).any() else 0
-                peak = float(dev[j]) if np.isfinite(dev).any() else None
-                if peak is not None and peak > 2.0 * GRAVITY:
-                    t_peak = float(imu.t[sel][j])  # the impact itself
-        params = {"peak_accel": peak, "hard": bool(peak is not None and peak > HARD_LANDING), "land_index": index, "by": by}
-        out.append(LogEvent("touchdown", float(t_peak), params, confidence=1.0 if by == "phases" else 0.7))
+    for prev, ph in zip(phases, phases[1:], strict=False):
+        if prev.kind == "ground" and ph.kind != "ground":
+            out.append(LogEvent("takeoff", ph.start, {"by": ph.source, "into": ph.kind}))
+        elif ph.kind == "ground" and prev.kind != "ground":
+            peak, t_peak = _impact(imu, max(prev.start, ph.start - 2.0), ph.start + 0.5)
+            params = {
+                "peak_accel": peak,
+                "impact_s": t_peak,
+                "hard": bool(peak is not None and peak > HARD_LANDING),
+                "land_index": prev.index if prev.kind == "land" else None,
+                "from": prev.kind,
+                "by": ph.source,
+            }
+            out.append(LogEvent("touchdown", ph.start, params))
     return out
+
+
+def _impact(imu: Series | None, t0: float, t1: float) -> tuple[float | None, float | None]:
+    """The IMU's peak |specific force - g| (m/s^2) in [t0, t1] and when (s); None without an IMU."""
+    if imu is None or not len(imu) or "accel" not in imu:
+        return None, None
+    sel = (imu.t >= t0) & (imu.t <= t1)
+    if not sel.any():
+        return None, None
+    dev = np.abs(np.linalg.norm(np.asarray(imu["accel"], dtype=float)[sel], axis=1) - GRAVITY)
+    if not np.isfinite(dev).any():
+        return None, None
+    j = int(np.nanargmax(dev))
+    return float(dev[j]), float(imu.t[sel][j])

@@ -73,6 +73,7 @@ class BagContents:
     notes: list[str]
     start_ns: int
     params: dict[str, float] = field(default_factory=dict)
+    param_changes: list[tuple[int, str, float]] = field(default_factory=list)  # (ns on the file's clock, name, value)
 
 
 def bag_format(path: Path) -> str:

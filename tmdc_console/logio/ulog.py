@@ -180,7 +180,8 @@ def read_ulog(path: Path, mapping: Mapping | None = None, allow_truncated: bool 
         last = (int(valid.max()) - t_start) / 1e6 if len(valid) else None
         kind = "ulog" if usable[name] else "unusable"
         stats.append(TopicStat(name, f"ulog/{name}", len(ts), first, last, role_of.get(name), kind))
-    return BagContents("ulog", stats, raw, notes, t_start * 1000, params)
+    changes = [(int(ts) * 1000, str(name), float(value)) for ts, name, value in ulog.changed_parameters]
+    return BagContents("ulog", stats, raw, notes, t_start * 1000, params, changes)
 
 
 def _first_valid(ts: np.ndarray) -> int | None:

@@ -33,3 +33,5 @@ roles:
     - {topic: actuator_armed, fields: {armed: armed}}
   landed:
     - {topic: vehicle_land_detected, fields: {landed: landed}}
+  hover_estimate:
+    - {topic: hover_thrust_estimate, fields: {thrust: hover_thrust, valid: valid}, scale: 100}
