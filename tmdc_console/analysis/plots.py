@@ -45,14 +45,24 @@ def _mark(ax: Axes, events: list[tuple[float, str]]) -> None:
 
 
 def plot_run(
-    tr: Trace, events: list[tuple[float, str]], path: Path, title: str = "", overlays: dict[str, Trace] | None = None
+    tr: Trace,
+    events: list[tuple[float, str]],
+    path: Path,
+    title: str = "",
+    overlays: dict[str, Trace] | None = None,
+    pose_label: str | None = None,
 ) -> Path:
-    """Four stacked panels over time; ``overlays`` adds other runs (label -> trace) for A/B."""
+    """Four stacked panels over time; ``overlays`` adds other runs (label -> trace) for A/B.
+    ``pose_label``: what the trace's position is when it is not a simulation's truth (a flight
+    log's pose, e.g. its estimate): plotted once, under that name."""
     fig, axes = plt.subplots(4, 1, figsize=(11, 9.5), sharex=True, constrained_layout=True)
     a0, a1, a2, a3 = axes
     z_sp = np.where(tr.pos_mode[:, 2], tr.p_sp[:, 2], np.nan) if tr.t.size else tr.p_sp[:, 2]
-    a0.plot(tr.t, tr.p[:, 2], label="z (truth)", lw=1.4)
-    a0.plot(tr.t, tr.p_est[:, 2], label="z (estimate)", lw=0.8, alpha=0.7)
+    if pose_label is not None:
+        a0.plot(tr.t, tr.p[:, 2], label=f"z ({pose_label})", lw=1.4)
+    else:
+        a0.plot(tr.t, tr.p[:, 2], label="z (truth)", lw=1.4)
+        a0.plot(tr.t, tr.p_est[:, 2], label="z (estimate)", lw=0.8, alpha=0.7)
     a0.plot(tr.t, z_sp, "k--", label="z*", lw=1.0)
     a1.plot(tr.t, tr.thrust, label="thrust command", lw=1.2)
     a1.plot(tr.t, tr.gamma, label="Gamma / f_z", lw=0.8, alpha=0.8)

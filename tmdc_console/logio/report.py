@@ -27,6 +27,26 @@ from .trace import log_metrics, to_trace
 
 PHASE_COLOURS = {"ground": "0.85", "takeoff": "tab:green", "hover": "tab:blue", "move": "tab:orange", "land": "tab:red"}
 DISTURBANCES = ("grasp", "release", "push", "touchdown")
+MARKS = {  # event kind -> (colour, line style) of its mark on log.png
+    "takeoff": ("tab:green", "-"),
+    "touchdown": ("tab:red", "-"),
+    "grasp": ("k", "--"),
+    "release": ("k", "--"),
+    "push": ("tab:purple", "--"),
+    "param": ("tab:brown", ":"),
+}
+
+
+def _phase_legend(fig: Any, kinds: list[str]) -> None:
+    """One legend for the phase shading and the event marks (under the plots)."""
+    from matplotlib.lines import Line2D  # noqa: PLC0415
+    from matplotlib.patches import Patch  # noqa: PLC0415
+
+    handles = [Patch(color=PHASE_COLOURS[k], alpha=0.35, label=k) for k in PHASE_COLOURS if k in kinds]
+    handles += [Line2D([], [], color=c, ls=ls, label=k) for k, (c, ls) in MARKS.items()]
+    fig.legend(
+        handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8, title="phases (shaded) and events (lines)"
+    )
 
 
 def plot_log(log: FlightLog, path: Path) -> Path:
@@ -49,11 +69,19 @@ def plot_log(log: FlightLog, path: Path) -> Path:
         for ph in log.phases:
             ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.12, lw=0)
         for ev in log.events:
-            if ev.kind in DISTURBANCES:
-                ax.axvline(ev.t, color="k", ls="--", lw=0.8)
+            if ev.kind in MARKS:
+                colour, ls = MARKS[ev.kind]
+                ax.axvline(ev.t, color=colour, ls=ls, lw=0.9)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-    axes[0].set_title(f"{log.path.name} ({log.format}): " + ", ".join(f"{ph.kind}" for ph in log.phases if ph.kind != "ground"))
+    for ev in log.events:  # a parameter change is named where it happened
+        if ev.kind == "param":
+            axes[0].annotate(
+                f"{ev.params.get('name')}={ev.params.get('value'):.4g}", (ev.t, 1.0), xycoords=("data", "axes fraction"),
+                rotation=90, va="top", ha="right", fontsize=7, color=MARKS["param"][0],
+            )  # fmt: skip
+    _phase_legend(fig, sorted({ph.kind for ph in log.phases}))
+    fig.suptitle(f"{log.path.name} ({log.format}): " + ", ".join(f"{ph.kind}" for ph in log.phases if ph.kind != "ground"))
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -63,6 +91,25 @@ def _evidence(e: Any) -> str:
     return ", ".join(
         f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in e.params.items() if not isinstance(v, list)
     )
+
+
+def _param_text(e: Any) -> str:
+    was = e.params.get("was")
+    return f"{e.params.get('name')}: {'?' if was is None else f'{was:.6g}'} -> {e.params.get('value'):.6g}"
+
+
+def _level_lines(levels: dict[str, Any]) -> list[str]:
+    """The levels the detector learned (see :mod:`.levels`), in words."""
+    out = list(levels.get("notes", []))
+    if levels.get("pose_floor_m") is not None:
+        air = levels.get("pose_air_m")
+        out.append(
+            f"pose jitter floor {levels['pose_floor_m'] * 1000:.2f} mm" + (f", {air * 1000:.2f} mm in the air" if air else "")
+        )
+    if levels.get("vibration_rest") is not None:
+        fl = levels.get("vibration_flight")
+        out.append(f"vibration {levels['vibration_rest']:.2f} m/s^2 at rest" + (f", {fl:.2f} m/s^2 in flight" if fl else ""))
+    return out
 
 
 def _table(rows: list[dict[str, Any]], keys: list[str]) -> str:
@@ -115,7 +162,14 @@ def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
         (tmp / "metrics.json").write_text(json.dumps(doc, indent=2, default=json_default), encoding="utf-8")
         plot_log(log, tmp / "log.png")
         events = [(e.t, e.kind) for e in log.events if e.kind in DISTURBANCES]
-        plot_run(to_trace(log), events, tmp / "run.png", f"{log.path.name}: runner view (set point = logged or phase target)")
+        pose = log.series.get("pose")
+        plot_run(
+            to_trace(log),
+            events,
+            tmp / "run.png",
+            f"{log.path.name}: runner view (set point = logged or phase target)",
+            pose_label=f"the log's pose, {pose.topic}" if pose is not None else "the log's pose",
+        )
         topics = [t.as_dict() for t in log.topics]
         phases = [dict(p, **{"phase": p["phase"]}) for p in metrics["phases"]]
         evs = [{k: v for k, v in e.items() if k != "params"} for e in metrics["events"]]
@@ -125,6 +179,12 @@ def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
             if e.source == "detected"
         ]
         disagree = log.info.get("disagreements", [])
+        logged = [
+            {"kind": e.kind, "t": e.t, "what": _evidence(e) if e.kind != "param" else _param_text(e)}
+            for e in log.events
+            if e.source == "logged"
+        ]
+        levels = log.info.get("levels") or {}
         sections = [
             ("Clock", html.escape(log.clock)),
             ("Overview", "<img src='log.png' width='100%'><img src='run.png' width='100%'>"),
@@ -135,6 +195,11 @@ def write_report(log: FlightLog, out: Path | str) -> dict[str, Path]:
                 + (_table(disagree, ["what", "state_s", "fallback_s"]) if disagree else ""),
             ),
             ("Detected events (with their evidence)", _table(found, ["kind", "t", "confidence", "reported", "evidence"])),
+            ("Logged events (arming, modes, parameter changes)", _table(logged, ["kind", "t", "what"])),
+            (
+                "Levels learned from the log",
+                "<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in _level_lines(levels)) + "</ul>",
+            ),
             ("Disturbance metrics", _table(evs, ["kind", "t", "peak_z", "peak_xy", "recovery_z_s", "recovery_xy_s"])),
             ("Topics", _table(topics, ["topic", "type", "count", "rate_hz", "stamps", "role"])),
             ("Notes", "<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in log.notes) + "</ul>"),
