@@ -77,6 +77,8 @@ class Call:
     #: the body races the loop (a status read while a single step runs): its status code and
     #: its typed serialisation are checked, not its bytes against the recording
     racy: bool = False
+    #: a raw request body (a file's bytes: a path under the checkout), sent instead of JSON
+    content: str | None = None
 
 
 def calls() -> list[Call]:
@@ -126,6 +128,7 @@ def calls() -> list[Call]:
         Call("GET", "/api/sweeps"),
         Call("GET", "/api/sweeps/specs"),
         Call("GET", "/api/sweeps/jobs"),
+        Call("POST", "/api/logs/upload?name=small.ulg", content="logs/fixtures/real-logs/pyulog_sample_log_small.ulg"),
         Call("POST", "/api/logs/overlay", {"path": "flight", "offset": 2.5}),
         Call("GET", "/api/logs/overlay"),
         Call("PUT", "/api/logs/overlay/offset", {"offset": -1}),
@@ -187,6 +190,8 @@ def run(client: TestClient, root: Path) -> list[dict[str, Any]]:
     for c in calls():
         advance(client, c.step)
         kwargs = {} if c.body is None else {"json": c.body}
+        if c.content is not None:
+            kwargs = {"content": (Path(REPO) / c.content).read_bytes()}
         r = client.request(c.method, c.path, **kwargs)
         body = "<racy>" if c.racy else mask(r.text, str(root))
         out.append({"call": f"{c.method} {c.path}", "status": r.status_code, "body": body})

@@ -212,6 +212,7 @@ class FlightLog:
             "phases": [p.as_dict() for p in self.phases],
             "phase_source": self.info.get("phase_source"),
             "disagreements": self.info.get("disagreements", []),
+            "levels": self.info.get("levels"),
             "events": [e.as_dict() for e in self.events],
             "candidates": [e.as_dict() for e in self.candidates],
             "notes": list(self.notes),

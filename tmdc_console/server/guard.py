@@ -26,7 +26,9 @@ In order, before any route runs:
    ``same-site`` without an Origin is refused too. No CORS is ever granted: a preflight from a
    foreign origin gets the same 403.
 5. **Body size**: request bodies over ``max_body`` bytes (1 MiB; the API takes small JSON) get a
-   413 before the app reads them, whether announced by Content-Length or streamed.
+   413 before the app reads them, whether announced by Content-Length or streamed. The one
+   exception, :data:`STREAMED_PATHS` (a flight-log upload), is handed on unread: its route
+   streams the body to a file, counting bytes against its own cap, and never holds it.
 
 Every HTTP response, refusals included, carries the security headers of :mod:`.headers`: a
 Content-Security-Policy (pages run only the console's own script files and connect only to the
@@ -50,6 +52,8 @@ from .credentials import Credentials
 from .headers import security_headers
 
 MAX_BODY = 1 << 20  # bytes
+#: POST routes that stream their body to disk under their own cap (the guard's checks 1-4 still apply)
+STREAMED_PATHS = frozenset({"/api/logs/upload"})
 LOOPBACK_NAMES = frozenset({"localhost"})
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 #: pages and static files: no data, no actions, so no credential (their CSP keeps them inert)
@@ -267,11 +271,12 @@ class RequestGuard:
             )
             await send({"type": "http.response.body", "body": b""})
             return
-        try:
-            receive = await self._bounded_body(headers, receive)
-        except Refused as r:
-            await _refuse(scope, send, r.status, r.detail)
-            return
+        if not (scope.get("method") == "POST" and scope["path"] in STREAMED_PATHS):
+            try:
+                receive = await self._bounded_body(headers, receive)
+            except Refused as r:
+                await _refuse(scope, send, r.status, r.detail)
+                return
 
         extra = security_headers(scope["path"])
 

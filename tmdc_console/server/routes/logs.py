@@ -1,16 +1,28 @@
-"""/api/logs: load a flight log (or a recording) as the plots' A/B reference, shift it in time."""
+"""/api/logs: upload a flight log into the logs folder, load one (or a recording) as the plots'
+A/B reference and for review, shift it in time."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import re
+import tempfile
 from pathlib import Path
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Query, Request
 from pydantic import Field
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import ClientDisconnect
 
 from ...logio import LogError
 from ..deps import SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
-from ..schemas import Overlay, returns
+from ..schemas import Overlay, UploadedLog, returns
+
+UPLOAD_CAP = 512 << 20  # bytes: the largest log the console takes by upload (a bigger one: copy it into logs/)
+UPLOAD_DIR = "uploads"  # under the logs folder
+UPLOAD_SUFFIXES = (".ulg", ".bag", ".mcap", ".db3")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,120}")
 
 router = APIRouter(prefix="/api/logs", tags=["logs"])
 
@@ -56,3 +68,76 @@ def get_overlay(session: SessionDep) -> dict[str, Any]:
     if session.compare.overlay is None:
         raise HTTPException(status_code=404, detail="no log loaded")
     return session.compare.overlay
+
+
+def _free_name(folder: Path, name: str) -> Path:
+    """``folder / name``, or ``stem-2.suffix`` ... if that is taken."""
+    p = folder / name
+    k = 2
+    while p.exists():
+        p = folder / f"{Path(name).stem}-{k}{Path(name).suffix}"
+        k += 1
+    return p
+
+
+@router.post(
+    "/upload",
+    **returns(UploadedLog),
+    summary="Upload a flight log (.ulg, .bag, .mcap, .db3) into logs/uploads, streamed to disk",
+    description=f"The request body is the file's bytes (any content type). It is written to a temporary file in "
+    f"logs/{UPLOAD_DIR} as it arrives, never held in memory, and refused past {UPLOAD_CAP >> 20} MiB (413: the "
+    "partial file is removed). A ROS 2 bag folder cannot be uploaded: upload its .mcap or .db3.",
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "description": "the log file's bytes, streamed",
+            "content": {"application/octet-stream": {"schema": {"type": "string", "format": "binary"}}},
+        }
+    },
+)
+async def upload_log(
+    request: Request,
+    session: SessionDep,
+    name: str = Query(
+        min_length=1, max_length=121, description="the file's name: letters, digits, . _ -, ending .ulg .bag .mcap or .db3"
+    ),
+) -> dict[str, Any]:
+    if not _NAME.fullmatch(name) or not name.lower().endswith(UPLOAD_SUFFIXES):
+        raise unprocessable(
+            ["query", "name"], f"a file name of letters, digits, '.', '_', '-' ending {', '.join(UPLOAD_SUFFIXES)}, got {name!r}"
+        )
+    cap = UPLOAD_CAP
+    announced = request.headers.get("content-length")
+    if announced is not None and announced.isdigit() and int(announced) > cap:
+        raise HTTPException(
+            status_code=413, detail=f"the log is over the {cap} bytes the console takes by upload: copy it into logs/"
+        )
+    folder = session.logs_dir / UPLOAD_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=".partial", dir=folder)
+    tmp = Path(tmp_name)
+    size = 0
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            async for chunk in request.stream():
+                size += len(chunk)
+                if size > cap:
+                    raise HTTPException(
+                        status_code=413, detail=f"the log is over the {cap} bytes the console takes by upload: copy it into logs/"
+                    )
+                await run_in_threadpool(fh.write, chunk)
+        if size == 0:
+            raise unprocessable(["body"], "the upload is empty (0 bytes)")
+        dest = _free_name(folder, name)
+        os.replace(tmp, dest)
+    except ClientDisconnect:
+        tmp.unlink(missing_ok=True)
+        raise HTTPException(status_code=400, detail="the upload stopped before its end: nothing kept") from None
+    except OSError as exc:  # a full disk
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise HTTPException(status_code=507, detail=f"the log could not be written: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return {"name": dest.name, "path": f"{UPLOAD_DIR}/{dest.name}", "bytes": size}

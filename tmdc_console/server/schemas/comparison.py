@@ -81,3 +81,11 @@ class Overlay(Body):
     )
     metrics: dict[str, Any] = Field(description="the log's metrics (RMSE m, peaks m, recoveries s), as for a headless flight")
     offset: Number = Field(description="s added to the log's time on the plots (s)")
+
+
+class UploadedLog(Body):
+    """A flight log uploaded into the logs folder."""
+
+    name: str = Field(description="the file's name in logs/uploads (a number added if the name was taken)")
+    path: str = Field(description="where it is, relative to logs/ (what POST /api/logs/overlay takes)")
+    bytes: int = Field(description="its size (bytes)")
