@@ -41,7 +41,35 @@ function onKey(ev) {
 }
 document.addEventListener("keydown", onKey, true);
 
+// Open log...: the file is streamed to POST /api/logs/upload (the browser sends it from disk;
+// the console writes it to logs/uploads as it arrives, capped), then opened for review: it is A
+// on the plots and the Logs tab shows its phases, events and parameter changes.
+async function openLog(file) {
+  const msg = document.getElementById("logmsg");
+  const name = file.name.replace(/[^A-Za-z0-9._-]/g, "_").replace(/^[._-]+/, "") || "log.ulg";
+  const say = (text, bad) => { msg.textContent = text; msg.className = bad ? "crash" : ""; };
+  const detail = (body, r) => (Array.isArray(body.detail) ? body.detail[0].msg : body.detail) || `HTTP ${r.status}`;
+  try {
+    say(`uploading ${name} (${(file.size / 1048576).toFixed(1)} MiB)…`);
+    const up = await fetch(`/api/logs/upload?name=${encodeURIComponent(name)}`, {
+      method: "POST", headers: { ...auth, "content-type": "application/octet-stream" }, body: file,
+    });
+    const u = await up.json();
+    if (!up.ok) return say(`not uploaded: ${detail(u, up)}`, true);
+    say(`reviewing ${u.path}…`);
+    const r = await fetch("/api/logs/overlay", {
+      method: "POST", headers: { ...auth, "content-type": "application/json" }, body: JSON.stringify({ path: u.path }),
+    });
+    const o = await r.json();
+    if (!r.ok) return say(`not opened: ${detail(o, r)}`, true);
+    const phases = o.summary.phases.filter((p) => p.kind !== "ground").length;
+    say(`${u.name}: ${phases} flight phases, ${o.summary.events.length} events — Logs tab`);
+  } catch (e) { say(`not uploaded: ${e.message}`, true); }
+}
+
 document.addEventListener("DOMContentLoaded", async () => {
+  const picker = document.getElementById("logfile");
+  picker.addEventListener("change", () => { if (picker.files.length) openLog(picker.files[0]); picker.value = ""; });
   const el = document.getElementById("state");
   const frame = document.getElementById("console");
   const button = document.getElementById("kill");

@@ -37,6 +37,7 @@ class Comparison:
         self.reference_align = "flight time"
         self.reference_offset = 0.0
         self.overlay: dict[str, Any] | None = None  # the flight log loaded as the reference
+        self.overlay_image: Any = None  # its review picture (RGB uint8), for the Logs tab
         #: memory and time a flight-log import may take (its child process's)
         self.import_limits = import_limits
         self.importing: str | None = None  # the log being imported, while it is
@@ -153,6 +154,7 @@ class Comparison:
         self.reference = refs.from_trace(Path(path).name, log.trace, 0.0, {"file": Path(path).name, "path": str(path)})
         self.reference_align = "flight time"
         self.overlay = {"name": Path(path).name, "path": str(path), "summary": log.summary, "metrics": log.metrics}
+        self.overlay_image = log.review_image
         self.set_overlay_offset(offset)
         return self.overlay
 

@@ -15,19 +15,42 @@ from ..logio.errors import LogError
 @dataclass
 class ImportedLog:
     """What the overlay keeps of a log: its trace (``analysis.metrics.Trace``, s and SI units),
-    its summary and the runner's metrics on it (JSON-ready dicts)."""
+    its summary and the runner's metrics on it (JSON-ready dicts), and the review's whole-flight
+    picture (RGB uint8, :func:`~tmdc_console.logio.report.review_image`; None if it failed)."""
 
     trace: Any
     summary: dict[str, Any]
     metrics: dict[str, Any]
+    review_image: Any = None
 
 
 def read_for_overlay(path: Path) -> ImportedLog:
-    """Import ``path`` and keep what the overlay draws (runs in the child)."""
+    """Import ``path`` and keep what the overlay draws and the review shows (runs in the child)."""
     from ..logio import load_log, log_metrics, to_trace  # noqa: PLC0415 - in the import's child process: the log readers never load in the console
+    from ..logio.report import review_image  # noqa: PLC0415 - matplotlib too: in the child only
 
     log = load_log(path)
-    return ImportedLog(to_trace(log), log.summary(), log_metrics(log).as_dict())
+    return ImportedLog(to_trace(log), log.summary(), log_metrics(log).as_dict(), review_image(log))
+
+
+def resolve_log(logs_dir: Path, text: str) -> Path:
+    """A log named by ``text`` (relative to ``logs_dir``, or absolute) that lies inside it and
+    exists (a console run's folder stands for its recording); ValueError naming only ``logs_dir``
+    otherwise: the console opens files in its logs folder only."""
+    base = logs_dir.resolve()
+    text = text.strip()
+    if not text:
+        raise ValueError(f"name a log in {logs_dir} (relative to it)")
+    try:
+        p = Path(text)
+        candidate = (p if p.is_absolute() else base / p).resolve()
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"not a usable path: {exc}") from None
+    if candidate != base and base not in candidate.parents:
+        raise ValueError(f"the console opens logs in {logs_dir} only; copy the file there")
+    if not candidate.exists():
+        raise ValueError(f"no {text!r} in {logs_dir}")
+    return candidate / "recording" if (candidate / "recording").is_dir() else candidate
 
 
 def import_for_overlay(path: Path, limits: ChildLimits | None = None) -> ImportedLog:

@@ -45,7 +45,11 @@ def _phase_legend(fig: Any, kinds: list[str]) -> None:
     handles = [Patch(color=PHASE_COLOURS[k], alpha=0.35, label=k) for k in PHASE_COLOURS if k in kinds]
     handles += [Line2D([], [], color=c, ls=ls, label=k) for k, (c, ls) in MARKS.items()]
     fig.legend(
-        handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8, title="phases (shaded) and events (lines)"
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(len(handles), 6),
+        fontsize=8,
+        title="phases (shaded) and events (lines)",
     )
 
 
@@ -85,6 +89,34 @@ def plot_log(log: FlightLog, path: Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def review_image(log: FlightLog, width_in: float = 9.0) -> np.ndarray:
+    """The whole flight on one time axis for the console's review: z and thrust, the phases
+    shaded, take-off/touchdown/event and parameter-change marks, one legend. RGB uint8 (H, W, 3)."""
+    g = grid(log)
+    fig, axes = plt.subplots(2, 1, figsize=(width_in, 4.6), sharex=True, constrained_layout=True)
+    axes[0].plot(g.t, g.p[:, 2], lw=1.0, label=f"z ({log.series['pose'].topic})" if "pose" in log.series else "z")
+    axes[0].set_ylabel("z (m)")
+    axes[1].plot(g.t, g.thrust, lw=0.9, label=f"thrust ({g.thrust_source or 'none logged'})")
+    axes[1].set_ylabel("thrust (%)")
+    axes[1].set_xlabel("time (s, from the log's first pose sample)")
+    for ax in axes:
+        label_empty(ax)
+        for ph in log.phases:
+            ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.15, lw=0)
+        for ev in log.events:
+            if ev.kind in MARKS:
+                colour, ls = MARKS[ev.kind]
+                ax.axvline(ev.t, color=colour, ls=ls, lw=0.9)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    _phase_legend(fig, sorted({ph.kind for ph in log.phases}))
+    fig.suptitle(f"{log.path.name}: {log.duration:.1f} s, " + (log.info.get("phase_source") or ""), fontsize=9)
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+    plt.close(fig)
+    return rgb
 
 
 def _evidence(e: Any) -> str:

@@ -1,5 +1,11 @@
-"""The Logs tab of one browser tab: A/B references and the recordings.
+"""The Logs tab of one browser tab: a flight log under review, A/B references and the recordings.
 
+- Review a flight log: open a ROS 1/2 bag, MCAP or ULog by its path under the logs folder (one
+  uploaded from the top bar's "Open log..." lands in ``logs/uploads``): it becomes A on the live
+  plots and in the A/B table, and the tab shows the whole flight on its own time axis (phases
+  shaded, take-off, touchdown, event and parameter-change marks), the phases, events, parameter
+  changes, what decided them, where the log's own state and the fallback disagree, and the
+  levels learned from the log. The import runs in a child process (:mod:`..live.log_import`).
 - A/B reference: keep this flight under a name (kept across restarts), pick a kept one to show as
   A (dashed, in the plots and side by side in Metrics), line it up (and offset it), or forget it.
 - Recordings: the newest runs in the logs folder (ROS 2 MCAP), each a download link when the
@@ -11,8 +17,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import viser
 
+from ..live.log_import import resolve_log
 from ..live.session import ALIGNS, Session
 from ..recording.catalogue import list_recordings
 from .markup import code, md, text
@@ -34,6 +42,17 @@ class LogsTab:
     ) -> None:
         self.gui, self.session, self._submit, self.client = gui, session, submit, client
         self.download_link = download_link
+        with gui.add_folder("Review a flight log", expand_by_default=True):
+            self.review_path = gui.add_text(
+                "Log (under logs/)",
+                initial_value="",
+                hint="A .ulg, .bag, .mcap, .db3 or ROS 2 bag folder in the logs folder, relative to it "
+                "(an upload from the top bar's 'Open log...' is in uploads/).",
+            )
+            gui.add_button("Open for review").on_click(self.open_review)
+            self.review_image = gui.add_image(np.full((8, 8, 3), 255, np.uint8), label="whole flight", visible=False)
+            self.review_md = gui.add_markdown("*No log under review.*")
+        self._shown: str | None = None
         with gui.add_folder("A/B reference", expand_by_default=True):
             self.ref_name = gui.add_text(
                 "Keep as", initial_value="A", hint="A name for this flight as a reference (kept across restarts)."
@@ -48,6 +67,38 @@ class LogsTab:
             self.ref_md = gui.add_markdown("")
         self.logs_md = gui.add_markdown("")
         self.refresh_references()
+
+    def open_review(self, ev: Any) -> None:
+        """On viser's callback thread, not the loop: the import (in a child process) can take a while."""
+        try:
+            path = resolve_log(self.session.logs_dir, self.review_path.value)
+            self.review_md.content = md(f"*Importing {code(path.name)} ...*")
+            self.session.compare.load_overlay(path)
+        except (OSError, ValueError) as exc:  # LogError is a ValueError
+            self.client.add_notification("Log not opened", str(exc), color="red", auto_close_seconds=8.0)
+            self.review_md.content = md(f"**Not opened**: {text(exc)}")
+            return
+        self.client.add_notification(
+            f"Opened {path.name} for review", "It is A on the plots now.", color="green", auto_close_seconds=3.0
+        )
+        self.refresh_review()
+
+    def refresh_review(self) -> None:
+        """The log under review (follows the session: the REST API or another tab may load one)."""
+        ov = self.session.compare.overlay
+        key = None if ov is None else f"{ov['path']}@{ov.get('offset')}"
+        if key == self._shown:
+            return
+        self._shown = key
+        if ov is None:
+            self.review_image.visible = False
+            self.review_md.content = md("*No log under review.*")
+            return
+        image = self.session.compare.overlay_image
+        if image is not None:
+            self.review_image.image = image
+            self.review_image.visible = True
+        self.review_md.content = md(review_text(ov))
 
     def _keep_reference(self, ev: Any) -> None:
         """On viser's callback thread, not the loop: writing the file must not delay a tick."""
@@ -101,3 +152,38 @@ class LogsTab:
             link = f"[{name}]({self.download_link(r['name'])})" if self.download_link is not None else name
             lines.append(f"- {link} — {r['size_mb']:.1f} MB{mark}")
         self.logs_md.content = md("\n".join(lines))
+
+
+def review_text(overlay: dict[str, Any]) -> str:
+    """The review of a loaded log, as markdown: what decided, phases, events (parameter changes
+    with their old and new value), disagreements, learned levels and notes."""
+    sm, mt = overlay["summary"], overlay.get("metrics") or {}
+    lines = [
+        f"**{text(overlay['name'])}** ({text(sm.get('format'))}, {sm.get('duration_s', 0):.1f} s), offset {overlay.get('offset', 0):+.1f} s on the plots"
+    ]
+    lines.append(f"- decided by: {text(sm.get('phase_source') or '-')}")
+    lines.append("")
+    lines.append("| phase | start (s) | end (s) |")
+    lines.append("|---|---|---|")
+    lines += [f"| {text(p['kind'])}[{p['index']}] | {p['start_s']:.2f} | {p['end_s']:.2f} |" for p in sm.get("phases", [])]
+    events = sm.get("events", [])
+    lines.append("")
+    lines.append("**Events**: " + (", ".join(_event(e) for e in events) or "none"))
+    for d in sm.get("disagreements", []):
+        st = "none" if d["state_s"] is None else f"{d['state_s']:.2f} s"
+        fb = "none" if d["fallback_s"] is None else f"{d['fallback_s']:.2f} s"
+        lines.append(f"- disagree: {text(d['what'])} at {st} (the log's state, which decides) vs {fb} (fallback)")
+    for note in (sm.get("levels") or {}).get("notes", []):
+        lines.append(f"- learned: {text(note)}")
+    if mt:
+        lines.append(f"- max tilt {mt.get('max_tilt_deg', 0):.1f} deg; the log's numbers are A in the Metrics tab's A/B table")
+    lines += [f"- note: {text(n)}" for n in sm.get("notes", [])[:6]]
+    return "\n".join(lines)
+
+
+def _event(e: dict[str, Any]) -> str:
+    p = e.get("params") or {}
+    if e["kind"] == "param":
+        return f"{e['t_s']:.1f} s {text(p.get('name'))} {p.get('was')} -> {p.get('value')}"
+    extra = " HARD" if e["kind"] == "touchdown" and p.get("hard") else ""
+    return f"{e['t_s']:.1f} s {text(e['kind'])}{extra}"

@@ -252,6 +252,8 @@ class TabView:
                 self.logs.refresh_logs()
                 self.sweeps.refresh_results()
                 self.gains.refresh_profiles()
+            if self._every("review", 1.0):
+                self.logs.refresh_review()
 
     # ---- handing work to the loop, and KILL -------------------------------------------------------
     def _submit(self, ev: Any, fn: Callable[[Session], Any], done: str | None = None) -> None:
