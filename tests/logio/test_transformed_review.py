@@ -113,17 +113,17 @@ def test_low_flight_pose_rates(low: S.SimFlight, rate: float, tmp_path: Path) ->
 
 
 # ---- the log's own state: it wins, the fallback is shown beside it ------------------------------
-@pytest.mark.parametrize("lag", [0.3, 2.0])
+@pytest.mark.parametrize("lag", [0.3, 2.0, -1.5])
 def test_land_detector_on_time_or_late(low: S.SimFlight, lag: float, tmp_path: Path) -> None:
-    """The phases and events follow the land detector (late by ``lag``); a fallback more than 1 s
-    away is a disagreement listed beside it, never a second set of events."""
+    """The phases and events follow the land detector (late by ``lag``, or early); a fallback
+    more than 1 s away is a disagreement listed beside it, never a second set of events."""
     log = load_log(S.to_ulog(low, tmp_path / "a.ulg", land_detector=lag, clock_offset_s=5000.0, pose_rate=30.0))
     assert log.info["phase_source"].startswith("land detector")
     ups, downs = _on_log_clock(log, low)
     review_holds(log, [u + lag for u in ups], [d + lag for d in downs], tol=0.6)
     fb = log.info["flights"]["fallback"]
     assert len(fb) == 1 and abs(fb[0][0] - ups[0]) < FALLBACK_TOL and abs(fb[0][1] - downs[0]) < FALLBACK_TOL
-    assert bool(log.info["disagreements"]) == (lag > 1.0), log.info["disagreements"]
+    assert bool(log.info["disagreements"]) == (abs(lag) > 1.0), log.info["disagreements"]
     assert not [e for e in log.events if e.kind in ("grasp", "release", "push")]
 
 

@@ -197,7 +197,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _common(q: argparse.ArgumentParser) -> None:
-    from .phases import MIN_CONFIDENCE
+    from .events import MIN_CONFIDENCE
 
     q.add_argument("file", help="a .bag, .mcap, .db3, .ulg or a ROS 2 bag folder")
     q.add_argument("--mapping", "-m", default=None, help="a mapping file (YAML): which topic fills which role")

@@ -5,10 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import LogError
+from .events import MIN_CONFIDENCE, detect_events
 from .mapping import Mapping, load_mapping
 from .model import FlightLog, LogEvent
 from .normalize import Grid, make_grid, normalise
-from .phases import MIN_CONFIDENCE, detect_events, detect_phases
+from .phases import detect_phases
 from .rosbag import read_bag
 from .ulog import read_ulog
 
