@@ -53,6 +53,10 @@ def test_a_log_opened_by_path_shows_its_phases_events_and_parameter_changes(clie
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50, "a drawn plot, not a blank"
     assert session.compare.reference is not None and session.compare.reference.kind == "log", "it is A on the plots"
     assert browser.notes[-1][0].startswith("Opened sitl.ulg")
+    tab.fly_in_sim(None)  # the log's flight flown in the simulator, beside the real one
+    sim = tab.sim_md.content.replace("\\", "")
+    assert "Simulated" in sim and "the comparison holds" in sim, sim
+    assert "| z |" in sim and "| thrust |" in sim and tab.sim_image.visible
 
 
 def test_outside_the_logs_folder_nothing_opens(client, server, tmp_path):

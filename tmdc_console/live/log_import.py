@@ -60,3 +60,42 @@ def import_for_overlay(path: Path, limits: ChildLimits | None = None) -> Importe
         return run_isolated(read_for_overlay, path, what=str(path), limits=limits)
     except ChildFailed as exc:
         raise LogError(path, exc.problem) from None
+
+
+@dataclass
+class SimBeside:
+    """A flight log flown again in the simulator (``logio.compare_log``): whether the comparison
+    holds (``problems``: why not), the offset (s: log time = sim time + offset), the residuals
+    per signal (log - sim: rmse, mean, max_abs; m, m/s, %, rad), the share of the log's airborne
+    time compared, notes, and the two flights on one time axis (RGB uint8)."""
+
+    vehicle: str
+    controller: str
+    problems: list[str]
+    offset_s: float
+    residuals: dict[str, dict[str, float]]
+    coverage: float
+    notes: list[str]
+    image: Any = None
+
+
+def _fly(path: Path, vehicle: Any, controller: str) -> SimBeside:
+    """In the child: import, fly, compare, draw."""
+    from ..logio import compare_log, load_log  # noqa: PLC0415 - in the child process only
+    from ..logio.report import compare_image  # noqa: PLC0415
+
+    log = load_log(path)
+    res = compare_log(log, vehicle, controller)
+    return SimBeside(
+        vehicle.name, controller, list(res.problems), res.offset_s, res.residuals, res.coverage, list(res.notes),
+        compare_image(res, log),
+    )  # fmt: skip
+
+
+def fly_beside(path: Path, vehicle: Any, controller: str, limits: ChildLimits | None = None) -> SimBeside:
+    """Fly the log at ``path`` in the simulator on ``vehicle`` (a VehicleSpec) under
+    ``controller``, in a child under ``limits``; raises :class:`LogError` naming the file."""
+    try:
+        return run_isolated(_fly, path, vehicle, controller, what=str(path), limits=limits)
+    except ChildFailed as exc:
+        raise LogError(path, exc.problem) from None

@@ -119,6 +119,26 @@ def review_image(log: FlightLog, width_in: float = 9.0) -> np.ndarray:
     return rgb
 
 
+def compare_image(result: Any, log: FlightLog) -> np.ndarray:
+    """The log and its simulated flight (``compare_log``'s result) on the log's time axis: z,
+    thrust and the errors, as ``logs compare`` plots them. RGB uint8 (H, W, 3)."""
+    from matplotlib.image import imread  # noqa: PLC0415
+
+    events = [(e.t, e.kind) for e in log.events if e.kind in ("grasp", "release", "push")]
+    pose = log.series.get("pose")
+    with tempfile.TemporaryDirectory(prefix="tmdc-compare-") as tmp:
+        png = plot_run(
+            result.log_trace,
+            events,
+            Path(tmp) / "compare.png",
+            f"{log.path.name} and the simulator (offset {result.offset_s:.2f} s by {result.method})",
+            overlays={"sim": result.sim_trace},
+            pose_label=f"the log's pose, {pose.topic}" if pose is not None else "the log's pose",
+        )
+        rgba = imread(png)
+    return (np.asarray(rgba)[:, :, :3] * 255).round().astype(np.uint8)
+
+
 def _evidence(e: Any) -> str:
     return ", ".join(
         f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in e.params.items() if not isinstance(v, list)

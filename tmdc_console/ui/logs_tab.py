@@ -6,6 +6,9 @@
   shaded, take-off, touchdown, event and parameter-change marks), the phases, events, parameter
   changes, what decided them, where the log's own state and the fallback disagree, and the
   levels learned from the log. The import runs in a child process (:mod:`..live.log_import`).
+  "Fly this in the simulator" flies the log's set points (or phases) on the console's vehicle and
+  controller in a child process and sets the simulated flight beside the real one (one picture,
+  the residuals, whether the comparison holds).
 - A/B reference: keep this flight under a name (kept across restarts), pick a kept one to show as
   A (dashed, in the plots and side by side in Metrics), line it up (and offset it), or forget it.
 - Recordings: the newest runs in the logs folder (ROS 2 MCAP), each a download link when the
@@ -15,12 +18,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import viser
 
-from ..live.log_import import resolve_log
+from ..live.log_import import SimBeside, fly_beside, resolve_log
 from ..live.session import ALIGNS, Session
 from ..recording.catalogue import list_recordings
 from .markup import code, md, text
@@ -52,6 +56,13 @@ class LogsTab:
             gui.add_button("Open for review").on_click(self.open_review)
             self.review_image = gui.add_image(np.full((8, 8, 3), 255, np.uint8), label="whole flight", visible=False)
             self.review_md = gui.add_markdown("*No log under review.*")
+            gui.add_button(
+                "Fly this in the simulator",
+                hint="Fly the log's set points (or its phases) on the console's vehicle and controller, and set the "
+                "simulated flight beside the real one.",
+            ).on_click(self.fly_in_sim)
+            self.sim_image = gui.add_image(np.full((8, 8, 3), 255, np.uint8), label="log and simulator", visible=False)
+            self.sim_md = gui.add_markdown("")
         self._shown: str | None = None
         with gui.add_folder("A/B reference", expand_by_default=True):
             self.ref_name = gui.add_text(
@@ -82,6 +93,25 @@ class LogsTab:
             f"Opened {path.name} for review", "It is A on the plots now.", color="green", auto_close_seconds=3.0
         )
         self.refresh_review()
+
+    def fly_in_sim(self, ev: Any) -> None:
+        """On viser's callback thread: the flight is simulated in a child process."""
+        ov = self.session.compare.overlay
+        if ov is None:
+            self.client.add_notification("No log under review", "Open a log first.", color="yellow", auto_close_seconds=4.0)
+            return
+        path = Path(ov["path"])
+        vehicle, preset = self.session.vehicle, self.session.preset
+        self.sim_md.content = md(f"*Flying {code(path.name)} on {code(vehicle.name)} with {code(preset)} ...*")
+        try:
+            res = fly_beside(path, vehicle, preset, self.session.compare.import_limits)
+        except (OSError, ValueError) as exc:  # LogError is a ValueError
+            self.sim_md.content = md(f"**Not flown**: {text(exc)}")
+            return
+        if res.image is not None:
+            self.sim_image.image = res.image
+            self.sim_image.visible = True
+        self.sim_md.content = md(sim_text(res))
 
     def refresh_review(self) -> None:
         """The log under review (follows the session: the REST API or another tab may load one)."""
@@ -187,3 +217,16 @@ def _event(e: dict[str, Any]) -> str:
         return f"{e['t_s']:.1f} s {text(p.get('name'))} {p.get('was')} -> {p.get('value')}"
     extra = " HARD" if e["kind"] == "touchdown" and p.get("hard") else ""
     return f"{e['t_s']:.1f} s {text(e['kind'])}{extra}"
+
+
+def sim_text(res: SimBeside) -> str:
+    """The simulated flight beside the log, as markdown: whether it holds, the offset, the residuals."""
+    head = (
+        f"**Simulated** on {code(res.vehicle)} with {code(res.controller)}: "
+        + ("the comparison holds" if not res.problems else "**it does not hold**: " + text("; ".join(res.problems)))
+        + f"; log time = sim time {res.offset_s:+.2f} s; {100 * res.coverage:.0f} % of the log's airborne time compared"
+    )
+    lines = [head, "", "| signal (log - sim) | rmse | mean | max |", "|---|---|---|---|"]
+    lines += [f"| {text(k)} | {v['rmse']:.3g} | {v['mean']:+.3g} | {v['max_abs']:.3g} |" for k, v in res.residuals.items()]
+    lines += [f"- note: {text(n)}" for n in res.notes[:5]]
+    return "\n".join(lines)
