@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tmdc_console.logio import LogError, fit_vehicle, load_log
@@ -51,6 +52,23 @@ def review_holds(log: FlightLog, liftoffs: list[float], touchdowns: list[float],
         if p.kind == "ground":
             for a, b in zip(liftoffs, touchdowns, strict=False):
                 assert not (a + tol < p.start < b - tol), (p, liftoffs, touchdowns)
+    pose = log["pose"]
+    if ph[0].kind == "ground":  # a hover holds height: never within 0.1 m of the ground it lifted off from
+        ground_z = float(np.median(pose["p"][pose.t < ph[0].end, 2]))
+        for p in ph:
+            assert p.kind != "hover" or p.target[2] - ground_z > 0.1, (p, ground_z)
+    if not log.info["phase_source"].startswith("land detector"):  # the fallback's ground is the ground
+        levels = log.info["levels"] or {}
+        motors = levels.get("motors") or {}
+        for p in (p for p in ph if p.kind == "ground"):
+            sel = (pose.t >= p.start) & (pose.t <= p.end)
+            xy = pose["p"][sel, :2]
+            assert np.ptp(xy, axis=0).max() < 0.5, f"{p}: the vehicle travels {np.ptp(xy, axis=0)} m on the ground"
+            if levels.get("cue") == "motors" and log.has("motors"):
+                m = log["motors"]
+                out = m["raw"][(m.t >= p.start) & (m.t <= p.end)]
+                out = out[np.isfinite(out)]
+                assert not out.size or np.median(out) < motors["threshold"], f"{p}: motors at flying output on the ground"
 
 
 def _on_log_clock(log: FlightLog, f: S.SimFlight, window: tuple[float, float] | None = None) -> tuple[list[float], list[float]]:
