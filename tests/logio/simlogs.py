@@ -12,8 +12,9 @@ vehicle sitting on the ground before and after. The writers turn it into:
 - :func:`to_mavros_bag` -- a mavros ROS 1 bag under motion capture (the truth plus
   ``mocap_noise`` m), with RC out PWM in any range or no motor topic at all (pose only).
 
-The truth of every case is the simulator's own contact: :attr:`SimFlight.liftoff` and
-:attr:`SimFlight.touchdown`.
+The truth of every case is the simulator's own contact: :attr:`SimFlight.all_flights` (one
+flight's :attr:`SimFlight.liftoff` and :attr:`SimFlight.touchdown`; :func:`twice` makes a log of
+two).
 """
 
 from __future__ import annotations
@@ -69,16 +70,25 @@ class SimFlight:
     touchdown: float
     disarm: float
     name: str
+    #: every (lift-off, touchdown) and (arm, disarm), s, for a log of several flights (empty: the one above)
+    flights: tuple[tuple[float, float], ...] = ()
+    armed_spans: tuple[tuple[float, float], ...] = ()
 
     def thrust_at(self, t: np.ndarray) -> np.ndarray:
         """The commanded thrust (%); 0 outside the command's span (disarmed)."""
         return np.interp(t, self.cmd_t, self.thrust, left=0.0, right=0.0)
 
     def armed_at(self, t: np.ndarray) -> np.ndarray:
-        return (np.asarray(t) >= 0.0) & (np.asarray(t) < self.disarm)
+        t = np.asarray(t)
+        return np.any([(t >= a) & (t < b) for a, b in self.armed_spans or ((0.0, self.disarm),)], axis=0)
 
     def airborne_at(self, t: np.ndarray) -> np.ndarray:
-        return (np.asarray(t) > self.liftoff) & (np.asarray(t) < self.touchdown)
+        t = np.asarray(t)
+        return np.any([(t > a) & (t < b) for a, b in self.all_flights], axis=0)
+
+    @property
+    def all_flights(self) -> tuple[tuple[float, float], ...]:
+        return self.flights or ((self.liftoff, self.touchdown),)
 
 
 @cache
@@ -346,3 +356,17 @@ def parked(f: SimFlight, z: float = 0.11) -> SimFlight:
     return replace(
         f, p=p, rpy=np.zeros_like(f.rpy), accel=accel, gyro=np.zeros_like(f.gyro), liftoff=end, touchdown=end, disarm=-1.0
     )
+
+
+def twice(f: SimFlight) -> SimFlight:
+    """``f`` flown twice in one log: the second flight right after the first log's end."""
+    d = float(f.t[-1] - f.t[0]) + float(np.median(np.diff(f.t)))
+    cat = lambda x, y: np.r_[x, y]  # noqa: E731
+    return replace(
+        f,
+        t=cat(f.t, f.t + d), p=cat(f.p, f.p), rpy=cat(f.rpy, f.rpy), imu_t=cat(f.imu_t, f.imu_t + d),
+        accel=cat(f.accel, f.accel), gyro=cat(f.gyro, f.gyro), cmd_t=cat(f.cmd_t, f.cmd_t + d),
+        thrust=cat(f.thrust, f.thrust), name=f"{f.name}-twice",
+        flights=((f.liftoff, f.touchdown), (f.liftoff + d, f.touchdown + d)),
+        armed_spans=((0.0, f.disarm), (d, f.disarm + d)),
+    )  # fmt: skip

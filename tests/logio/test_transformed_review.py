@@ -75,8 +75,8 @@ def _on_log_clock(log: FlightLog, f: S.SimFlight, window: tuple[float, float] | 
     """The simulator's lift-off and touchdown inside the log, on the log's clock (t = 0 at its
     first pose sample: the window's start, to a pose period)."""
     lo, hi = window if window is not None else (float(f.t[0]), float(f.t[-1]))
-    ups = [f.liftoff - lo] if lo < f.liftoff < hi else []
-    downs = [f.touchdown - lo] if lo < f.touchdown < hi else []
+    ups = [a - lo for a, _ in f.all_flights if lo < a < hi]
+    downs = [b - lo for _, b in f.all_flights if lo < b < hi]
     return ups, downs
 
 
@@ -128,6 +128,24 @@ def test_low_flight_pose_only(low: S.SimFlight, tmp_path: Path) -> None:
 def test_low_flight_pose_rates(low: S.SimFlight, rate: float, tmp_path: Path) -> None:
     log = load_log(S.to_mavros_bag(low, tmp_path / "a.bag", motors=S.Motors(1000, 1100, 1900), pose_rate=rate))
     review_holds(log, *_on_log_clock(log, low))
+
+
+@pytest.mark.parametrize("form", ["ULog, motors", "ULog, thrust set point only", "mavros, RC out and arming", "pose only"])
+def test_two_flights_in_one_log(low: S.SimFlight, form: str, tmp_path: Path) -> None:
+    """Two lift-offs give two take-offs and two touchdowns, whatever decides."""
+    two = S.twice(low)
+    if form == "ULog, motors":
+        path = S.to_ulog(two, tmp_path / "a.ulg", land_detector=None, thrust_topic=False, pwm_params=False)
+    elif form == "ULog, thrust set point only":
+        path = S.to_ulog(two, tmp_path / "a.ulg", motors=None, land_detector=None, status=False)
+    elif form == "mavros, RC out and arming":
+        path = S.to_mavros_bag(two, tmp_path / "a.bag", state=True)
+    else:
+        path = S.to_mavros_bag(two, tmp_path / "a.bag", motors=None, imu=False)
+    log = load_log(path)
+    ups, downs = _on_log_clock(log, two)
+    assert len(ups) == len(downs) == 2
+    review_holds(log, ups, downs)
 
 
 # ---- the log's own state: it wins, the fallback is shown beside it ------------------------------
