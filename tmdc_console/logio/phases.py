@@ -201,7 +201,12 @@ def detect_phases(g: Grid, imu: Series | None = None) -> Detection:
     vz = v[:, 2]
     vxy = np.hypot(v[:, 0], v[:, 1])
     jit = pose_jitter(g) if n > 2 else np.full(n, np.nan)
-    cue = (cue_on, cue_known, f"{levels.cue} levels" if levels.cue != "none" else "")
+    cue_names = {
+        "motors": "the motors' own levels",
+        "thrust": "the thrust's own levels",
+        "thrust scale (assumed)": "thrust on its 0-100 % scale (assumed)",
+    }
+    cue = (cue_on, cue_known, cue_names.get(levels.cue, ""))
     fb_air, fb_used = (
         fallback_airborne(g, z, vz, vxy, cue, (jit, levels.pose_floor_m)) if n >= 3 else (np.zeros(n, bool), "position")
     )
