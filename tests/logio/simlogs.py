@@ -19,6 +19,7 @@ two).
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 from dataclasses import dataclass, replace
 from functools import cache
@@ -100,6 +101,7 @@ def fly(name: str, pad: float = 8.0, seed: int = 3) -> SimFlight:
     (tmp / "s.yaml").write_text(yaml.safe_dump(sc))
     run_headless(tmp / "s.yaml", "tmdc", seed, tmp / "out", plots=False)
     r = load_recording(tmp / "out" / "recording")
+    shutil.rmtree(tmp, ignore_errors=True)  # what a log holds is in memory now
     tr, e, imu, cmd = r.truth, r.estimate, r.imu, r.command
     on_ground = np.array([c == "ground" for c in tr["contact"]])
     air = np.flatnonzero(~on_ground)

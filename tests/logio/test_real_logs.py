@@ -119,6 +119,8 @@ def test_hover_thrust_from_the_logged_thrust(logs: dict[str, FlightLog]) -> None
     fit = fit_vehicle(logs["yuneec_parameterchange"], base)
     assert fit.hover_thrust_pct == pytest.approx(56.3, abs=0.5)
     assert "actuator_controls_0" in fit.fitted["rotors.max_thrust"]
+    lag = fit.kept["rotors.motor_tau"]  # its best lag is the grid's 5 ms edge, at an R^2 that passes
+    assert "at the edge of the 5-300 ms grid" in lag and "is under" not in lag, lag
     small = fit_vehicle(logs["pyulog_sample_log_small"], base)
     assert small.hover_thrust_pct is None and "rotors.max_thrust" not in small.fitted
     assert "no hover phase" in small.kept["rotors.max_thrust"], small.kept
