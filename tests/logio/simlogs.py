@@ -272,11 +272,13 @@ def to_mavros_bag(
     pose_rate: float = 100.0,
     window: tuple[float, float] | None = None,
     constant: bool = False,
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     seed: int = 6,
 ) -> Path:
     """``f`` as a mavros ROS 1 bag under motion capture (/mavros/vision_pose/pose: the truth plus
     ``mocap_noise`` m), RC out (PWM, uint16) unless ``motors`` is None, the IMU, and with ``state``
-    /mavros/state. ``constant``: every RC out sample at ``motors.idle`` (a vehicle that never arms)."""
+    /mavros/state. ``constant``: every RC out sample at ``motors.idle`` (a vehicle that never arms).
+    ``origin``: where the motion-capture frame puts the take-off spot (m; a vehicle on a table)."""
     rng = np.random.default_rng(seed)
     ts = W.typestore(ros1=True)
     T = ts.types
@@ -297,6 +299,7 @@ def to_mavros_bag(
     t = np.arange(f.t[0], f.t[-1], 1.0 / pose_rate)
     t = t[_window(t, window)]
     p = np.column_stack([np.interp(t, f.t, f.p[:, k]) for k in range(3)]) + rng.normal(0, mocap_noise, (len(t), 3))
+    p += np.asarray(origin, dtype=float)
     rpy = np.column_stack([np.interp(t, f.t, f.rpy[:, k]) for k in range(3)])
     msgs: W.Msgs = [
         (

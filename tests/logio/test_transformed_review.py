@@ -124,6 +124,14 @@ def test_low_flight_pose_only(low: S.SimFlight, tmp_path: Path) -> None:
     review_holds(log, *_on_log_clock(log, low))
 
 
+@pytest.mark.parametrize("origin", [(2.0, -1.5, 0.8), (0.0, 0.0, -0.35)])
+@pytest.mark.parametrize("motors", [None, S.Motors(1000, 1100, 1900)], ids=["pose only", "rc out"])
+def test_low_flight_from_another_origin(low: S.SimFlight, origin: tuple, motors: S.Motors | None, tmp_path: Path) -> None:
+    """The motion-capture frame elsewhere: a take-off from a table 0.8 m up, or a floor at -0.35 m."""
+    log = load_log(S.to_mavros_bag(low, tmp_path / "a.bag", motors=motors, imu=motors is not None, origin=origin))
+    review_holds(log, *_on_log_clock(log, low))
+
+
 @pytest.mark.parametrize("rate", [20.0, 200.0])
 def test_low_flight_pose_rates(low: S.SimFlight, rate: float, tmp_path: Path) -> None:
     log = load_log(S.to_mavros_bag(low, tmp_path / "a.bag", motors=S.Motors(1000, 1100, 1900), pose_rate=rate))
