@@ -44,6 +44,16 @@ def test_a_gain_change_mid_hover_moves_thrust_by_less_than_1pct(change):
     assert abs(after.thrust - before.thrust) < 1.0
 
 
+@pytest.mark.parametrize("change", [{"px4.mpc_z_vel_p_acc": 8.0}, {"px4.mpc_z_p": 0.5, "px4.mpc_z_vel_d_acc": 0.5}])
+def test_a_px4_z_loop_gain_change_is_absorbed(change):
+    ctrl, pl = hover_state("px4-hte", 3.4, accel_noise=0.08)
+    t = settle(ctrl, pl)
+    before, t = next_thrust_tick(ctrl, pl, t)
+    ctrl.set_gains(ctrl.gains.with_updates(change))
+    after, _ = next_thrust_tick(ctrl, pl, t)
+    assert abs(after.thrust - before.thrust) < 1.0
+
+
 def test_da_mu_change_is_absorbed_by_its_integral():
     ctrl, pl = hover_state("da", 3.4)
     t = settle(ctrl, pl)
@@ -54,7 +64,19 @@ def test_da_mu_change_is_absorbed_by_its_integral():
 
 
 @pytest.mark.parametrize(
-    "start, to", [("tmdc", "da"), ("tmdc", "mi"), ("tmdc", "tmaf-gt"), ("da", "tmdc"), ("mi", "tmdc"), ("tmaf-gt", "mi")]
+    "start, to",
+    [
+        ("tmdc", "da"),
+        ("tmdc", "mi"),
+        ("tmdc", "tmaf-gt"),
+        ("da", "tmdc"),
+        ("mi", "tmdc"),
+        ("tmaf-gt", "mi"),
+        ("px4-hte", "mi"),
+        ("mi", "px4-hte"),
+        ("tmaf-gt", "px4-hte"),
+        ("px4-hte", "da"),
+    ],
 )
 def test_a_preset_switch_mid_hover_moves_thrust_and_tilt_by_little(start, to):
     # MI's nominal mass is wrong by 0.3 kg here: the switch must still not jump

@@ -1,7 +1,8 @@
 """The cascade: PID_p (30 Hz) -> PID_v (60 Hz) -> thrust law + attitude law (80 Hz), PID_omega.
 
-One class runs every preset. A preset pairs a thrust law {TMAF, DA, MI} with an attitude law
-{DMC, GT}; the paper's TMDC is TMAF on z + DMC. The controller is pure: numbers in, numbers
+One class runs every preset. A preset pairs a thrust law {TMAF, DA, MI, HTE} with an attitude
+law {DMC, GT}; the paper's TMDC is TMAF on z + DMC; ``px4-hte`` is PX4's hover-thrust-scaled
+thrust (hover_thrust.py) on z + the same DMC, its vertical loops at PX4's gains. The controller is pure: numbers in, numbers
 out, time only from the caller's timestamps, no I/O.
 
 Behaviour where the paper is silent (each covered by a test in tests/core):
@@ -25,8 +26,9 @@ import numpy as np
 
 from .attitude import Dmc, Gt, force_from_attitude
 from .baselines import DaLaw, MiLaw
-from .frames import rot_z, wrap_angle
-from .gains import Gains
+from .frames import rot_z, tilt_cosine, wrap_angle
+from .gains import AxisVectors, Gains
+from .hover_thrust import HteLaw
 from .pid import Pid
 from .preset_names import PRESET_NAMES
 from .schedule import LoopClock
@@ -45,7 +47,7 @@ class Preset:
     """A named pairing of thrust law and attitude law."""
 
     name: str
-    thrust_law: str  # "tmaf" | "da" | "mi"
+    thrust_law: str  # "tmaf" | "da" | "mi" | "hte"
     attitude_law: str  # "dmc" | "gt"
     description: str
 
@@ -55,6 +57,9 @@ PRESETS: dict[str, Preset] = {
     "tmaf-gt": Preset("tmaf-gt", "tmaf", "gt", "TMAF on three axes + geometric tracking attitude (the paper's TMAF+GT)."),
     "da": Preset("da", "da", "dmc", "Direct acceleration feedback on z + DMC: isolates the thrust law."),
     "mi": Preset("mi", "mi", "gt", "Model inversion + geometric tracking: the classic cascade."),
+    "px4-hte": Preset(
+        "px4-hte", "hte", "dmc", "PX4's hover thrust estimator scaling the thrust on z (PX4's z loops) + DMC: TMDC's rival."
+    ),
 }
 if tuple(PRESETS) != PRESET_NAMES:  # the command line lists PRESET_NAMES without importing this module
     raise ImportError(f"preset_names.PRESET_NAMES {PRESET_NAMES} does not match PRESETS {tuple(PRESETS)}")
@@ -74,8 +79,13 @@ def _axes(attitude_law: str) -> int:
     return 1 if attitude_law == "dmc" else 3
 
 
-def _make_thrust_law(name: str, axes: int, gains: Gains) -> TmafLaw | DaLaw | MiLaw:
-    return {"tmaf": TmafLaw, "da": DaLaw, "mi": MiLaw}[name](axes, gains)
+def _make_thrust_law(name: str, axes: int, gains: Gains) -> TmafLaw | DaLaw | MiLaw | HteLaw:
+    return {"tmaf": TmafLaw, "da": DaLaw, "mi": MiLaw, "hte": HteLaw}[name](axes, gains)
+
+
+def loop_vectors(preset: Preset, gains: Gains) -> AxisVectors:
+    """The per-axis loop gains a preset flies: PX4's vertical loops under the HTE law."""
+    return gains.px4_vectors if preset.thrust_law == "hte" else gains.vectors
 
 
 class Controller:
@@ -106,6 +116,7 @@ class Controller:
     def _build_laws(self) -> None:
         axes = _axes(self.preset.attitude_law)
         self.thrust_law = _make_thrust_law(self.preset.thrust_law, axes, self.gains)
+        self._hte = isinstance(self.thrust_law, HteLaw)
         self.attitude_law = Dmc() if self.preset.attitude_law == "dmc" else Gt()
 
     def reset(self) -> None:
@@ -137,13 +148,7 @@ class Controller:
     def set_gains(self, gains: Gains) -> None:
         """Apply new gains between ticks, bumplessly (the next command continues the last)."""
         old, new = self.gains, gains
-        kv = lambda g, b, k: [getattr(getattr(g, b), f"{k}_{a}") for a in "xyz"]  # noqa: E731
-        self.pid_p.retune(
-            kv(old, "pid_p", "kp"), kv(new, "pid_p", "kp"), kv(old, "pid_p", "kd"), kv(new, "pid_p", "kd"), new.limits.pid_p_i_max
-        )
-        self.pid_v.retune(
-            kv(old, "pid_v", "kp"), kv(new, "pid_v", "kp"), kv(old, "pid_v", "kd"), kv(new, "pid_v", "kd"), new.limits.pid_v_i_max
-        )
+        self._retune_loops(loop_vectors(self.preset, old), loop_vectors(self.preset, new), new)
         self.pid_yaw.retune([old.yaw.kp], [new.yaw.kp], [old.yaw.kd], [new.yaw.kd], new.limits.yaw_i_max)
         if isinstance(self.thrust_law, DaLaw):
             self.thrust_law.retune(old, new, self._world_q())
@@ -159,6 +164,27 @@ class Controller:
             self.clocks[name].set_rate(hz, r.max_dt_factor)
         self.gains = new
 
+    def _retune_loops(self, old: AxisVectors, new: AxisVectors, gains: Gains, switching: bool = False) -> None:
+        """Absorb a change of PID_p's or PID_v's kp/kd into their integrals (no output step).
+
+        On a preset switch (``switching``), an axis whose new position I gain is zero (PX4's
+        P-only MPC_Z_P) cannot keep the integral the last preset built: it would stay forever as
+        a position offset. It is handed down to PID_v, whose integral takes over the velocity
+        set point's share it carried (kp_v times it)."""
+        self.pid_p.retune(old.kp_p, new.kp_p, old.kd_p, new.kd_p, gains.limits.pid_p_i_max)
+        self.pid_v.retune(old.kp_v, new.kp_v, old.kd_v, new.kd_v, gains.limits.pid_v_i_max)
+        if switching and old.ki_p != new.ki_p:
+            i_p = self.pid_p.integral
+            moved = [v if new.ki_p[k] == 0.0 else 0.0 for k, v in enumerate(i_p)]
+            if any(moved):
+                self.pid_p.integral = [v - m for v, m in zip(i_p, moved, strict=True)]
+                self.v_sp = [v - m for v, m in zip(self.v_sp, moved, strict=True)]
+                lim = gains.limits.pid_v_i_max
+                i_v = self.pid_v.integral
+                self.pid_v.integral = [
+                    min(max(i + new.kp_v[k] * m, -lim), lim) for k, (i, m) in enumerate(zip(i_v, moved, strict=True))
+                ]
+
     def set_preset(self, preset: str | Preset) -> None:
         """Switch thrust/attitude law in flight without a thrust or tilt jump."""
         new = PRESETS[preset] if isinstance(preset, str) else preset
@@ -167,8 +193,12 @@ class Controller:
         f_world = force_from_attitude(self.thrust, self.roll_sp, self.pitch_sp, self._last_yaw)
         q_world = self._world_q()
         was_heading = self.attitude_law.heading_frame
+        old_loops = loop_vectors(self.preset, self.gains)
         self.preset = new
         self._build_laws()
+        new_loops = loop_vectors(new, self.gains)
+        if new_loops != old_loops:  # to or from PX4's vertical loops
+            self._retune_loops(old_loops, new_loops, self.gains, switching=True)
         # PID_v's x/y state lives in the heading frame under DMC and in the world frame under GT.
         if was_heading != self.attitude_law.heading_frame:
             r = rot_z(self._last_yaw) if was_heading else rot_z(self._last_yaw).T
@@ -235,7 +265,8 @@ class Controller:
         self._last_yaw = yaw
         on_ground = est.on_ground
         flying = not on_ground
-        lim, gv = g.limits, g.vectors
+        lim = g.limits
+        gv = g.px4_vectors if self._hte else g.vectors
         dmeas = g.options.d_on_measurement
 
         dt = self.clocks["pos"].poll(t)
@@ -303,7 +334,7 @@ class Controller:
             a_sp=np.array(self.q),
             e_a=np.array(law.last_e, dtype=float),
             d_gamma=float(law.last_step[2]),
-            gamma=float(self.force[2]),
+            gamma=law.gamma if self._hte else float(self.force[2]),
             ticked=frozenset(ticked),
         )
         return Command(
@@ -343,6 +374,14 @@ class Controller:
             return
         c = max(math.cos(est.roll) * math.cos(est.pitch), 0.5)
         fz_max = lim.thrust_max * c if self.attitude_law.heading_frame else lim.thrust_max
+        if self._hte:
+            # PX4's estimator cycle on the thrust last commanded, then the hand-over of a valid
+            # h to the position controller, which shifts its vertical integrator
+            t_z = self.thrust / 100.0 * tilt_cosine(est.roll, est.pitch)
+            shift = self.thrust_law.observe(a[2], t_z, est.v, dt, g, not on_ground)
+            if shift != 0.0:
+                self._shift_pid_v([0.0, 0.0, shift])
+                q_world = self._world_q()
         self.force = [float(f) for f in self.thrust_law.tick(q_world, a, dt, g, fz_max, spool=on_ground)]
         q_att = self.q if self.attitude_law.heading_frame else q_world
         thrust, roll_sp, pitch_sp = self.attitude_law.command(q_att, self.force, est.roll, est.pitch, est.yaw, g)

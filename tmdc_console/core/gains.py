@@ -1,12 +1,13 @@
 """Every tunable of the controller, declared once.
 
-Each block (PID_p, PID_v, TMAF, yaw, DA, MI, GT, DMC, limits, rates, filter, options) is a
+Each block (PID_p, PID_v, TMAF, yaw, DA, MI, GT, DMC, PX4-HTE, limits, rates, filter, options) is a
 frozen pydantic model whose fields carry default, range, step, unit and description. Sliders,
 the REST schema, profile files, validation and the "changed from default" diff are all
 generated from these declarations -- nothing else in the project lists gains by hand.
 
 Defaults are the paper's table (Kumar & Behera, RA-L 2024, "TMDC gains") where it has one.
-DA, MI and GT have no published gains; their defaults are documented on each field.
+DA, MI and GT have no published gains; their defaults are documented on each field. The PX4-HTE
+block is at PX4's parameter defaults.
 
 Units follow the project's conventions: SI, world frame FLU/ENU, thrust in percent of the
 vehicle's maximum total thrust (linear in force), angles in rad.
@@ -15,7 +16,7 @@ vehicle's maximum total thrust (linear in force), angles in rad.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any, Literal
 
@@ -26,16 +27,15 @@ GRAVITY = 9.81  # m/s^2, the value every gravity-compensating law (DA, MI) uses
 FieldKind = Literal["gain", "switch"]
 
 
-def gain(default: float, lo: float, hi: float, step: float, unit: str, description: str) -> Any:
-    """Declare one numeric gain: a slider from ``lo`` to ``hi`` in ``step`` increments."""
-    return Field(
-        default,
-        ge=lo,
-        le=hi,
-        allow_inf_nan=False,
-        description=description,
-        json_schema_extra={"step": step, "unit": unit, "kind": "gain"},
-    )
+def gain(default: float, lo: float, hi: float, step: float, unit: str, description: str, label: str = "") -> Any:
+    """Declare one numeric gain: a slider from ``lo`` to ``hi`` in ``step`` increments.
+
+    ``label``: what a slider calls it, when not its field name (the PX4 block shows PX4's
+    parameter names)."""
+    extra: dict[str, Any] = {"step": step, "unit": unit, "kind": "gain"}
+    if label:
+        extra["label"] = label
+    return Field(default, ge=lo, le=hi, allow_inf_nan=False, description=description, json_schema_extra=extra)
 
 
 def switch(default: bool, description: str) -> Any:
@@ -272,6 +272,111 @@ class Options(_Block):
     )
 
 
+class Px4Hte(_Block):
+    """PX4-HTE: PX4's hover thrust estimator and its vertical loops, at PX4's defaults.
+
+    The estimator is ``mc_hover_thrust_estimator`` (zero_order_hover_thrust_ekf.cpp): one
+    state, the hover thrust h (fraction of full thrust), learned from the vertical acceleration
+    and the commanded thrust. The position controller (PositionControl.cpp) scales its vertical
+    thrust by h: T = h (1 + a*_z / g) / (z_B . z_W). The vertical loops replace PID_p's and
+    PID_v's z gains under the ``px4-hte`` preset (x and y keep theirs: the same DMC as ``tmdc``).
+    Each field is the lower-cased PX4 parameter; the slider shows PX4's name.
+    """
+
+    title: str = Field("PX4-HTE  hover thrust estimator + z loops", exclude=True, repr=False)
+    hte_ht_noise: float = gain(
+        0.0036,
+        0.0001,
+        1.0,
+        0.0001,
+        "1/s",
+        "HTE_HT_NOISE: hover thrust process noise (normalized thrust/s; PX4's default).",
+        label="HTE_HT_NOISE",
+    )
+    hte_acc_gate: float = gain(
+        3.0,
+        1.0,
+        10.0,
+        0.1,
+        "SD",
+        "HTE_ACC_GATE: innovation gate, in standard deviations, for fusing an acceleration.",
+        label="HTE_ACC_GATE",
+    )
+    hte_ht_err_init: float = gain(
+        0.1,
+        0.0,
+        1.0,
+        0.001,
+        "-",
+        "HTE_HT_ERR_INIT: 1-sigma initial hover thrust uncertainty (normalized thrust).",
+        label="HTE_HT_ERR_INIT",
+    )
+    hte_thr_range: float = gain(
+        0.2,
+        0.01,
+        0.4,
+        0.01,
+        "-",
+        "HTE_THR_RANGE: the estimate is clamped to MPC_THR_HOVER +- this (normalized thrust).",
+        label="HTE_THR_RANGE",
+    )
+    hte_vxy_thr: float = gain(
+        10.0,
+        1.0,
+        20.0,
+        0.1,
+        "m/s",
+        "HTE_VXY_THR: above this horizontal speed the measurement noise grows linearly.",
+        label="HTE_VXY_THR",
+    )
+    hte_vz_thr: float = gain(
+        2.0,
+        1.0,
+        10.0,
+        0.1,
+        "m/s",
+        "HTE_VZ_THR: above this vertical speed the measurement noise grows linearly.",
+        label="HTE_VZ_THR",
+    )
+    mpc_thr_hover: float = gain(
+        0.5,
+        0.1,
+        0.8,
+        0.01,
+        "-",
+        "MPC_THR_HOVER: hover thrust at flight start and centre of the estimate's range (normalized thrust).",
+        label="MPC_THR_HOVER",
+    )
+    mpc_z_p: float = gain(1.0, 0.0, 1.5, 0.01, "1/s", "MPC_Z_P: vertical position P gain (P only).", label="MPC_Z_P")
+    mpc_z_vel_p_acc: float = gain(
+        4.0,
+        2.0,
+        15.0,
+        0.01,
+        "1/s",
+        "MPC_Z_VEL_P_ACC: vertical velocity P gain, m/s^2 of a* per m/s of error.",
+        label="MPC_Z_VEL_P_ACC",
+    )
+    mpc_z_vel_i_acc: float = gain(
+        2.0,
+        0.2,
+        3.0,
+        0.001,
+        "1/s^2",
+        "MPC_Z_VEL_I_ACC: vertical velocity I gain, m/s^2 of a* per m of integrated error.",
+        label="MPC_Z_VEL_I_ACC",
+    )
+    mpc_z_vel_d_acc: float = gain(
+        0.0,
+        0.0,
+        2.0,
+        0.001,
+        "-",
+        "MPC_Z_VEL_D_ACC: vertical velocity D gain, m/s^2 of a* per m/s^2 of acceleration.",
+        label="MPC_Z_VEL_D_ACC",
+    )
+
+
 _BLOCKS: dict[str, type[_Block]] = {
     "pid_p": PidPosition,
     "pid_v": PidVelocity,
@@ -281,6 +386,7 @@ _BLOCKS: dict[str, type[_Block]] = {
     "mi": ModelInversion,
     "gt": Geometric,
     "dmc": Dmc,
+    "px4": Px4Hte,
     "limits": Limits,
     "rates": Rates,
     "filter": Filter,
@@ -311,6 +417,7 @@ class GainSpec:
     unit: str
     description: str
     block_title: str
+    label: str  # what a slider shows: the field name, or a declared label (PX4's parameter name)
 
     @property
     def key(self) -> str:
@@ -336,6 +443,7 @@ def _spec(block: str, cls: type[_Block], name: str) -> GainSpec:
         unit=str(extra.get("unit", "")),
         description=info.description or "",
         block_title=cls.model_fields["title"].default,
+        label=str(extra.get("label", name)),
     )
 
 
@@ -417,6 +525,7 @@ class Gains(BaseModel):
     mi: ModelInversion = ModelInversion()
     gt: Geometric = Geometric()
     dmc: Dmc = Dmc()
+    px4: Px4Hte = Px4Hte()
     limits: Limits = Limits()
     rates: Rates = Rates()
     filter: Filter = Filter()
@@ -473,7 +582,8 @@ class Gains(BaseModel):
                 first = ".".join(str(x) for x in exc.errors()[0]["loc"])
                 raise GainError(_describe(exc, block), f"{block}.{first}") from None
         new = self.model_copy(update=updates)
-        new.__dict__.pop("vectors", None)  # the copy must not inherit the cached per-axis view
+        for view in ("vectors", "px4_vectors"):  # the copy must not inherit the cached per-axis views
+            new.__dict__.pop(view, None)
         return new
 
     # ---- views ----------------------------------------------------------------------------
@@ -501,6 +611,22 @@ class Gains(BaseModel):
             alpha=v(self.tmaf, "alpha"),
             beta=v(self.tmaf, "beta"),
             lam=v(self.da, "lambda"),
+        )
+
+    @cached_property
+    def px4_vectors(self) -> AxisVectors:
+        """The per-axis gains the ``px4-hte`` preset flies: x and y as :attr:`vectors`, z from
+        PX4's vertical loops (MPC_Z_P alone on position; MPC_Z_VEL_{P,I,D}_ACC on velocity)."""
+        v, p = self.vectors, self.px4
+        z = lambda xyz, new: (xyz[0], xyz[1], float(new))  # noqa: E731
+        return replace(
+            v,
+            kp_p=z(v.kp_p, p.mpc_z_p),
+            ki_p=z(v.ki_p, 0.0),
+            kd_p=z(v.kd_p, 0.0),
+            kp_v=z(v.kp_v, p.mpc_z_vel_p_acc),
+            ki_v=z(v.ki_v, p.mpc_z_vel_i_acc),
+            kd_v=z(v.kd_v, p.mpc_z_vel_d_acc),
         )
 
     def get(self, key: str) -> float | bool:

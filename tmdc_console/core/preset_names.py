@@ -2,4 +2,4 @@
 line lists them in its options before anything heavy is imported. ``controller.PRESETS`` is
 checked against this tuple when it is built."""
 
-PRESET_NAMES: tuple[str, ...] = ("tmdc", "tmaf-gt", "da", "mi")
+PRESET_NAMES: tuple[str, ...] = ("tmdc", "tmaf-gt", "da", "mi", "px4-hte")
