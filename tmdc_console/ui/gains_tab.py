@@ -45,11 +45,13 @@ def unit_label(unit: str) -> str:
 
 
 def gain_label(sp: GainSpec) -> str:
-    return f"{sp.name} ({unit_label(sp.unit)})" if sp.unit and sp.unit != "-" else sp.name
+    """The slider's label: the declared label (PX4's parameter name in the px4 block, else the
+    field name) and the unit."""
+    return f"{sp.label} ({unit_label(sp.unit)})" if sp.unit and sp.unit != "-" else sp.label
 
 
 def matches(sp: GainSpec, query: str) -> bool:
-    text = f"{sp.key} {sp.name} {sp.description} {sp.unit} {sp.block_title}".lower()
+    text = f"{sp.key} {sp.name} {sp.label} {sp.description} {sp.unit} {sp.block_title}".lower()
     return all(w in text for w in query.lower().split())
 
 

@@ -46,6 +46,7 @@ class GainSpec(Body):
     unit: str = Field(description='the unit, e.g. "1/s", "%/(m/s^2)/tick"; "" for a switch')
     description: str = Field(description="what the gain does")
     block_title: str = Field(description="the block's title as the UI shows it")
+    label: str = Field(description="what the UI calls the gain: its name, or PX4's parameter name in the px4 block")
     key: str = Field(description="the dotted key, e.g. tmaf.alpha_z")
 
 
