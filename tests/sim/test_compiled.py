@@ -48,7 +48,7 @@ out = {"compiled": compiled.status(), "t": tr.t.tolist(), "p": tr.p.tolist(), "t
 # the other thrust and attitude laws, and a switch between them in flight (the bumpless transfer)
 short = scenario_from_mapping({"name": "eq2", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 1.5}}],
     "events": [{"at": {"phase": "hover", "after": 0.5}, "push": {"force": [3, -2, -10], "duration": 0.2}}]}, "eq2")
-for preset, switch in (("tmaf-gt", "da"), ("mi", "tmdc")):
+for preset, switch in (("tmaf-gt", "da"), ("mi", "tmdc"), ("px4-hte", "mi"), ("da", "px4-hte")):
     run = SimRun(short, load_vehicle("paper_quad"), preset, seed=4)
     while not run.finished:
         run.step()
