@@ -45,3 +45,25 @@ def test_the_block_multiplier_scales_one_axis_group_and_undoes_in_one_step():
         assert s.gains.diff() == {"tmaf.alpha_z": (0.6, 0.7)}
     finally:
         s.stop()
+
+
+def test_the_px4_block_shows_px4_parameter_names_and_a_filter_finds_them():
+    px4 = [s for s in specs() if s.block == "px4"]
+    labels = [gain_label(s).split(" ", 1)[0] for s in px4]
+    assert labels == [
+        "HTE_HT_NOISE",
+        "HTE_ACC_GATE",
+        "HTE_HT_ERR_INIT",
+        "HTE_THR_RANGE",
+        "HTE_VXY_THR",
+        "HTE_VZ_THR",
+        "MPC_THR_HOVER",
+        "MPC_Z_P",
+        "MPC_Z_VEL_P_ACC",
+        "MPC_Z_VEL_I_ACC",
+        "MPC_Z_VEL_D_ACC",
+    ]
+    assert all(s.key == f"px4.{s.label.lower()}" for s in px4)  # the dotted key is PX4's name, lower-cased
+    assert {s.key for s in specs() if matches(s, "MPC_Z_VEL_I_ACC")} == {"px4.mpc_z_vel_i_acc"}
+    assert {s.key for s in specs() if matches(s, "hover thrust estimator")} >= {"px4.hte_ht_noise"}  # the block title
+    assert gain_label(next(s for s in specs() if s.key == "pid_v.kp_z")).startswith("kp_z (")  # others keep their names

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import viser.uplot as uplot
 
+from ..core import PRESETS
 from ..live.session import Session
 from ..live.telemetry import INDEX
 from ..live.timeline import TUNING_KINDS
@@ -69,6 +70,18 @@ PLOTS = (
         ("tilt_deg", "roll_cmd_deg", "pitch_cmd_deg"),
     ),
 )
+#: the thrust plot's estimate series (the diagnostics' gamma) under a thrust law that is not
+#: TMAF: PX4-HTE reports its hover thrust estimate there (100 h, %)
+ESTIMATE_LABELS = {"hte": "100 h (PX4 HTE)"}
+
+
+def series_label(label: str, key: str, preset: str | None) -> str:
+    """A live series' legend label: the gamma series says which estimate it is under ``preset``."""
+    if key != "gamma" or preset not in PRESETS:
+        return label
+    return ESTIMATE_LABELS.get(PRESETS[preset].thrust_law, label)
+
+
 A_COLOURS = {"z": "#8fb4d9", "thrust": "#e39a9b", "gamma": "#f2c89b", "d_gamma": "#96cc96", "e_a": "#c4b1dc"}
 A_COLOURS |= {
     "x_err": "#8fb4d9",
@@ -138,6 +151,7 @@ class LivePlots:
         self.handles: dict[str, Any] = {}
         self.ranges: dict[str, tuple[float, float]] = {}
         self.with_ref: bool | None = None
+        self.preset: str | None = None  # the preset the charts' labels were made for
         self.window = 20.0
         self.frozen = False
 
@@ -158,7 +172,9 @@ class LivePlots:
             return h
         if h is not None:
             h.remove()
-        series = [uplot.Series(label="t (s)")] + [uplot.Series(label=lab, stroke=c, width=1.5) for lab, c, _ in p.series]
+        series = [uplot.Series(label="t (s)")] + [
+            uplot.Series(label=series_label(lab, k, self.preset), stroke=c, width=1.5) for lab, c, k in p.series
+        ]
         if self.with_ref:
             series += [uplot.Series(label=f"A {k}", stroke=A_COLOURS.get(k, "#999999"), width=1.5, dash=A_DASH) for k in p.ref]
         series += [uplot.Series(label=lab, stroke=c, width=1.0, dash=MARK_DASH, spanGaps=False) for lab, c, _ in MARKS]
@@ -190,7 +206,8 @@ class LivePlots:
         rows = session.telemetry.window(self.window)
         ref = session.compare.reference
         has_ref = ref is not None and ref.t.size > 1
-        if self.with_ref is None or has_ref != self.with_ref:
+        if self.with_ref is None or has_ref != self.with_ref or session.preset != self.preset:
+            self.preset = session.preset  # a switch to or from PX4-HTE relabels the estimate
             self._make(has_ref)
         if rows.shape[0] < 2:
             return
@@ -247,4 +264,15 @@ def with_marks(
     return tuple(out)
 
 
-__all__ = ["MARKS", "PLOTS", "LivePlots", "PlotSpec", "live_series", "mark_class", "nice_step", "with_marks", "y_range"]
+__all__ = [
+    "MARKS",
+    "PLOTS",
+    "LivePlots",
+    "PlotSpec",
+    "live_series",
+    "mark_class",
+    "nice_step",
+    "series_label",
+    "with_marks",
+    "y_range",
+]
