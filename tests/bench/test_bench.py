@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from tmdc_console.bench.experiments import CONTROLLERS, LABELS
+from tmdc_console.bench.experiments import CONTROLLERS, LABELS, doc_controllers
 from tmdc_console.cli import main as cli
 from tmdc_console.flights.case import REPO_ROOT, resolve_gains
 from tmdc_console.loop.headless import run_headless
@@ -50,7 +50,8 @@ def test_quick_bench_writes_a_table_with_every_controller_column(quick):
     for c in CONTROLLERS:
         assert f"{LABELS[c]} paper" in header and f"{LABELS[c]} tuned" in header
     table = [line for line in md.split("## Payloads")[0].splitlines() if line.startswith("| hover z RMSE")]
-    assert len(table) == 3 and all(line.count("|") == 13 for line in table)
+    # label, three paper columns, paper and tuned per controller
+    assert len(table) == 3 and all(line.count("|") == 1 + 4 + 2 * len(CONTROLLERS) for line in table)
     for name in ("results.json", "readme_table.md", "push.png", "ablations.png", "summary.png", "tuning.png"):
         assert (out / name).stat().st_size > 1000, name
     # no run failed with an exception (vehicle crashes are results and are listed)
@@ -94,7 +95,7 @@ def test_a_shipped_tuned_profile_gives_the_metrics_the_committed_table_reports()
     doc = json.loads(path.read_text())
     assert not doc["meta"]["quick"]
     row, metric = _metric(doc, "hover_push", "peak_z")
-    for c in CONTROLLERS:
+    for c in doc_controllers(doc):  # the committed run's (it may predate a controller)
         profile = REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml"
         assert doc["profiles"][c] == str(profile.relative_to(REPO_ROOT))
         _, meta = load_profile(profile)
@@ -109,10 +110,11 @@ def test_a_shipped_tuned_profile_gives_the_metrics_the_committed_table_reports()
 def test_the_console_lists_and_loads_the_shipped_tuned_profiles(tmp_path):
     from tmdc_console.live.session import Session
 
+    shipped = doc_controllers(json.loads((REPO_ROOT / "sim" / "bench" / "results.json").read_text()))
     s = Session(record=False, profiles_dir=tmp_path)  # the user's folder is empty: the shipped ones are on offer
     try:
-        assert {f"tuned_{c}" for c in CONTROLLERS} <= set(s.book.profiles())
-        for c in CONTROLLERS:
+        assert {f"tuned_{c}" for c in shipped} <= set(s.book.profiles())
+        for c in shipped:
             s.book.load_profile(f"tuned_{c}")
             gains, _ = load_profile(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
             assert s.preset == c and s.gains == gains
@@ -128,7 +130,7 @@ def test_a_tuned_profile_that_kept_the_paper_gains_says_so():
     doc = json.loads((REPO_ROOT / "sim" / "bench" / "results.json").read_text())
     s = Session(record=False, profiles_dir=REPO_ROOT / "sim" / "profiles")
     try:
-        for c in CONTROLLERS:
+        for c in doc_controllers(doc):
             gains, meta = load_profile(REPO_ROOT / "sim" / "profiles" / f"tuned_{c}.yaml")
             t = doc["tuning"][c]
             res = TuneResult(

@@ -19,6 +19,7 @@ def _bench(args: argparse.Namespace) -> int:
         budget=args.budget,
         progress=not args.quiet,
         niceness=args.nice,
+        profiles_dir=args.profiles,
     )
     m = doc["meta"]
     out = Path(m["out_dir"])
@@ -36,7 +37,7 @@ def _bench(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "bench",
-        help="benchmark TMDC, DA, MI and TMAF+GT on the paper's experiments, each tuned with the same budget",
+        help="benchmark TMDC, DA, MI, TMAF+GT and PX4-HTE on the paper's experiments, each tuned with the same budget",
         description=(
             "Tune every controller with the same trial budget and chatter limits (seeds 100-101), then fly the paper's "
             "results table, the payloads, take-off/hover/land per workspace (10 seeds) and the ablations for every "
@@ -52,6 +53,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", "-j", type=int, default=2, help="worker processes, one per core (default: 2)")
     p.add_argument(
         "--skip-tuning", action="store_true", help="reuse the shipped profiles sim/profiles/tuned_*.yaml instead of tuning"
+    )
+    p.add_argument(
+        "--profiles",
+        default=None,
+        help="folder for the tuned profiles (default: sim/profiles/ for a full run, OUT/profiles/ for --quick)",
     )
     p.add_argument("--budget", type=int, default=None, help="tuning trials per controller (default: 24; --quick: 2)")
     p.add_argument("--nice", type=int, default=0, help="add this to the workers' nice value (e.g. 10 on a shared machine)")

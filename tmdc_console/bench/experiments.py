@@ -13,6 +13,7 @@ Seeds 0-9 are evaluation seeds; the tuner uses 100 and 101, which no row flies.
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,9 +23,17 @@ from ..scenarios import load_scenario, scenario_from_mapping
 from ..scenarios.model import resolve_scenario_path
 from ..vehicle import DEFAULT_VEHICLE, load_vehicle
 
-#: columns, in the order of the paper's table (TMDC, DA, GT) plus the project's MI
-CONTROLLERS: tuple[str, ...] = ("tmdc", "da", "mi", "tmaf-gt")
-LABELS: dict[str, str] = {"tmdc": "TMDC", "da": "DA", "mi": "MI", "tmaf-gt": "TMAF+GT"}
+#: columns, in the order of the paper's table (TMDC, DA, GT) plus the project's MI and what a
+#: PX4 user flies today (PX4's hover thrust estimator, at PX4's defaults)
+CONTROLLERS: tuple[str, ...] = ("tmdc", "da", "mi", "tmaf-gt", "px4-hte")
+LABELS: dict[str, str] = {"tmdc": "TMDC", "da": "DA", "mi": "MI", "tmaf-gt": "TMAF+GT", "px4-hte": "PX4-HTE"}
+
+
+def doc_controllers(doc: Mapping[str, Any]) -> tuple[str, ...]:
+    """The controllers a results document was flown with (a run before PX4-HTE has four)."""
+    return tuple((doc.get("meta") or {}).get("controllers") or CONTROLLERS)
+
+
 GAIN_SETS: tuple[str, ...] = ("paper", "tuned")
 
 SEEDS: dict[str, list[int]] = {
@@ -336,6 +345,19 @@ PLOTS: list[dict[str, Any]] = [
         "panels": ["thrust", "e_z", "e_x"],
         "align": "grasp",
     },
+]
+#: the two estimators through a grasp: TMAF's Gamma against PX4's hover thrust estimate 100 h
+#: (both in the diagnostics' gamma), the thrust that flew, and e_z
+PLOTS += [
+    {
+        "file": f"hte_{row}.png",
+        "row": row,
+        "title": f"{title}: TMAF's Gamma against PX4's hover thrust estimate",
+        "panels": ["gamma", "thrust", "e_z"],
+        "align": "grasp",
+        "controllers": ("tmdc", "px4-hte"),
+    }
+    for row, title in (("grasp_centre", "0.7 kg grasp at the centre"), ("grasp_heavy", "1.2 kg grasp at the centre"))
 ]
 PLOT_WINDOW = (-4.0, 16.0)  # s around the aligning event
 PLOT_SEED = 0

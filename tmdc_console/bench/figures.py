@@ -10,7 +10,13 @@ from typing import Any
 
 from .experiments import CONTROLLERS, LABELS, PLOT_SEED, PLOT_WINDOW, PLOTS
 
-COLOURS = {"tmdc": "tab:blue", "da": "tab:orange", "mi": "tab:green", "tmaf-gt": "tab:red"}
+COLOURS = {"tmdc": "tab:blue", "da": "tab:orange", "mi": "tab:green", "tmaf-gt": "tab:red", "px4-hte": "tab:purple"}
+PANEL_LABELS = {
+    "thrust": "thrust (%)",
+    "gamma": "Γ / 100 h (%)",  # TMAF's accumulated thrust; PX4-HTE's hover thrust estimate
+    "e_z": "e_z = z - z* (m)",
+    "e_x": "e_x = x - x* (m)",
+}
 
 
 def plot_traces(traces: Mapping[tuple[str, str, str], Mapping[str, Any]], out_dir: Path, gain_sets: Sequence[str]) -> list[Path]:
@@ -32,7 +38,7 @@ def plot_traces(traces: Mapping[tuple[str, str, str], Mapping[str, Any]], out_di
         nr, nc = len(p["panels"]), len(sets)
         fig, axes = plt.subplots(nr, nc, figsize=(6.2 * nc, 2.3 * nr + 0.6), sharex=True, squeeze=False, constrained_layout=True)
         for ci, gs in enumerate(sets):
-            for ctrl in CONTROLLERS:
+            for ctrl in p.get("controllers", CONTROLLERS):
                 tr = have.get((p["row"], ctrl, gs))
                 if tr is None:
                     continue
@@ -48,9 +54,9 @@ def plot_traces(traces: Mapping[tuple[str, str, str], Mapping[str, Any]], out_di
                                 ax.axvline(t_ev - t0, color=COLOURS[ctrl], lw=0.6, ls=":", alpha=0.8)
             for ri, panel in enumerate(p["panels"]):
                 ax = axes[ri][ci]
-                ax.set_ylabel({"thrust": "thrust (%)", "e_z": "e_z = z - z* (m)", "e_x": "e_x = x - x* (m)"}[panel])
+                ax.set_ylabel(PANEL_LABELS[panel])
                 ax.grid(alpha=0.3)
-                if panel != "thrust":
+                if panel not in ("thrust", "gamma"):
                     ax.axhline(0.0, color="k", lw=0.6)
             axes[0][ci].set_title(f"{'paper gains' if gs == 'paper' else 'tuned gains (equal budget)'}")
             axes[-1][ci].set_xlabel(f"time after the first {p['align']} (s)" if p.get("align") else "time (s)")

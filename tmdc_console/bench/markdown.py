@@ -140,11 +140,11 @@ def md_rates(rank: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def md_gains(gains_table: Sequence[Mapping[str, Any]]) -> str:
-    head = ["gain", "paper", *[f"tuned {LABELS[c]}" for c in CONTROLLERS]]
+def md_gains(gains_table: Sequence[Mapping[str, Any]], controllers: Sequence[str] = CONTROLLERS) -> str:
+    head = ["gain", "paper", *[f"tuned {LABELS[c]}" for c in controllers]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in gains_table:
-        vals = [("-" if g["tuned"].get(c) is None else f"{g['tuned'][c]:g}") for c in CONTROLLERS]
+        vals = [("-" if g["tuned"].get(c) is None else f"{g['tuned'][c]:g}") for c in controllers]
         lines.append("| " + " | ".join([f"`{g['key']}`", f"{g['paper']:g}", *vals]) + " |")
     return "\n".join(lines)
 

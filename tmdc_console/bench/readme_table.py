@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .experiments import CONTROLLERS, LABELS
+from .experiments import LABELS, doc_controllers
 from .markdown import FAIL, fmt, md_gains, md_lambda, md_rates, md_tuning, paper_ref
 
 
@@ -39,12 +39,13 @@ def _pair(cells: Mapping[str, Any], ctrl: str, unit: str) -> str:
 
 def headline_table(doc: Mapping[str, Any]) -> str:
     """The paper's results table beside the simulation's: each cell is paper gains / tuned gains."""
+    ctrls = doc_controllers(doc)
     head = [
         "experiment",
         "paper: TMDC",
         "DA",
         "GT",
-        *[f"sim: {LABELS[c]}" if i == 0 else LABELS[c] for i, c in enumerate(CONTROLLERS)],
+        *[f"sim: {LABELS[c]}" if i == 0 else LABELS[c] for i, c in enumerate(ctrls)],
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in doc["rows"]:
@@ -56,18 +57,19 @@ def headline_table(doc: Mapping[str, Any]) -> str:
             if m["unit"] != "m" and m["id"] != "chatter_thrust":
                 continue
             cells = [f"{m['label']} ({m['unit']})", *[paper_ref(m["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
-            cells += [_pair(m["cells"], c, m["unit"]) for c in CONTROLLERS]
+            cells += [_pair(m["cells"], c, m["unit"]) for c in ctrls]
             lines.append("| " + " | ".join(cells) + " |")
     for d in doc.get("derived", []):
         cells = [f"{d['label']} ({d['unit']})", *[paper_ref(d["paper"].get(k)) for k in ("tmdc", "da", "tmaf-gt")]]
-        cells += [_pair(d["cells"], c, d["unit"]) for c in CONTROLLERS]
+        cells += [_pair(d["cells"], c, d["unit"]) for c in ctrls]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def section_summary(doc: Mapping[str, Any], section: str, metric_ids: list[str]) -> str:
     """Chosen metrics of a section (payload, thl) as paper-gains / tuned per controller."""
-    head = ["row", "metric", *[LABELS[c] for c in CONTROLLERS]]
+    ctrls = doc_controllers(doc)
+    head = ["row", "metric", *[LABELS[c] for c in ctrls]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in doc["rows"]:
         if r["section"] != section:
@@ -77,7 +79,7 @@ def section_summary(doc: Mapping[str, Any], section: str, metric_ids: list[str])
                 continue
             lines.append(
                 "| "
-                + " | ".join([r["label"], f"{m['label']} ({m['unit']})", *[_pair(m["cells"], c, m["unit"]) for c in CONTROLLERS]])
+                + " | ".join([r["label"], f"{m['label']} ({m['unit']})", *[_pair(m["cells"], c, m["unit"]) for c in ctrls]])
                 + " |"
             )
     return "\n".join(lines)
@@ -87,14 +89,15 @@ def wide_table(doc: Mapping[str, Any], section: str, metric_ids: list[str], firs
     """One line per row of a section, one column per (metric, controller): paper / tuned."""
     rows = [r for r in doc["rows"] if r["section"] == section]
     labels = {m["id"]: m["label"] for r in rows for m in r["metrics"]}
-    head = [first, *[f"{LABELS[c]} {labels.get(mid, mid)}" for mid in metric_ids for c in CONTROLLERS]]
+    ctrls = doc_controllers(doc)
+    head = [first, *[f"{LABELS[c]} {labels.get(mid, mid)}" for mid in metric_ids for c in ctrls]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         by = {m["id"]: m for m in r["metrics"]}
         cells = [r["label"]]
         for mid in metric_ids:
             m = by.get(mid)
-            cells += [_pair(m["cells"], c, m["unit"]) if m else "n/a" for c in CONTROLLERS]
+            cells += [_pair(m["cells"], c, m["unit"]) if m else "n/a" for c in ctrls]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -129,7 +132,7 @@ def readme_tables(doc: Mapping[str, Any]) -> str:
         "",
         "### Gains: the paper's and the tuned ones",
         "",
-        md_gains(doc["gains"]["table"]),
+        md_gains(doc["gains"]["table"], doc_controllers(doc)),
         "",
         md_tuning(doc["tuning"]),
         "",

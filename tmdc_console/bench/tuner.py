@@ -5,8 +5,9 @@
 The search is a declared random search in a declared box per controller (:data:`SPACES`):
 the same seven cascade gains (PID_p, PID_v) for everyone, plus each controller's own thrust
 law parameters (DA: lambda_z and its accelerometer filter; TMDC: alpha_z, beta_z; TMAF+GT: alpha
-and beta on z and on x/y; MI has none -- its mass and maximum thrust are the airframe model,
-weighed, not tuned, as DA's feed-forward mu is). Trial 0 is the paper's gains; then three rounds -- half the budget sampled
+and beta on z and on x/y; PX4-HTE: HTE_HT_NOISE and HTE_ACC_GATE, its four z gains being PX4's
+MPC_Z_* in place of PID_p's and PID_v's; MI has none -- its mass and maximum thrust are the
+airframe model, weighed, not tuned, as DA's feed-forward mu is). Trial 0 is the paper's gains; then three rounds -- half the budget sampled
 uniformly in the box (log-uniform for log parameters), a quarter around the best so far
 (sigma = 0.3 of each log-range), a quarter closer (sigma = 0.15). Every value is rounded to
 the gain's declared slider step, so a tuned profile can be set exactly in the console. The
@@ -94,8 +95,23 @@ OWN_SPACE: dict[str, list[dict[str, Any]]] = {
     ],
     "da": [_p("da.lambda_z", ["da.lambda_z"], 30.0, 400.0), _p("da.accel_cutoff_hz", ["da.accel_cutoff_hz"], 5.0, 40.0)],
     "mi": [],  # MI's only parameters are its airframe model (mass, max thrust): weighed, not tuned
+    # the estimator's process noise (how fast h may move) and its innovation gate; its range
+    # (MPC_THR_HOVER +- HTE_THR_RANGE) and speed thresholds are a setup, not a tuning
+    "px4-hte": [
+        _p("px4.hte_ht_noise", ["px4.hte_ht_noise"], 0.001, 0.05),
+        _p("px4.hte_acc_gate", ["px4.hte_acc_gate"], 2.0, 6.0, log=False),
+    ],
 }
+#: px4-hte flies PX4's vertical loops, not PID_p's and PID_v's z gains: the same four z
+#: dimensions, in PX4's parameters and inside PX4's own ranges (MPC_Z_VEL_P_ACC >= 2)
+PX4_Z_SPACE: list[dict[str, Any]] = [
+    _p("px4.mpc_z_p", ["px4.mpc_z_p"], 0.5, 1.5),
+    _p("px4.mpc_z_vel_p_acc", ["px4.mpc_z_vel_p_acc"], 2.0, 8.0),
+    _p("px4.mpc_z_vel_i_acc", ["px4.mpc_z_vel_i_acc"], 0.2, 3.0),
+    _p("px4.mpc_z_vel_d_acc", ["px4.mpc_z_vel_d_acc"], 0.0, 0.8, log=False),
+]
 SPACES: dict[str, list[dict[str, Any]]] = {c: COMMON_SPACE + own for c, own in OWN_SPACE.items()}
+SPACES["px4-hte"] = PX4_Z_SPACE + [p for p in COMMON_SPACE if not p["name"].endswith("_z")] + OWN_SPACE["px4-hte"]
 ROUNDS: tuple[tuple[str, float, float], ...] = (("global", 0.5, 0.0), ("local", 0.25, 0.3), ("local", 0.25, 0.15))
 
 

@@ -271,6 +271,7 @@ def _small_trace(tr: Any, fired: list) -> dict[str, Any]:
     return {
         "t": tr.t[s].astype(np.float32),
         "thrust": tr.thrust[s].astype(np.float32),
+        "gamma": tr.gamma[s].astype(np.float32),  # TMAF's Gamma, PX4-HTE's 100 h, DA/MI's f_z
         "e_x": np.where(pos[:, 0], err[:, 0], np.nan)[s].astype(np.float32),
         "e_y": np.where(pos[:, 1], err[:, 1], np.nan)[s].astype(np.float32),
         "e_z": np.where(pos[:, 2], err[:, 2], np.nan)[s].astype(np.float32),
