@@ -24,7 +24,9 @@ def test_px4_hte_hovers_with_the_gripper_and_its_h_is_the_thrust_that_holds_it()
     tr = r.trace
     window = (tr.t > hover["window_start_s"]) & (tr.t < hover["end_s"])
     h, thrust = tr.gamma[window], tr.thrust[window]
-    print(f"\nhover_gripper px4-hte: z RMSE {hover['rmse_z'] * 100:.2f} cm, h {h.mean():.2f} % vs mean thrust {thrust.mean():.2f} %")
+    print(
+        f"\nhover_gripper px4-hte: z RMSE {hover['rmse_z'] * 100:.2f} cm, h {h.mean():.2f} % vs mean thrust {thrust.mean():.2f} %"
+    )
     assert r.metrics.crash is None
     assert hover["rmse_z"] < 0.03
     assert abs(h.mean() - thrust.mean()) < 1.0  # learned in flight from MPC_THR_HOVER = 50 %
