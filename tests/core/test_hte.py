@@ -153,11 +153,26 @@ def test_after_a_07kg_grasp_px4_hte_recovers_and_h_converges_to_the_new_hover_th
 
 
 def test_a_payload_beyond_the_range_clamps_h_and_the_integrator_holds_the_rest():
-    # HTE_THR_RANGE 0.05: h may not leave [45, 55] %, and the 0.7 kg grasp needs 62.8 %
-    r = grasp("px4-hte", 4.1, hold=40.0, gains={"px4.hte_thr_range": 0.05})
-    print(f"\n0.7 kg grasp, HTE_THR_RANGE 0.05: h ends at {r['h'][-1]:.2f} % (clamped), z error {r['final'] * 100:.2f} cm")
-    assert r["h"].max() == pytest.approx(55.0, abs=1e-9)
+    # HTE_THR_RANGE 0.01: h may not leave [49, 51] %, and the 0.7 kg grasp needs 62.8 %: the
+    # vertical velocity integrator holds g (62.8 / 51 - 1) = 2.3 m/s^2, past the console's
+    # 2 m/s^2 clamp of the other axes -- PX4 clamps it at g
+    r = grasp("px4-hte", 4.1, hold=40.0, gains={"px4.hte_thr_range": 0.01})
+    i_z = r["ctrl"].pid_v.integral[2]
+    print(
+        f"\n0.7 kg grasp, HTE_THR_RANGE 0.01: h ends at {r['h'][-1]:.2f} % (clamped), integrator {i_z:.2f} m/s^2, z error {r['final'] * 100:.2f} cm"
+    )
+    assert r["h"].max() == pytest.approx(51.0, abs=1e-9)
+    assert i_z == pytest.approx(G * (hover_pct(4.1) / 51.0 - 1.0), rel=0.05)
     assert r["final"] < 0.02
+
+
+def test_a_vehicle_heavier_than_mpc_thr_hover_takes_off_on_the_vertical_integrator():
+    ctrl, pl, ts, zs, th, gm = takeoff_and_hover("px4-hte", 4.1, duration=40.0)  # hovers at 62.8 %, not 50 %
+    lift = ts[np.argmax(zs > 0.005)]
+    print(f"\npx4-hte, 4.1 kg from the ground: lift-off after {lift:.2f} s, h {gm[-1]:.2f} % (true {hover_pct(4.1):.2f} %)")
+    assert lift < 8.0
+    assert abs(zs[-1] - 0.5) < 0.02
+    assert gm[-1] == pytest.approx(hover_pct(4.1), abs=1.0)
 
 
 def test_a_15N_push_is_gated_and_does_not_move_h():

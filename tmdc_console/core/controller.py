@@ -10,7 +10,8 @@ Behaviour where the paper is silent (each covered by a test in tests/core):
   its flight-start value, so sensor bias integrates nowhere -- until a climb demand (v*_z above
   0.05 m/s). Then the thrust law spools up from Gamma_0 (only its vertical state accumulates),
   the PID integrators staying frozen until lift-off; spool-up ends only on lift-off or on a
-  descent demand (v*_z below -0.05 m/s), which is how a landing returns to idle.
+  descent demand (v*_z below -0.05 m/s), which is how a landing returns to idle. Under PX4-HTE,
+  whose thrust law has no state of its own to spool up, PID_v's vertical integrator spools.
 - Integrators stop growing into a saturation: the PID_v z integral while thrust is at a limit,
   the PID_v x/y integral while the tilt is at its limit, TMAF's accumulator at the thrust range.
 - Gain changes, profile loads and preset switches are bumpless: integrators and accumulators
@@ -27,7 +28,7 @@ import numpy as np
 from .attitude import Dmc, Gt, force_from_attitude
 from .baselines import DaLaw, MiLaw
 from .frames import rot_z, tilt_cosine, wrap_angle
-from .gains import AxisVectors, Gains
+from .gains import GRAVITY, AxisVectors, Gains
 from .hover_thrust import HteLaw
 from .pid import Pid
 from .preset_names import PRESET_NAMES
@@ -117,6 +118,9 @@ class Controller:
         axes = _axes(self.preset.attitude_law)
         self.thrust_law = _make_thrust_law(self.preset.thrust_law, axes, self.gains)
         self._hte = isinstance(self.thrust_law, HteLaw)
+        # PositionControl clamps its vertical velocity integrator at g (m/s^2); the other laws
+        # share limits.pid_v_i_max on every axis (-1: no separate clamp)
+        self._vi_max_z = GRAVITY if self._hte else -1.0
         self.attitude_law = Dmc() if self.preset.attitude_law == "dmc" else Gt()
 
     def reset(self) -> None:
@@ -172,17 +176,17 @@ class Controller:
         a position offset. It is handed down to PID_v, whose integral takes over the velocity
         set point's share it carried (kp_v times it)."""
         self.pid_p.retune(old.kp_p, new.kp_p, old.kd_p, new.kd_p, gains.limits.pid_p_i_max)
-        self.pid_v.retune(old.kp_v, new.kp_v, old.kd_v, new.kd_v, gains.limits.pid_v_i_max)
+        self.pid_v.retune(old.kp_v, new.kp_v, old.kd_v, new.kd_v, gains.limits.pid_v_i_max, self._vi_max_z)
         if switching and old.ki_p != new.ki_p:
             i_p = self.pid_p.integral
             moved = [v if new.ki_p[k] == 0.0 else 0.0 for k, v in enumerate(i_p)]
             if any(moved):
                 self.pid_p.integral = [v - m for v, m in zip(i_p, moved, strict=True)]
                 self.v_sp = [v - m for v, m in zip(self.v_sp, moved, strict=True)]
-                lim = gains.limits.pid_v_i_max
+                lims = self._pid_v_limits(gains)
                 i_v = self.pid_v.integral
                 self.pid_v.integral = [
-                    min(max(i + new.kp_v[k] * m, -lim), lim) for k, (i, m) in enumerate(zip(i_v, moved, strict=True))
+                    min(max(i + new.kp_v[k] * m, -lims[k]), lims[k]) for k, (i, m) in enumerate(zip(i_v, moved, strict=True))
                 ]
 
     def set_preset(self, preset: str | Preset) -> None:
@@ -249,10 +253,15 @@ class Controller:
             shift[:2] = rot_z(self._last_yaw).T @ shift[:2]
         self._shift_pid_v(shift.tolist())
 
+    def _pid_v_limits(self, gains: Gains) -> list[float]:
+        """PID_v's integral clamp per axis (m/s^2)."""
+        lim = gains.limits.pid_v_i_max
+        return [lim, lim, self._vi_max_z if self._vi_max_z >= 0.0 else lim]
+
     def _shift_pid_v(self, shift: np.ndarray | list[float]) -> None:
-        lim = self.gains.limits.pid_v_i_max
+        lims = self._pid_v_limits(self.gains)
         shift = [float(v) for v in shift]
-        self.pid_v.integral = [min(max(i + d, -lim), lim) for i, d in zip(self.pid_v.integral, shift, strict=True)]
+        self.pid_v.integral = [min(max(i + d, -m), m) for i, d, m in zip(self.pid_v.integral, shift, lims, strict=True)]
         self.q = [q + d for q, d in zip(self.q, shift, strict=True)]
 
     # ---- the loop -----------------------------------------------------------------------------
@@ -314,8 +323,11 @@ class Controller:
                 gv.kd_v,
                 lim.pid_v_i_max,
                 gv.acc_max,
-                integrate=flying,
+                # PX4 has no spool-up state: its vertical velocity integrator is what lifts a
+                # vehicle heavier than MPC_THR_HOVER off the ground, so it runs while spooling
+                integrate=(flying, flying, flying or self._spooling) if self._hte else flying,
                 hold=(self._tilt_hold[0], self._tilt_hold[1], self._thrust_hold),
+                i_max_z=self._vi_max_z,
             )
 
         dt = self.clocks["thrust"].poll(t)

@@ -98,6 +98,7 @@ class Pid:
         out_max: Sequence[float],
         integrate: bool | Sequence[bool] = True,
         hold: Sequence[float] | None = None,
+        i_max_z: float = -1.0,
     ) -> list[float]:
         """One tick; returns the clipped output.
 
@@ -105,7 +106,9 @@ class Pid:
         dt: seconds since the last tick. i_max: clamp on |integral share|. out_max: clamp on
         |output| per axis. integrate: False (or per-axis False) freezes the integral (e.g. on
         the ground). hold: per-axis +1/-1 when the actuator downstream is saturated upward or
-        downward; integration that would push further into it is skipped.
+        downward; integration that would push further into it is skipped. i_max_z: when >= 0,
+        the clamp of the last axis' integral instead of i_max (PX4 clamps its vertical velocity
+        integrator at g, whatever the horizontal clamp).
         """
         n: cython.int = self.dim
         i: cython.int
@@ -119,6 +122,7 @@ class Pid:
         h: cython.double
         step_dt: cython.double = dt
         imax: cython.double = i_max
+        imax_k: cython.double
         pushing_out: cython.bint
         per_axis: cython.bint = not isinstance(integrate, bool) and hasattr(integrate, "__len__")
         all_axes: cython.bint = False if per_axis else bool(integrate)
@@ -131,7 +135,8 @@ class Pid:
             p_term = kp[i] * e
             d_term = kd[i] * self._d[i]
             ki_e = ki[i] * e
-            candidate = _clip(self._i[i] + ki_e * step_dt, -imax, imax)
+            imax_k = i_max_z if (i == n - 1 and i_max_z >= 0.0) else imax
+            candidate = _clip(self._i[i] + ki_e * step_dt, -imax_k, imax_k)
             unsat = p_term + candidate + d_term
             om = out_max[i]
             # Conditional integration: do not grow the integral while the output (or what it
@@ -147,9 +152,18 @@ class Pid:
         return [self._out[i] for i in range(n)]
 
     def retune(
-        self, kp_old: Sequence[float], kp_new: Sequence[float], kd_old: Sequence[float], kd_new: Sequence[float], i_max: float
+        self,
+        kp_old: Sequence[float],
+        kp_new: Sequence[float],
+        kd_old: Sequence[float],
+        kd_new: Sequence[float],
+        i_max: float,
+        i_max_z: float = -1.0,
     ) -> None:
-        """Absorb a kp/kd change into the integral so the next output does not step."""
+        """Absorb a kp/kd change into the integral so the next output does not step (``i_max_z``
+        as in :meth:`step`)."""
+        lim: cython.double
         for k in range(self.dim):
             delta = (kp_old[k] - kp_new[k]) * self._e[k] + (kd_old[k] - kd_new[k]) * self._d[k]
-            self._i[k] = _clip(self._i[k] + delta, -i_max, i_max)
+            lim = i_max_z if (k == self.dim - 1 and i_max_z >= 0.0) else i_max
+            self._i[k] = _clip(self._i[k] + delta, -lim, lim)
