@@ -325,8 +325,24 @@ def count(msgs: Msgs) -> dict[str, int]:
     return {topic: len(items) for topic, _, items in msgs}
 
 
-def write_ulog(path: Path, f: Flight, seed: int = 3, cut: int | None = None) -> tuple[Path, dict[str, int]]:
-    """The flight as a PX4 ULog (NED/FRD, us since boot). Returns the path and samples per topic."""
+#: the hover thrust estimate a PX4 log carries with ``hte=True``: valid from this long after
+#: lift-off to the landing, following the hover thrust with this time constant (s)
+HTE_VALID_AFTER, HTE_TAU = 3.0, 15.0
+
+
+def hover_thrust_estimate(f: Flight, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What PX4's estimator would publish (normalized thrust, valid): the hover thrust before the
+    grasp, then a first-order approach to the grasp's, time constant :data:`HTE_TAU`."""
+    h0, h1 = f.hover_pct / 100.0, f.hover_pct * f.grasp_ratio / 100.0
+    after = np.clip(t - f.t_grasp, 0.0, None)
+    h = np.where(t < f.t_grasp, h0, h1 - (h1 - h0) * np.exp(-after / HTE_TAU))
+    valid = (t > f.t_liftoff + HTE_VALID_AFTER) & (t < f.t_land[1])
+    return h, valid
+
+
+def write_ulog(path: Path, f: Flight, seed: int = 3, cut: int | None = None, hte: bool = False) -> tuple[Path, dict[str, int]]:
+    """The flight as a PX4 ULog (NED/FRD, us since boot). Returns the path and samples per topic.
+    ``hte``: with PX4's hover_thrust_estimate (see :func:`hover_thrust_estimate`), after the others."""
     from .ulog_writer import ULogWriter
 
     rng = np.random.default_rng(seed)
@@ -339,6 +355,10 @@ def write_ulog(path: Path, f: Flight, seed: int = 3, cut: int | None = None) -> 
     w.add_format("vehicle_attitude_setpoint", [("float", "q_d", 4), ("float", "thrust_body", 3)])
     w.add_format("trajectory_setpoint", [("float", "position", 3), ("float", "velocity", 3), ("float", "yaw", 1)])
     w.add_format("input_rc", [("uint16_t", "values", 18), ("uint8_t", "channel_count", 1)])
+    if hte:
+        w.add_format(
+            "hover_thrust_estimate", [("float", "hover_thrust", 1), ("float", "hover_thrust_var", 1), ("bool", "valid", 1)]
+        )
 
     def us(t: float) -> int:
         return int(round((BOOT + t) * 1e6))
@@ -373,6 +393,11 @@ def write_ulog(path: Path, f: Flight, seed: int = 3, cut: int | None = None) -> 
     for ti in t:
         w.add("input_rc", us(ti), [1500] * 4 + [1900] + [1000] * 13, 8)
     counts["input_rc"] = len(t)
+    if hte:
+        t = _times(f, 20.0, rng)
+        for ti, h, ok in zip(t, *hover_thrust_estimate(f, t), strict=True):
+            w.add("hover_thrust_estimate", us(ti), h, 1e-4, bool(ok))
+        counts["hover_thrust_estimate"] = len(t)
     return w.write(path, cut), counts
 
 

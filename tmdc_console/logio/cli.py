@@ -187,6 +187,11 @@ def _replay(args: argparse.Namespace) -> int:
         print(
             f"{name:>8}: replay - logged mean {s['mean']:+.4f}, rmse {s['rmse']:.4f}, corr {s['corr']:.3f} ({s['samples']} samples)"
         )
+    e = result.estimate_stats
+    if e:
+        print(
+            f"estimate: replayed - the log's hover thrust estimate mean {e['mean']:+.2f} %, rmse {e['rmse']:.2f} % ({e['samples']} samples)"
+        )
     print(f"clock: {log.clock}")
     for n in result.notes:
         print(f"note: {n}")

@@ -59,12 +59,19 @@ class ReplayResult:
     controller: str
     notes: list[str] = field(default_factory=list)
     hover_thrust: float | None = None
+    #: thrust estimates (%) on ``t``: ``replayed`` -- the replayed law's (TMAF's Gamma, or
+    #: PX4-HTE's 100 h: the diagnostics' gamma), ``logged`` -- the autopilot's own hover thrust
+    #: estimate (PX4 hover_thrust_estimate x 100, NaN where it is not valid), when the log has one
+    estimates: dict[str, np.ndarray] = field(default_factory=dict)
+    #: replayed - logged estimate over the compared samples where both are finite (rmse, mean, samples)
+    estimate_stats: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "controller": self.controller,
             "hover_thrust_pct": self.hover_thrust,
             "stats": self.stats,
+            "estimate_stats": self.estimate_stats,
             "notes": self.notes,
             "samples": int(len(self.t)),
         }
@@ -146,6 +153,7 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
     l_th = logged["thrust"]
     l_roll, l_pitch = logged.get("roll", rpy[:, 0]), logged.get("pitch", rpy[:, 1])
     out = np.full((len(g.t), 4), np.nan)
+    gamma = np.full(len(g.t), np.nan)  # the replayed law's thrust estimate (%)
     logged_sp = 0
     known_sp = np.zeros(len(g.t), bool)  # the set point is the log's, or a hover's held position
     for i0, i1, ph in phase_indices(g, log.phases):
@@ -190,6 +198,7 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
         was_ground = bool(ground[i]) or (was_ground and not np.isfinite(l_th[i]))
         cmd = ctrl.update(est, sp)
         out[i] = (cmd.thrust, cmd.roll, cmd.pitch, cmd.yaw_rate)
+        gamma[i] = cmd.diag.gamma
         last = (cmd.thrust, cmd.roll, cmd.pitch)
     airborne = ~ground
     n_air = int(airborne.sum())
@@ -223,4 +232,32 @@ def replay_log(log: FlightLog, controller: str = "tmdc", gains: Any = None) -> R
         if not np.isfinite(corr):
             notes.append(f"{name}: the logged command hardly varies where compared (sd {np.std(lv[ok]):.3g}): no correlation")
         stats[name] = {"rmse": float(np.sqrt(np.mean(d**2))), "mean": float(d.mean()), "corr": corr, "samples": int(ok.sum())}
-    return ReplayResult(g.t, logged, replayed, stats, controller, notes, hover_thrust)
+    estimates, estimate_stats = _estimates(log, g.t, np.where(airborne, gamma, np.nan), compared, notes)
+    return ReplayResult(g.t, logged, replayed, stats, controller, notes, hover_thrust, estimates, estimate_stats)
+
+
+def _estimates(
+    log: FlightLog, t: np.ndarray, gamma: np.ndarray, compared: np.ndarray, notes: list[str]
+) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """The replayed law's estimate beside the autopilot's hover thrust estimate, where the log
+    has one (PX4: hover_thrust_estimate, held where valid; a stopped topic goes stale after 1 s)."""
+    estimates = {"replayed": gamma}
+    if not log.has("hover_estimate"):
+        return estimates, {}
+    hs = log["hover_estimate"]
+    th = np.asarray(hs["thrust"], dtype=float)
+    ok = np.isfinite(th)
+    if "valid" in hs.data:
+        ok &= np.asarray(hs["valid"], dtype=float) > 0.5
+    if not ok.any():
+        notes.append(f"hover thrust estimate: {hs.topic} is never valid")
+        return estimates, {}
+    # an invalid sample ends the hold, so the estimate shows only where the autopilot used it
+    held = hold(hs.t, np.where(ok, th, np.nan), t, stale=1.0)
+    estimates["logged"] = held
+    both = compared & np.isfinite(held) & np.isfinite(gamma)
+    if both.sum() < 3:
+        return estimates, {}
+    d = gamma[both] - held[both]
+    notes.append(f"hover thrust estimate: the log's {hs.topic}, valid on {100 * ok.mean():.0f} % of its samples")
+    return estimates, {"rmse": float(np.sqrt(np.mean(d**2))), "mean": float(d.mean()), "samples": int(both.sum())}

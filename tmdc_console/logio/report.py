@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..analysis.plots import label_empty, plot_run
+from ..core import PRESETS
 from ..jsonio import json_default
 from .loader import grid
 from .model import FlightLog
@@ -289,13 +290,24 @@ def write_compare(result: Any, log: FlightLog, out: Path | str) -> dict[str, Pat
 
 
 def write_replay(result: Any, log: FlightLog, out: Path | str) -> dict[str, Path]:
-    """replay.json and replay.png (logged vs replayed command) in ``out``."""
+    """replay.json and replay.png (logged vs replayed command) in ``out``; with the log's own
+    hover thrust estimate, a last panel sets the replayed law's estimate beside it."""
     out = Path(out)
     with _Staging(out) as tmp:
         (tmp / "replay.json").write_text(json.dumps(result.as_dict(), indent=2, default=json_default), encoding="utf-8")
         names = [n for n in ("thrust", "roll", "pitch") if n in result.logged]
-        fig, axes = plt.subplots(len(names), 1, figsize=(11, 3 * len(names)), sharex=True, constrained_layout=True, squeeze=False)
-        for ax, name in zip(axes[:, 0], names, strict=True):
+        est = result.estimates
+        rows = len(names) + (1 if "logged" in est else 0)
+        fig, axes = plt.subplots(rows, 1, figsize=(11, 3 * rows), sharex=True, constrained_layout=True, squeeze=False)
+        if "logged" in est:
+            ax = axes[-1, 0]
+            ax.plot(result.t, est["logged"], label="the autopilot's hover thrust estimate (x 100)", lw=1.2)
+            what = "100 h" if PRESETS[result.controller].thrust_law == "hte" else "Γ"
+            ax.plot(result.t, est["replayed"], label=f"{result.controller} (replay): {what}", lw=0.9, alpha=0.8)
+            ax.set_ylabel("%")
+            ax.legend(loc="upper right", fontsize=8)
+            ax.grid(alpha=0.3)
+        for ax, name in zip(axes[: len(names), 0], names, strict=True):
             scale = 1.0 if name == "thrust" else 180 / np.pi
             ax.plot(result.t, result.logged[name] * scale, label=f"{name} logged", lw=1.0)
             ax.plot(result.t, result.replayed[name] * scale, label=f"{name} {result.controller} (replay)", lw=0.9, alpha=0.8)
