@@ -368,20 +368,23 @@ def model_overrides(controller: str, scenario: str | dict[str, Any]) -> dict[str
     """DA's mu and MI's mass / max thrust for the airframe a row flies (payloads stay unknown).
 
     The defaults describe the vehicle with its gripper (3.4 kg, 64 N); a user flying the bare
-    frame would weigh it and set 2.5 kg (MI) and mu = 2.5 kg / 64 N (DA). TMDC and TMAF+GT
-    need no model, so they get nothing. Values are rounded to the gains' slider steps; only
+    frame would weigh it and set 2.5 kg (MI) and mu = 2.5 kg / 64 N (DA). PX4-HTE gets what a
+    PX4 user sets for the airframe, MPC_THR_HOVER = its hover thrust (the estimator's start and
+    the centre of its range; 0.38 on the bare frame, PX4's default 0.5 is the gripper vehicle's
+    0.52 rounded). TMDC and TMAF+GT need no model, so they get nothing. Values are rounded to the gains' slider steps; only
     values that differ from the defaults are returned.
     """
-    if controller not in ("da", "mi"):
+    if controller not in ("da", "mi", "px4-hte"):
         return {}
 
     sc = scenario_from_mapping(copy.deepcopy(scenario), "<model>") if isinstance(scenario, dict) else load_scenario(scenario)
     veh = load_vehicle(sc.vehicle or DEFAULT_VEHICLE)
-    want = (
-        {"mi.mass": veh.mass, "mi.thrust_max": veh.max_total_thrust}
-        if controller == "mi"
-        else {"da.mu": 100.0 * veh.mass / veh.max_total_thrust}
-    )
+    if controller == "mi":
+        want = {"mi.mass": veh.mass, "mi.thrust_max": veh.max_total_thrust}
+    elif controller == "da":
+        want = {"da.mu": 100.0 * veh.mass / veh.max_total_thrust}
+    else:
+        want = {"px4.mpc_thr_hover": veh.hover_thrust_pct / 100.0}
     g = Gains()
     out = {}
     for k, v in want.items():
