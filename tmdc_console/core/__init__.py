@@ -58,7 +58,7 @@ __all__ = [
 
 
 def make_controller(preset: str = "tmdc", gains: Gains | dict[str, Any] | None = None) -> Controller:
-    """Build a controller by preset name (``tmdc``, ``tmaf-gt``, ``da``, ``mi``).
+    """Build a controller by preset name (``tmdc``, ``tmaf-gt``, ``da``, ``mi``, ``px4-hte``).
 
     ``gains`` is a :class:`Gains` or a mapping of dotted keys to values
     (``{"tmaf.alpha_z": 0.5}``) applied over the paper's defaults; refused values raise
