@@ -1,0 +1,95 @@
+meta:
+  name: tuned_tmaf-gt
+  preset: tmaf-gt
+  note: Equal-effort tuning by `tmdc-console bench`; load it with the matching preset.
+  identical_to_paper: false
+  trial_outcomes:
+    crashed: 11
+    over_chatter_limit: 3
+    feasible_not_better: 0
+    better_than_paper: 9
+    best_feasible_other_m: 0.03389138495573064
+  method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
+    local sigma 0.3, 1/4 local sigma 0.15 (unit box)'
+  budget_trials: 24
+  runs: 48
+  tuning_seeds:
+  - 100
+  - 101
+  tuning_scenario: bench_tune_mix
+  tuning_flight: 'Tuning flight: hover; 15 N push; 0.7 kg centre grasp and release;
+    0.25 kg jaw grasp and release.'
+  objective: mean over the tuning seeds of the 3-D position RMSE of the hover window
+    (m); feasible only without a crash and with quiet-hover chatter <= 0.2 % thrust
+    and <= 0.6 deg tilt command (std of the per-call change) on every seed
+  space:
+    pid_p.kp_z:
+    - 0.5
+    - 2.5
+    - log
+    pid_v.kp_z:
+    - 0.75
+    - 4.0
+    - log
+    pid_v.ki_z:
+    - 0.05
+    - 1.25
+    - log
+    pid_v.kd_z:
+    - 0.0
+    - 0.8
+    - lin
+    pid_p.kp_xy:
+    - 1.5
+    - 5.0
+    - log
+    pid_v.kp_xy:
+    - 1.5
+    - 6.0
+    - log
+    pid_v.ki_xy:
+    - 0.1
+    - 1.5
+    - log
+    tmaf.alpha_z:
+    - 0.2
+    - 1.8
+    - log
+    tmaf.beta_z:
+    - 0.005
+    - 0.08
+    - log
+    tmaf.alpha_xy:
+    - 0.05
+    - 1.2
+    - log
+    tmaf.beta_xy:
+    - 0.002
+    - 0.06
+    - log
+  best_trial: 23
+  feasible: true
+  score_tuned_m: 0.03389138495573064
+  score_paper_gains_m: null
+  paper_gains_feasible: false
+  date_utc: '2026-12-24'
+  git_commit: 40155eef3b26ae71717c5d6c6a2da4ea64024442
+pid_p:
+  kp_x: 1.5
+  kp_y: 1.5
+  kp_z: 0.5
+pid_v:
+  kp_x: 1.85
+  kp_y: 1.85
+  kp_z: 3.45
+  ki_x: 0.34
+  ki_y: 0.34
+  ki_z: 0.05
+  kd_z: 0.17
+tmaf:
+  alpha_x: 0.18
+  alpha_y: 0.18
+  alpha_z: 0.86
+  beta_x: 0.016
+  beta_y: 0.016
+  beta_z: 0.007
