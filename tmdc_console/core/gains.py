@@ -3,7 +3,8 @@
 Each block (PID_p, PID_v, TMAF, yaw, DA, MI, GT, DMC, PX4-HTE, limits, rates, filter, options) is a
 frozen pydantic model whose fields carry default, range, step, unit and description. Sliders,
 the REST schema, profile files, validation and the "changed from default" diff are all
-generated from these declarations -- nothing else in the project lists gains by hand.
+generated from these declarations -- nothing else in the project lists gains by hand. How a
+field is declared is in :mod:`.gain_fields`; the PX4-HTE block lives in :mod:`.px4_gains`.
 
 Defaults are the paper's table (Kumar & Behera, RA-L 2024, "TMDC gains") where it has one.
 DA, MI and GT have no published gains; their defaults are documented on each field. The PX4-HTE
@@ -18,36 +19,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .gain_fields import FieldKind, _Block, gain, switch
+from .px4_gains import Px4Hte
+
 GRAVITY = 9.81  # m/s^2, the value every gravity-compensating law (DA, MI) uses
-
-FieldKind = Literal["gain", "switch"]
-
-
-def gain(default: float, lo: float, hi: float, step: float, unit: str, description: str, label: str = "") -> Any:
-    """Declare one numeric gain: a slider from ``lo`` to ``hi`` in ``step`` increments.
-
-    ``label``: what a slider calls it, when not its field name (the PX4 block shows PX4's
-    parameter names)."""
-    extra: dict[str, Any] = {"step": step, "unit": unit, "kind": "gain"}
-    if label:
-        extra["label"] = label
-    return Field(default, ge=lo, le=hi, allow_inf_nan=False, description=description, json_schema_extra=extra)
-
-
-def switch(default: bool, description: str) -> Any:
-    """Declare one on/off option (a checkbox, not a slider)."""
-    return Field(default, description=description, json_schema_extra={"kind": "switch", "unit": ""})
-
-
-class _Block(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
-
-    #: Human label of the block, shown as the slider group title.
-    title: str = Field("", exclude=True, repr=False)
 
 
 class PidPosition(_Block):
@@ -269,111 +248,6 @@ class Options(_Block):
         False,
         "Low-pass the accelerometer before TMAF (off = the paper's law; on for an airframe whose rotor vibration aliases "
         "into the IMU).",
-    )
-
-
-class Px4Hte(_Block):
-    """PX4-HTE: PX4's hover thrust estimator and its vertical loops, at PX4's defaults.
-
-    The estimator is ``mc_hover_thrust_estimator`` (zero_order_hover_thrust_ekf.cpp): one
-    state, the hover thrust h (fraction of full thrust), learned from the vertical acceleration
-    and the commanded thrust. The position controller (PositionControl.cpp) scales its vertical
-    thrust by h: T = h (1 + a*_z / g) / (z_B . z_W). The vertical loops replace PID_p's and
-    PID_v's z gains under the ``px4-hte`` preset (x and y keep theirs: the same DMC as ``tmdc``).
-    Each field is the lower-cased PX4 parameter; the slider shows PX4's name.
-    """
-
-    title: str = Field("PX4-HTE  hover thrust estimator + z loops", exclude=True, repr=False)
-    hte_ht_noise: float = gain(
-        0.0036,
-        0.0001,
-        1.0,
-        0.0001,
-        "1/s",
-        "HTE_HT_NOISE: hover thrust process noise (normalized thrust/s; PX4's default).",
-        label="HTE_HT_NOISE",
-    )
-    hte_acc_gate: float = gain(
-        3.0,
-        1.0,
-        10.0,
-        0.1,
-        "SD",
-        "HTE_ACC_GATE: innovation gate, in standard deviations, for fusing an acceleration.",
-        label="HTE_ACC_GATE",
-    )
-    hte_ht_err_init: float = gain(
-        0.1,
-        0.0,
-        1.0,
-        0.001,
-        "-",
-        "HTE_HT_ERR_INIT: 1-sigma initial hover thrust uncertainty (normalized thrust).",
-        label="HTE_HT_ERR_INIT",
-    )
-    hte_thr_range: float = gain(
-        0.2,
-        0.01,
-        0.4,
-        0.01,
-        "-",
-        "HTE_THR_RANGE: the estimate is clamped to MPC_THR_HOVER +- this (normalized thrust).",
-        label="HTE_THR_RANGE",
-    )
-    hte_vxy_thr: float = gain(
-        10.0,
-        1.0,
-        20.0,
-        0.1,
-        "m/s",
-        "HTE_VXY_THR: above this horizontal speed the measurement noise grows linearly.",
-        label="HTE_VXY_THR",
-    )
-    hte_vz_thr: float = gain(
-        2.0,
-        1.0,
-        10.0,
-        0.1,
-        "m/s",
-        "HTE_VZ_THR: above this vertical speed the measurement noise grows linearly.",
-        label="HTE_VZ_THR",
-    )
-    mpc_thr_hover: float = gain(
-        0.5,
-        0.1,
-        0.8,
-        0.01,
-        "-",
-        "MPC_THR_HOVER: hover thrust at flight start and centre of the estimate's range (normalized thrust).",
-        label="MPC_THR_HOVER",
-    )
-    mpc_z_p: float = gain(1.0, 0.0, 1.5, 0.01, "1/s", "MPC_Z_P: vertical position P gain (P only).", label="MPC_Z_P")
-    mpc_z_vel_p_acc: float = gain(
-        4.0,
-        2.0,
-        15.0,
-        0.01,
-        "1/s",
-        "MPC_Z_VEL_P_ACC: vertical velocity P gain, m/s^2 of a* per m/s of error.",
-        label="MPC_Z_VEL_P_ACC",
-    )
-    mpc_z_vel_i_acc: float = gain(
-        2.0,
-        0.2,
-        3.0,
-        0.001,
-        "1/s^2",
-        "MPC_Z_VEL_I_ACC: vertical velocity I gain, m/s^2 of a* per m of integrated error.",
-        label="MPC_Z_VEL_I_ACC",
-    )
-    mpc_z_vel_d_acc: float = gain(
-        0.0,
-        0.0,
-        2.0,
-        0.001,
-        "-",
-        "MPC_Z_VEL_D_ACC: vertical velocity D gain, m/s^2 of a* per m/s^2 of acceleration.",
-        label="MPC_Z_VEL_D_ACC",
     )
 
 
