@@ -67,6 +67,7 @@ nav:
   - The simulated vehicle and scenarios: simulation.md
   - The controller: controller.md
   - Benchmark: benchmark.md
+  - TMDC against PX4's hover-thrust estimator: px4-hte.md
   - Hardware in the loop:
       - MAVLink link and safety: hil.md
       - The test vehicle: test-vehicle.md

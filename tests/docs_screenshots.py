@@ -33,7 +33,10 @@ SHOTS = {
     "token_mode.png": "tests/server/test_neighbours.py",
 }
 #: committed figures shown as they are: source -> path under docs/assets/
-FIGURES = {ROOT / "sim" / "bench" / "summary.png": "bench/summary.png"}
+FIGURES = {
+    ROOT / "sim" / "bench" / "summary.png": "bench/summary.png",
+    ROOT / "sim" / "bench" / "hte" / "hte_grasp_grasp_centre.png": "bench/hte_grasp_grasp_centre.png",
+}
 
 
 def shrink(src: Path, dst: Path) -> None:

@@ -32,10 +32,12 @@ def test_benchmark_page_tables_are_the_committed_results():
     assert readme_tables(doc).strip() in (DOCS / "benchmark.md").read_text()
 
 
-def test_benchmark_page_figure_is_the_committed_one():
-    """The figure on the benchmark page is a copy of the committed one (``python -m tests.docs_screenshots`` copies it)."""
-    name = "summary.png"
-    assert (DOCS / "assets" / "bench" / name).read_bytes() == (ROOT / "sim" / "bench" / name).read_bytes()
+def test_the_manuals_benchmark_figures_are_the_committed_ones():
+    """The figures the manual shows are copies of the committed ones (``python -m tests.docs_screenshots`` copies them)."""
+    from tests.docs_screenshots import FIGURES
+
+    for src, rel in FIGURES.items():
+        assert (DOCS / "assets" / rel).read_bytes() == src.read_bytes(), rel
 
 
 def test_recording_page_lists_every_topic():

@@ -1,7 +1,7 @@
 """The px4-hte preset: PX4's hover thrust estimator against hand-computed numbers, then in closed
 loop on the vertical point mass (whose mass the controller is never told).
 
-Numbers printed here are the ones quoted in HTE.md (run with ``pytest -s``).
+Numbers printed here are the ones quoted in docs/px4-hte.md (run with ``pytest -s``).
 """
 
 import numpy as np

@@ -1,5 +1,5 @@
 """px4-hte on the full simulated vehicle (PyBullet + flight controller + sensors + EKF), at PX4's
-defaults, beside TMDC. Numbers print with ``pytest -s``; HTE.md quotes them."""
+defaults, beside TMDC. Numbers print with ``pytest -s``; docs/px4-hte.md quotes them."""
 
 import numpy as np
 

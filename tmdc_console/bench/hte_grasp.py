@@ -126,7 +126,7 @@ def _fmt(cell: Mapping[str, Any], unit: str) -> str:
 
 
 def markdown(doc: Mapping[str, Any]) -> str:
-    """The tables of HTE.md: metrics per row and controller, and each estimator's progress."""
+    """The tables of docs/px4-hte.md: metrics per row and controller, and each estimator's progress."""
     head = ["payload", "controller", *[m[0] + f" ({m[2]})" for m in METRICS], "crashed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for e in doc["rows"].values():

@@ -17,7 +17,7 @@ measurements are being rejected *and* its low-passed signed test ratio shows a l
 PositionControl uses h only while the estimate is valid, and shifts its vertical velocity
 integrator when h changes so the thrust does not step.
 
-Where this port differs from PX4 (HTE.md lists the consequences):
+Where this port differs from PX4 (docs/px4-hte.md lists the consequences):
 - double precision, not float32;
 - it runs at the thrust-law rate on the caller's timestamps, not at the local-position rate;
 - "in the air" is the caller's land detector (``Estimate.on_ground``), not PX4's land detector

@@ -112,7 +112,7 @@ class Status(Body):
     armed_at: Number | None = Field(description="sim time of the latest arming (s); null before the first")
     speed: Number = Field(description="wall-clock pacing factor (x1 real time)")
     paused: bool = Field(description="the simulation is paused (single steps only)")
-    preset: str = Field(description="the controller preset in force (tmdc, tmaf-gt, da, mi)")
+    preset: str = Field(description="the controller preset in force (tmdc, tmaf-gt, da, mi, px4-hte)")
     vehicle: str = Field(description="the vehicle file flown")
     scenario: str = Field(description="the scenario flown, or 'manual'")
     flight: str = Field(
