@@ -38,13 +38,20 @@ sc = scenario_from_mapping({"name": "eq", "phases": [{"takeoff": {"z": 0.5}}, {"
                {"at": {"phase": "hover", "after": 0.2}, "sensor": {"vibration": 2.0}}]}, "eq")
 # recorded: chunks close on size alone (no wall-clock deadline), so the file's bytes are the flight's
 rec = Recorder(Path(tempfile.mkdtemp()) / "rec", {"flight": "eq"}, flush_s=1e9, chunk_bytes=64 * 1024)
+# tapped as the live Foxglove stream taps it: the same buffers, whichever recorder wrote them
+tapped, n_tapped = hashlib.sha256(), [0]
+def sink(ns, records, buf):
+    tapped.update(ns.to_bytes(8, "little") + repr(records).encode() + bytes(buf))
+    n_tapped[0] += 1
+rec.tap(sink)
 run = SimRun(sc, load_vehicle("paper_quad"), "tmdc", seed=3, recorder=rec)
 res = run.run()
 run.close()
 tr = res.trace
 out = {"compiled": compiled.status(), "t": tr.t.tolist(), "p": tr.p.tolist(), "thrust": tr.thrust.tolist(),
        "est": tr.p_est.tolist(), "ekf": run.plant.ekf.x.tolist(), "motor": run.plant.motor,
-       "mcap": hashlib.sha256(rec.mcap_path.read_bytes()).hexdigest(), "chunks": rec.chunks_written}
+       "mcap": hashlib.sha256(rec.mcap_path.read_bytes()).hexdigest(), "chunks": rec.chunks_written,
+       "tap": [tapped.hexdigest(), n_tapped[0]]}
 # the other thrust and attitude laws, and a switch between them in flight (the bumpless transfer)
 short = scenario_from_mapping({"name": "eq2", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": 1.5}}],
     "events": [{"at": {"phase": "hover", "after": 0.5}, "push": {"force": [3, -2, -10], "duration": 0.2}}]}, "eq2")
@@ -81,6 +88,7 @@ def test_compiled_and_python_sources_fly_the_same_flight_bit_for_bit(tmp_path: P
         assert c[key] == py[key], key  # exact: the C code does the Python source's float operations
     assert c["chunks"] > 3
     assert c["mcap"] == py["mcap"]  # the compiled recorder writes the same file, byte for byte
+    assert c["tap"] == py["tap"] and c["tap"][1] > 300  # and hands a tap the same buffers
 
 
 @pytest.mark.slow

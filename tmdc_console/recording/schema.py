@@ -147,6 +147,19 @@ def make_typestore() -> Typestore:
     return store
 
 
+class MessageSchema(NamedTuple):
+    """A message type's schema as an MCAP schema record and a Foxglove channel carry it."""
+
+    encoding: str  # "ros2msg" (or "ros2idl" for a type rosbags only knows as IDL)
+    text: str  # the definition with its dependencies, as ``ros2 bag`` writes it
+
+
+def message_schema(store: Typestore, msgtype: str) -> MessageSchema:
+    """The schema of ``msgtype`` in ``store`` (a recording's and the live stream's alike)."""
+    msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return MessageSchema("ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg", msgdef)
+
+
 def topics_markdown() -> str:
     """The topic table as Markdown (for the recording format in ``docs/simulation.md`` and ``--help`` texts)."""
     rows = ["| topic | type | content |", "|---|---|---|"]

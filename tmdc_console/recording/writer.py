@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -39,7 +40,7 @@ from ..plants.base import TruthState
 from .bagfolder import bag_metadata, write_metadata_yaml
 from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
 from .packing import Group, Layout, joined
-from .schema import AXIS_MODE_CODES, TOPICS, make_typestore
+from .schema import AXIS_MODE_CODES, TOPICS, make_typestore, message_schema
 
 WORLD, BODY = "world", "base_link"
 
@@ -70,6 +71,11 @@ def _typestore() -> Typestore:
     if _TYPESTORE is None:
         _TYPESTORE = make_typestore()
     return _TYPESTORE
+
+
+#: what :meth:`Recorder.tap` hands a listener: the stamp (ns, plant time), where each message
+#: record sits in the buffer ((channel id, offset) pairs) and the buffer of MCAP message records
+TapSink = Callable[[int, tuple[tuple[int, int], ...], bytes], None]
 
 
 class RecorderError(RuntimeError):
@@ -184,8 +190,7 @@ class Recorder:
             self._hashes: dict[str, str] = {}
             for name, info in TOPICS.items():
                 if info.msgtype not in schemas:
-                    msgdef, _ = ts.generate_msgdef(info.msgtype, ros_version=2)
-                    fmt = "ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg"
+                    fmt, msgdef = message_schema(ts, info.msgtype)
                     schemas[info.msgtype] = out.add_schema(info.msgtype, fmt, msgdef.encode())
                 self._hashes[name] = ts.hash_rihs01(info.msgtype)
                 meta = {"offered_qos_profiles": "[]", "type_description_hash": self._hashes[name]}
@@ -322,6 +327,30 @@ class Recorder:
     @property
     def chunks_written(self) -> int:
         return self._out.chunks_written
+
+    @property
+    def channel_ids(self) -> dict[str, int]:
+        """The MCAP channel id of each topic (the ids in :data:`TapSink`'s records)."""
+        return dict(self._conns)
+
+    def tap(self, sink: TapSink | None) -> None:
+        """Hand every buffer of message records written from now on to ``sink`` too, after it
+        went to the file (the same bytes: nothing is encoded twice); None stops it, and then a
+        write costs what it did before. ``sink`` runs on the recording thread, so it must be
+        quick and must not keep a reference it mutates. Any thread may call this; a write under
+        way as the tap changes goes to the old sink or the new. No effect once closed."""
+        if self._out.closed:
+            return
+        append = self._out.append
+        if sink is None:
+            self._add = append
+            return
+
+        def add(ns: int, records: RecordSet, buf: bytes) -> None:
+            append(ns, records, buf)
+            sink(ns, records.records, buf)
+
+        self._add = add
 
     def _closed(self, *_: Any) -> None:
         raise RecorderError(f"{self.path}: the recording is closed")
