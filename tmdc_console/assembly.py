@@ -13,6 +13,7 @@ from pathlib import Path
 from fastapi import FastAPI
 
 from .core import Gains
+from .foxglove.address import StreamAddress
 from .isolated import ChildLimits
 from .live.session import Session
 from .profiles import user_profiles_dir
@@ -45,12 +46,17 @@ class ConsoleConfig:
     link: str | None = None  # fly a MAVLink vehicle (dry run) instead of the simulator
     #: memory and time a flight-log import or a recording's recovery may take (in its own process)
     import_limits: ChildLimits = field(default_factory=ChildLimits)
+    #: serve the live flight over the Foxglove WebSocket protocol here (None: not at all); it
+    #: streams what the recorder writes, so it needs ``record``
+    foxglove: StreamAddress | None = None
 
 
 def create_app(config: ConsoleConfig | None = None) -> FastAPI:
     """The console: the live session, the jobs runner, the viser UI and the HTTP app, built
     together; the session starts (and everything stops) with the app's lifespan."""
     cfg = config or ConsoleConfig()
+    if cfg.foxglove is not None and not cfg.record:
+        raise ValueError("the Foxglove stream sends what the recorder writes: it needs recording on (drop --no-record)")
     credentials = Credentials()  # tickets and signed links of this process (token mode)
 
     @contextlib.asynccontextmanager
@@ -87,12 +93,23 @@ def create_app(config: ConsoleConfig | None = None) -> FastAPI:
             sign = credentials.sign if cfg.token else str
             ui = ConsoleUI(server, sess, jobs, download_link=lambda name: sign(download_path(name)))
         app.state.ui = ui
+        app.state.foxglove = fox = None
+        if cfg.foxglove is not None:
+            from .foxglove.stream import FoxgloveStream  # noqa: PLC0415 - only when asked for
+
+            policy = GuardPolicy.build(cfg.token, cfg.foxglove.host, cfg.allowed_hosts, cfg.allowed_origins)
+            fox = FoxgloveStream(cfg.foxglove, lambda: sess.run.live_recorder(), policy, credentials)
         sess.start()
         if ui is not None:
             ui.start()
         try:
+            if fox is not None:
+                fox.start()  # StreamError (the port is taken): the console stops with it
+                app.state.foxglove = fox
             yield
         finally:
+            if fox is not None:
+                fox.stop()
             if ui is not None:
                 ui.stop()
             jobs.close()

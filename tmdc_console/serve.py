@@ -50,6 +50,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="URL",
         help="also accept browser requests and websockets from this origin (scheme://host[:port]); others are refused",
     )
+    p.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="[HOST:]PORT",
+        help="also stream the live flight to Foxglove (Foxglove WebSocket protocol; the recording's topics and schemas; "
+        "read-only; default 127.0.0.1:8765; same Host/Origin/token rules as the console)",
+    )
     p.add_argument("--logs-dir", default=None, help="where sessions are recorded (default: logs/)")
     p.add_argument(
         "--profiles-dir",
@@ -83,6 +92,7 @@ def serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from .assembly import ConsoleConfig, create_app
+    from .foxglove.address import parse_address
     from .profiles import load_profile
     from .server.connection_gate import ConnectionGate, gated_http_protocol
     from .server.fd_limit import raise_fd_limit
@@ -100,7 +110,11 @@ def serve(args: argparse.Namespace) -> int:
         raise ValueError("--link is for --plant mavlink")
     gains = load_profile(args.gains)[0] if args.gains else None
     GuardPolicy.build(None, args.host, args.allowed_host, args.allowed_origin)  # fail fast on a bad entry
-    token = None if is_loopback(args.host) else new_token()
+    foxglove = parse_address(args.foxglove) if args.foxglove is not None else None
+    if foxglove is not None and args.no_record:
+        raise ValueError("--foxglove streams what the recorder writes: it cannot go with --no-record")
+    local = is_loopback(args.host) and (foxglove is None or is_loopback(foxglove.host))
+    token = None if local else new_token()
     cfg = ConsoleConfig(
         vehicle=args.vehicle,
         preset=args.controller,
@@ -112,6 +126,7 @@ def serve(args: argparse.Namespace) -> int:
         host=args.host,
         allowed_hosts=tuple(args.allowed_host),
         allowed_origins=tuple(args.allowed_origin),
+        foxglove=foxglove,
     )
     cfg.link = args.link
     if args.logs_dir:
@@ -127,6 +142,10 @@ def serve(args: argparse.Namespace) -> int:
         print(f"TMDC Console: open {url}", flush=True)
         if token:
             print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
+        fox = app.state.foxglove
+        if fox is not None:
+            fox_host = "127.0.0.1" if fox.address.host in ("0.0.0.0", "::") else fox.address.host
+            print(f"  Foxglove: open a Foxglove WebSocket connection to ws://{fox_host}:{fox.port} (read-only)", flush=True)
         if args.link:
             print(
                 f"  flying the vehicle on {args.link} in DRY RUN: nothing is sent or armed until you say so in the Link tab",

@@ -190,6 +190,11 @@ class RequestGuard:
         self.app, self.policy = app, policy
         self.credentials = credentials or Credentials()
 
+    def admit(self, scope: Scope) -> None:
+        """Raise Refused if the request ``scope`` (ASGI: HTTP or websocket; also a websocket
+        served beside the app, such as the Foxglove stream) may not reach the app."""
+        self.check(scope, _headers(scope))
+
     def check(self, scope: Scope, headers: dict[str, str]) -> None:
         """Raise Refused if the request may not reach the app."""
         pol = self.policy

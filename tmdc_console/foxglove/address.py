@@ -1,0 +1,41 @@
+"""``--foxglove [HOST:]PORT``: where the live stream listens."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ..server.guard import split_host
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8765  # the port Foxglove's "Foxglove WebSocket" connection offers first
+
+
+class StreamAddress(NamedTuple):
+    """A bind address and TCP port (0: any free port)."""
+
+    host: str
+    port: int
+
+    def __str__(self) -> str:
+        return f"[{self.host}]:{self.port}" if ":" in self.host else f"{self.host}:{self.port}"
+
+
+def parse_address(text: str) -> StreamAddress:
+    """``"8765"``, ``"127.0.0.1:8765"``, ``"[::1]:8765"`` or ``""`` (the default) -> StreamAddress;
+    ValueError naming what is wrong."""
+    text = text.strip()
+    if not text:
+        return StreamAddress(DEFAULT_HOST, DEFAULT_PORT)
+    if text.isdigit():
+        host, port = DEFAULT_HOST, int(text)
+    else:
+        try:
+            host, port_or_none = split_host(text)
+        except ValueError:
+            raise ValueError(f"--foxglove takes [HOST:]PORT, got {text!r}") from None
+        if port_or_none is None or not host:
+            raise ValueError(f"--foxglove takes [HOST:]PORT (a port is needed), got {text!r}")
+        port = port_or_none
+    if not 0 <= port <= 65535:
+        raise ValueError(f"--foxglove: port {port} is not a TCP port (0-65535)")
+    return StreamAddress(host, port)
