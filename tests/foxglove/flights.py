@@ -55,9 +55,13 @@ def fly(rec: Recorder, hover_s: float = 2.0) -> float:
 
 
 def start_stream(
-    recorder: Callable[[], Recorder | None], policy: GuardPolicy | None = None, **kwargs: Any
+    recorder: Callable[[], Recorder | None],
+    policy: GuardPolicy | None = None,
+    credentials: Credentials | None = None,
+    **kwargs: Any,
 ) -> tuple[FoxgloveStream, int]:
-    stream = FoxgloveStream(StreamAddress("127.0.0.1", 0), recorder, policy or GuardPolicy.build(), Credentials(), **kwargs)
+    addr = StreamAddress("127.0.0.1", 0)
+    stream = FoxgloveStream(addr, recorder, policy or GuardPolicy.build(), credentials or Credentials(), **kwargs)
     return stream, stream.start()
 
 
@@ -96,10 +100,10 @@ class FoxgloveClient:
     topic_of_sub: dict[int, str] = field(default_factory=dict)
 
     @classmethod
-    async def connect(cls, port: int, name: str = "127.0.0.1", **kwargs: Any) -> FoxgloveClient:
+    async def connect(cls, port: int, name: str = "127.0.0.1", path: str = "/", **kwargs: Any) -> FoxgloveClient:
         """Connect to 127.0.0.1:``port``, asking for it by ``name`` (the Host header)."""
         ws = await websockets.connect(
-            f"ws://{name}:{port}/", subprotocols=[SUBPROTOCOL], max_size=None, host="127.0.0.1", port=port, **kwargs
+            f"ws://{name}:{port}{path}", subprotocols=[SUBPROTOCOL], max_size=None, host="127.0.0.1", port=port, **kwargs
         )
         info = json.loads(await ws.recv())
         advertise = json.loads(await ws.recv())

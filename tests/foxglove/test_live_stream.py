@@ -24,6 +24,7 @@ from tests.foxglove.flights import (
 )
 from tests.server.raw_clients import StalledClient
 from tmdc_console.recording import TOPICS, make_typestore
+from tmdc_console.server.credentials import Credentials
 from tmdc_console.server.guard import GuardPolicy
 
 
@@ -190,11 +191,13 @@ def test_a_foreign_origin_is_refused(tmp_path, headers, status):
 
 def test_an_allowed_origin_and_the_token_are_the_consoles():
     policy = GuardPolicy.build("s3cret", allowed_origins=["https://app.foxglove.dev"])
-    stream, port = start_stream(lambda: None, policy)
+    credentials = Credentials()
+    ticket = credentials.new_ticket()  # as the console's POST /api/session/ticket draws one
+    stream, port = start_stream(lambda: None, policy, credentials)
 
-    async def attempt(headers: dict[str, str]) -> int:
+    async def attempt(headers: dict[str, str], path: str = "/") -> int:
         try:
-            client = await FoxgloveClient.connect(port, additional_headers=headers)
+            client = await FoxgloveClient.connect(port, path=path, additional_headers=headers)
         except websockets.InvalidStatus as exc:
             return exc.response.status_code
         await client.ws.close()
@@ -206,10 +209,12 @@ def test_an_allowed_origin_and_the_token_are_the_consoles():
             await attempt({"Origin": "https://app.foxglove.dev", "Authorization": "Bearer wrong"}),
             await attempt({"Origin": "https://app.foxglove.dev", "Authorization": "Bearer s3cret"}),
             await attempt({"Origin": "https://evil.example", "Authorization": "Bearer s3cret"}),
+            await attempt({"Origin": "https://app.foxglove.dev"}, f"/?ticket={ticket}"),  # a browser: no header
+            await attempt({"Origin": "https://app.foxglove.dev"}, "/?ticket=made-up"),
         ]
 
     try:
-        assert asyncio.run(attempts()) == [401, 401, 101, 403]
+        assert asyncio.run(attempts()) == [401, 401, 101, 403, 101, 401]
     finally:
         stream.stop()
 
