@@ -214,6 +214,7 @@ class FoxgloveStream:
                 "create_protocol": guarded_protocol(self._guard),
                 "max_size": CLIENT_MESSAGE_MAX,
                 "write_limit": 4 * self._client_buffer,  # above the skip limit: a send never waits
+                "close_timeout": 1.0,  # s: a client that stopped reading never acknowledges the close
             },
         )
         server.client_buffer, server.stats = self._client_buffer, self.stats
