@@ -42,8 +42,9 @@ from .handshake import HandshakeGuard, guarded_protocol
 
 with warnings.catch_warnings():  # foxglove-websocket runs on websockets' legacy server
     warnings.simplefilter("ignore", DeprecationWarning)
-    from foxglove_websocket.server import FoxgloveServer, FoxgloveServerListener
-    from foxglove_websocket.types import ChannelId
+    from foxglove_websocket.server import FoxgloveServer, FoxgloveServerListener, MessageDataHeader
+    from foxglove_websocket.types import BinaryOpcode, ChannelId
+    from websockets.exceptions import ConnectionClosed
 
 LOG = logging.getLogger(__name__)
 QUEUE_MAX = 4096  # recorder buffers (a controller call's ~12 messages each): ~50 s of flight at 80 Hz
@@ -90,7 +91,12 @@ class _Server(FoxgloveServer):
             if transport is None or transport.get_write_buffer_size() > self.client_buffer:
                 self.stats.skipped += 1
                 continue
-            await self._send_message_data(client.connection, subscription=sub_id, timestamp=timestamp, payload=payload)
+            # one frame (the library's header and opcode, then the CDR), not the two fragments
+            # of _send_message_data: half the frames, and the websocket's per-send work once
+            try:
+                await client.connection.send(MessageDataHeader.pack(BinaryOpcode.MESSAGE_DATA, sub_id, timestamp) + payload)
+            except ConnectionClosed:
+                continue
             self.stats.sent += 1
 
 
