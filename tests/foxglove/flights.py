@@ -125,12 +125,13 @@ class FoxgloveClient:
         return Received(self.topic_of_sub[sub_id], log_ns, bytes(frame[MESSAGE_HEAD.size :]))
 
     async def receive_until_quiet(self, quiet_s: float = 1.0) -> list[Received]:
-        """Every message frame until none came for ``quiet_s`` (s); status messages are skipped."""
+        """Every message frame until none came for ``quiet_s`` (s) or the server closed; status
+        messages are skipped."""
         out = []
         while True:
             try:
                 frame = await asyncio.wait_for(self.ws.recv(), quiet_s)
-            except TimeoutError:
+            except (TimeoutError, websockets.ConnectionClosed):  # quiet, or the server stopped
                 return out
             if isinstance(frame, bytes):
                 out.append(self.decode(frame))
@@ -163,7 +164,12 @@ def parse_ros2msg(text: str, name: str) -> dict[str, Any]:
 
 def recorded(rec: Recorder) -> list[Received]:
     """Every message of the recording's file, in file order."""
-    with rec.mcap_path.open("rb") as fh:
+    return recorded_file(rec.path)
+
+
+def recorded_file(folder: Path) -> list[Received]:
+    """Every message of the recording (bag folder) ``folder``, in file order."""
+    with next(folder.glob("*.mcap")).open("rb") as fh:
         return [
             Received(ch.topic, msg.log_time, bytes(msg.data))
             for _, ch, msg in make_reader(fh).iter_messages(log_time_order=False)
