@@ -64,6 +64,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The console: console.md
+  - Live flights in Foxglove: foxglove.md
   - The simulated vehicle and scenarios: simulation.md
   - The controller: controller.md
   - Benchmark: benchmark.md

@@ -3,11 +3,8 @@ and one-line errors."""
 
 from __future__ import annotations
 
-import asyncio
 import json
-import threading
 
-from tests.foxglove.flights import FoxgloveClient, recorded_file
 from tmdc_console.cli import main
 from tmdc_console.hil.link import read_tlog
 from tmdc_console.hil.profile import load_key
@@ -37,36 +34,6 @@ def test_fly_dry_run_records_the_session(procs, tmp_path, capsys):
     assert {m.get_type() for _, m in read_tlog(out / "would_send.tlog")} == {"SET_ATTITUDE_TARGET"}
 
 
-def test_fly_with_foxglove_streams_the_recording_live(procs, tmp_path, capsys):
-    """``hil fly --foxglove``: a client watching the flight gets the recording's messages."""
-    port, fox_port = free_port(), free_port()
-    procs.vehicle(f"udpin:127.0.0.1:{port}")
-    out = tmp_path / "session"
-    argv = ["hil", "fly", "--link", f"udpout:127.0.0.1:{port}", "--duration", "3", "--out", str(out)]
-    flight = threading.Thread(target=main, args=([*argv, "--foxglove", f"127.0.0.1:{fox_port}"],))
-    flight.start()
-
-    async def watch() -> list:
-        for _ in range(500):  # until it listens
-            try:
-                client = await FoxgloveClient.connect(fox_port)
-                break
-            except OSError:
-                await asyncio.sleep(0.02)
-        await client.subscribe(["/estimate/odom", "/tmdc/command"])
-        got = await client.receive_until_quiet(2.0)
-        await client.ws.close()
-        return got
-
-    got = asyncio.run(watch())
-    flight.join(timeout=60)
-    assert not flight.is_alive()
-    assert "Foxglove: ws://127.0.0.1" in capsys.readouterr().err
-    want = {(m.topic, m.log_ns, m.cdr) for m in recorded_file(out / "recording")}
-    assert len(got) > 100 and {m.topic for m in got} == {"/estimate/odom", "/tmdc/command"}
-    assert all((m.topic, m.log_ns, m.cdr) in want for m in got)  # the recording's own bytes and stamps
-
-
 def test_kill_disarms(procs, capsys):
     port = free_port()
     procs.vehicle(f"udpin:127.0.0.1:{port}")
@@ -80,8 +47,6 @@ def test_user_errors_are_one_line_exit_2(tmp_path, capsys):
         ["hil", "fly"],
         ["hil", "fly", "--profile", "no_such_profile"],
         ["hil", "watch", "--link", "/dev/no-such-tty"],
-        ["hil", "fly", "--link", "udpout:127.0.0.1:9", "--foxglove", "nowhere:port"],
-        ["hil", "fly", "--link", "udpout:127.0.0.1:9", "--foxglove", "--allowed-origin", "evil"],
     ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip()

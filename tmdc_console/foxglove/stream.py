@@ -47,7 +47,7 @@ with warnings.catch_warnings():  # foxglove-websocket runs on websockets' legacy
     from websockets.exceptions import ConnectionClosed
 
 LOG = logging.getLogger(__name__)
-QUEUE_MAX = 4096  # recorder buffers (a controller call's ~12 messages each): ~50 s of flight at 80 Hz
+QUEUE_MAX = 4096  # recorder buffers: ~25 s of a simulated flight (~160 a second: calls, IMU samples)
 CLIENT_BUFFER = 1 << 20  # bytes a client's socket may hold before its messages are dropped
 CLIENT_MESSAGE_MAX = 64 * 1024  # bytes: a client sends subscriptions, nothing big
 FOLLOW_S = 0.1  # how often the stream looks for a new run's recorder (wall time)
@@ -184,6 +184,11 @@ class FoxgloveStream:
     def tapped(self) -> Recorder | None:
         """The recorder whose writes are streamed now (None: nobody subscribes, or no recording)."""
         return self._tapped
+
+    @property
+    def pending(self) -> int:
+        """Recorder buffers taken from the recorder and not yet sent (at most ``queue_max``)."""
+        return len(self._queue)
 
     def buffered(self) -> list[int]:
         """Bytes waiting in each connected client's socket buffer on the server's side."""

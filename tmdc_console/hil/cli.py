@@ -65,42 +65,6 @@ def _provenance(profile: Any, scenario: Any, preset: str, gains: Any, arm: bool,
     }
 
 
-def _foxglove_policy(args: argparse.Namespace) -> tuple[Any, Any] | None:
-    """``--foxglove``'s address and who may open it (a token beyond loopback), or None."""
-    if args.foxglove is None:
-        return None
-    from ..foxglove.address import parse_address
-    from ..server.guard import GuardPolicy, is_loopback, new_token
-
-    try:
-        address = parse_address(args.foxglove)
-        token = None if is_loopback(address.host) else new_token()
-        return address, GuardPolicy.build(token, address.host, (), args.allowed_origin)
-    except ValueError as exc:
-        raise HilCliError(str(exc)) from None
-
-
-def _foxglove_stream(where: tuple[Any, Any] | None, recorder: Any) -> Any | None:
-    """The flight's recording streamed live to Foxglove (see docs/foxglove.md), or None."""
-    if where is None:
-        return None
-    from ..foxglove.stream import FoxgloveStream, StreamError
-    from ..server.credentials import Credentials
-
-    address, policy = where
-    token = policy.token
-    stream = FoxgloveStream(address, lambda: recorder.recorder, policy, Credentials(), name="TMDC Console HIL")
-    try:
-        port = stream.start()
-    except StreamError as exc:
-        raise HilCliError(str(exc)) from None
-    shown = "127.0.0.1" if address.host in ("0.0.0.0", "::") else address.host
-    print(f"  Foxglove: ws://{shown}:{port} (read-only)", file=sys.stderr)
-    if token:
-        print(f"  listening on {address.host}: the stream needs Authorization: Bearer {token}", file=sys.stderr)
-    return stream
-
-
 def _fly(args: argparse.Namespace) -> int:
     from ..core import Gains
     from ..profiles import load_profile as load_gains
@@ -114,7 +78,6 @@ def _fly(args: argparse.Namespace) -> int:
     if args.test_hooks:
         overrides["test_hooks"] = True
     prof = _profile(args, **overrides)
-    foxglove = _foxglove_policy(args)
     if args.hil_sim and prof.hil is None:
         prof = prof.with_updates(hil={})
     scenario = load_scenario(args.scenario)
@@ -141,12 +104,6 @@ def _fly(args: argparse.Namespace) -> int:
     )
     mode = "ARMED FLIGHT" if args.arm else "dry run (nothing is armed or sent)"
     print(f"hil fly: {scenario.name} over {prof.url} -- {mode}; recording to {out}", file=sys.stderr)
-    try:
-        stream = _foxglove_stream(foxglove, recorder)
-    except BaseException:
-        recorder.close()
-        plant.close()
-        raise
     session = HilSession(
         plant,
         scenario,
@@ -165,8 +122,6 @@ def _fly(args: argparse.Namespace) -> int:
             print("interrupted: AUTO.LAND requested, streaming stopped (tmdc-console hil kill cuts the motors)", file=sys.stderr)
         raise
     finally:
-        if stream is not None:
-            stream.stop()
         recorder.close()
         plant.close()
     summary = result.summary()
@@ -280,21 +235,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-time", type=float, default=600.0, help="hard stop (s)")
     p.add_argument("--hil-sim", action="store_true", help="HIL simulation: this console's PyBullet world feeds the FC's sensors")
     p.add_argument("--test-hooks", action="store_true", help="allow the test vehicle's push hook (scenario push events)")
-    p.add_argument(
-        "--foxglove",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="[HOST:]PORT",
-        help="stream the flight live to Foxglove (the recording's topics and schemas; read-only; default 127.0.0.1:8765)",
-    )
-    p.add_argument(
-        "--allowed-origin",
-        action="append",
-        default=[],
-        metavar="URL",
-        help="with --foxglove: a browser origin that may open the stream (e.g. https://app.foxglove.dev)",
-    )
     p.set_defaults(func=_fly)
 
     p = sub.add_parser("watch", help="connect in dry run and print the link status once a second")
