@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import asyncio
+import os
+import signal
+import subprocess
+import sys
 from typing import Any
 
 import pytest
 
 from tests.foxglove.flights import FoxgloveClient, advertised_typestore
 from tests.server.clients import local_client
+from tests.server.test_live_server import free_port
 from tmdc_console.assembly import ConsoleConfig, create_app
+from tmdc_console.cli import main
 from tmdc_console.foxglove.address import StreamAddress, parse_address
 
 
@@ -61,3 +67,39 @@ def test_foxglove_addresses(text, address):
 def test_a_bad_foxglove_address_says_what_it_takes(text):
     with pytest.raises(ValueError, match="--foxglove"):
         parse_address(text)
+
+
+def test_serve_with_foxglove_says_where_and_streams(tmp_path):
+    """The real command: ``serve --foxglove HOST:PORT`` prints the stream's address once it
+    listens, and a client there gets the live flight."""
+    port, fox_port = free_port(), free_port()
+    argv = ["serve", "--port", str(port), "--logs-dir", str(tmp_path), "--foxglove", f"127.0.0.1:{fox_port}"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tmdc_console.cli", *argv], stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        assert proc.stdout is not None
+        lines = []
+        for line in proc.stdout:
+            lines.append(line)
+            if "Foxglove:" in line:
+                break
+        assert f"ws://127.0.0.1:{fox_port}" in lines[-1], lines
+
+        async def first_odom() -> Any:
+            client = await FoxgloveClient.connect(fox_port)
+            await client.subscribe(["/truth/odom"])
+            while not isinstance(frame := await asyncio.wait_for(client.ws.recv(), 30), bytes):
+                pass
+            await client.ws.close()
+            return advertised_typestore(client.channels).deserialize_cdr(client.decode(frame).cdr, "nav_msgs/msg/Odometry")
+
+        assert asyncio.run(first_odom()).header.frame_id == "world"
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=15)
+
+
+def test_serve_refuses_foxglove_without_the_recording(capsys):
+    assert main(["serve", "--foxglove", "--no-record"]) == 2
+    assert "--no-record" in capsys.readouterr().err
