@@ -69,7 +69,7 @@ def test_a_subscribed_client_gets_the_recording_message_for_message(tmp_path):
             p, q = a.pose.pose.position, b.pose.pose.position
             assert (p.x, p.y, p.z) == (q.x, q.y, q.z)
         seen.add(live.topic)
-    assert {"/truth/odom", "/imu", "/tmdc/command", "/tmdc/events", "/tmdc/gains"} <= seen
+    assert {"/truth/odom", "/imu", "/tmdc/command", "/tmdc/events", "/rosout", "/tmdc/gains"} <= seen
     assert max(m.log_ns for m in got if m.topic == "/truth/odom") > 2e9  # the whole flight came
 
 

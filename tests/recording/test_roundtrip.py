@@ -23,7 +23,7 @@ from tmdc_console.recording import TOPICS, Recorder, RecorderError, load_recordi
 from .synthetic import EVENTS, RUN_INFO, Run, modes_of
 
 STEPS = 240  # 3 s at 80 Hz
-PER_STEP = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/tmdc/gains")]
+PER_STEP = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/rosout", "/tmdc/gains")]
 
 pytestmark = pytest.mark.filterwarnings("error")  # a fast-CDR fallback warning fails the test
 
@@ -47,7 +47,12 @@ def close(a: object, b: object) -> None:
 def test_every_topic_present_with_counts(bag: tuple[Path, Recorder]) -> None:
     path, rec = bag
     r = load_recording(path)
-    expected = {t: STEPS for t in PER_STEP} | {"/tmdc/run_info": 1, "/tmdc/events": len(EVENTS), "/tmdc/gains": 3}
+    expected = {t: STEPS for t in PER_STEP} | {
+        "/tmdc/run_info": 1,
+        "/tmdc/events": len(EVENTS),
+        "/rosout": len(EVENTS),
+        "/tmdc/gains": 3,
+    }
     assert r.topics == expected
     assert rec.counts == expected
     assert sorted(p.name for p in path.iterdir()) == ["metadata.yaml", "run1.mcap"]
@@ -103,6 +108,23 @@ def test_events_and_gains(run: Run, bag: tuple[Path, Recorder]) -> None:
         assert flat == gains.flat()
     assert r.gains[1][2]["tmaf.alpha_z"] == 0.45 and r.gains[1][2]["options.d_on_measurement"] is False
     assert r.gains[0][2]["tmaf.alpha_z"] == 0.6
+
+
+def test_each_event_is_a_log_line_too(bag: tuple[Path, Recorder]) -> None:
+    """/rosout (rcl_interfaces/msg/Log): what a log panel shows, at the event's stamp."""
+    from mcap.reader import make_reader
+
+    from tmdc_console.recording import make_typestore
+
+    ts, lines = make_typestore(), []
+    with (bag[0] / "run1.mcap").open("rb") as fh:
+        for _, _ch, msg in make_reader(fh).iter_messages(topics=["/rosout"]):
+            log = ts.deserialize_cdr(msg.data, "rcl_interfaces/msg/Log")
+            assert log.stamp.sec * 1_000_000_000 + log.stamp.nanosec == msg.log_time
+            lines.append((msg.log_time / 1e9, log.level, log.name, log.msg))
+    assert [(round(t, 6), level, name) for t, level, name, _ in lines] == [(round(t, 6), 20, "tmdc.events") for t, _, _ in EVENTS]
+    for (_, kind, params), (_, _, _, text) in zip(EVENTS, lines, strict=True):
+        assert text.startswith(kind) and all(k in text for k in params)
 
 
 def test_bare_mcap_reads_the_same(bag: tuple[Path, Recorder]) -> None:

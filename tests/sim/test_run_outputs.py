@@ -8,7 +8,7 @@ from rosbags.highlevel import AnyReader
 from tmdc_console.cli import main as cli
 from tmdc_console.recording import TOPICS, load_recording
 
-PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/imu", "/tmdc/events", "/tmdc/gains")]
+PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/imu", "/tmdc/events", "/rosout", "/tmdc/gains")]
 
 
 def test_a_run_records_every_topic_with_the_right_counts_and_rosbags_reads_it(tmp_path):

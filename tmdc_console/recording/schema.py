@@ -92,6 +92,11 @@ class TopicInfo(NamedTuple):
     description: str
 
 
+#: rcl_interfaces/msg/Log level of an event's line on /rosout
+LOG_INFO = 20
+#: the logger name of the events' lines on /rosout
+EVENTS_LOGGER = "tmdc.events"
+
 #: Every topic a recording may contain: name -> (msgtype, description). Time stamps (bag and
 #: header) are plant time in ns; frame ids are "world" and "base_link".
 TOPICS: dict[str, TopicInfo] = {
@@ -133,6 +138,11 @@ TOPICS: dict[str, TopicInfo] = {
         f"{PACKAGE}/msg/Diagnostics", "Controller internals: v*, a*, e_a, dGamma, Gamma, ticked loops."
     ),
     "/tmdc/events": TopicInfo(f"{PACKAGE}/msg/Event", "Events (kind + JSON parameters)."),
+    "/rosout": TopicInfo(
+        "rcl_interfaces/msg/Log",
+        'Each event again as a log line for log panels (Foxglove\'s Log, rqt_console): level INFO, name "tmdc.events", '
+        "msg = kind and JSON parameters; stamp as the event's.",
+    ),
     "/tmdc/gains": TopicInfo(f"{PACKAGE}/msg/GainSet", "Full gain set and preset; at start and on every change."),
 }
 

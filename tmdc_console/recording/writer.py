@@ -40,7 +40,7 @@ from ..plants.base import TruthState
 from .bagfolder import bag_metadata, write_metadata_yaml
 from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
 from .packing import Group, Layout, joined
-from .schema import AXIS_MODE_CODES, TOPICS, make_typestore, message_schema
+from .schema import AXIS_MODE_CODES, EVENTS_LOGGER, LOG_INFO, TOPICS, make_typestore, message_schema
 
 WORLD, BODY = "world", "base_link"
 
@@ -443,10 +443,14 @@ class Recorder:
         self._add(ns, rs, buf)
 
     def event(self, t: float, kind: str, params: dict[str, Any] | None = None) -> None:
-        """An event -> /tmdc/events (params as JSON; numpy values etc. converted)."""
+        """An event -> /tmdc/events (params as JSON; numpy values etc. converted), and the same as
+        a log line -> /rosout (for log panels)."""
         ns = self._stamp(t)
-        msg = self._ts.types["tmdc_msgs/msg/Event"](self._hdr(ns, WORLD), str(kind), to_json(dict(params or {})))
-        self._single("/tmdc/events", ns, msg)
+        params_json = to_json(dict(params or {}))
+        self._single("/tmdc/events", ns, self._ts.types["tmdc_msgs/msg/Event"](self._hdr(ns, WORLD), str(kind), params_json))
+        line = f"{kind} {params_json}" if params else str(kind)
+        log = self._ts.types["rcl_interfaces/msg/Log"](self._hdr(ns, WORLD).stamp, LOG_INFO, EVENTS_LOGGER, line, "", "", 0)
+        self._single("/rosout", ns, log)
 
     def gains(self, t: float, gains: Gains, preset: str) -> None:
         """The full gain set in force from ``t`` -> /tmdc/gains. Call at start and on every change."""
