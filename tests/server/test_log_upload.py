@@ -29,7 +29,9 @@ def _uploads(client) -> Path:
     return client.app.state.session.logs_dir / routes.UPLOAD_DIR
 
 
-def test_an_uploaded_ulog_opens_for_review(client):
+def test_an_uploaded_ulog_opens_for_review_and_flies_in_the_simulator(client):
+    r = client.post("/api/logs/overlay/simulate")
+    assert r.status_code == 409 and "no log under review" in r.json()["detail"]
     data = (REAL / "yuneec_parameterchange.ulg").read_bytes()
     r = client.post("/api/logs/upload?name=sitl.ulg", content=data, headers={"content-type": "application/octet-stream"})
     assert r.status_code == 200, r.text
@@ -45,6 +47,15 @@ def test_an_uploaded_ulog_opens_for_review(client):
     kinds = [e["kind"] for e in summary["events"]]
     assert "touchdown" in kinds and kinds.count("param") == 5
     assert summary["levels"]["cue"] == "motors"
+    # "Fly this in the simulator" over REST: the log's flight on the console's vehicle and preset
+    session = client.app.state.session
+    sim = client.post("/api/logs/overlay/simulate")
+    assert sim.status_code == 200, sim.text
+    sim = sim.json()
+    assert (sim["vehicle"], sim["controller"]) == (session.vehicle.name, session.preset)
+    assert 0.0 <= sim["coverage"] <= 1.0
+    assert sim["residuals"] or sim["problems"], sim  # the residuals, or why there are none
+    assert all(set(r) == {"rmse", "mean", "max_abs", "samples"} for r in sim["residuals"].values()), sim["residuals"]
 
 
 def test_past_the_cap_the_upload_is_refused_and_nothing_kept(client, monkeypatch):

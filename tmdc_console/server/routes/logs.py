@@ -15,9 +15,10 @@ from pydantic import Field
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import ClientDisconnect
 
+from ...live.log_import import fly_beside
 from ...logio import LogError
 from ..deps import SessionDep, StrictBody, confined_path, run_on_loop, unprocessable
-from ..schemas import Overlay, UploadedLog, returns
+from ..schemas import Overlay, SimulatedBeside, UploadedLog, returns
 
 UPLOAD_CAP = 512 << 20  # bytes: the largest log the console takes by upload (a bigger one: copy it into logs/)
 UPLOAD_DIR = "uploads"  # under the logs folder
@@ -68,6 +69,22 @@ def get_overlay(session: SessionDep) -> dict[str, Any]:
     if session.compare.overlay is None:
         raise HTTPException(status_code=404, detail="no log loaded")
     return session.compare.overlay
+
+
+@router.post(
+    "/overlay/simulate",
+    **returns(SimulatedBeside),
+    summary="Fly the log under review in the simulator, on the console's vehicle and preset, and compare",
+)
+def simulate_overlay(session: SessionDep) -> dict[str, Any]:
+    ov = session.compare.overlay
+    if ov is None:
+        raise HTTPException(status_code=409, detail="no log under review: POST /api/logs/overlay first")
+    try:  # in a child process under the import limits, as the Logs tab does it; the loop flies on
+        res = fly_beside(Path(ov["path"]), session.vehicle, session.preset, session.compare.import_limits)
+    except (OSError, ValueError) as exc:  # LogError is a ValueError
+        raise unprocessable(["path"], str(exc)) from None
+    return {k: v for k, v in vars(res).items() if k != "image"}
 
 
 def _free_name(folder: Path, name: str) -> Path:

@@ -4,7 +4,7 @@ unchanged (see :class:`.common.Body`)."""
 
 from ...live.status import Failsafe, KillRecord, LinkStatus, LoopView, Status
 from .common import Body, Number, returns
-from .comparison import AbMetrics, AbRow, ActiveReference, KeptReference, Overlay, References, UploadedLog
+from .comparison import AbMetrics, AbRow, ActiveReference, KeptReference, Overlay, References, SimulatedBeside, UploadedLog
 from .events import InjectedEvent, LiveMetrics, StepResult, TimelineEvent
 from .files import Job, Recording, SweepResult, SweepSpec, TelemetryRows
 from .gains import GainDiff, GainsApplied, GainSpec, GainsView, ProfileLoaded, ProfilePreview, ProfileSaved, TunedLoaded
@@ -44,6 +44,7 @@ __all__ = [
     "Reproduction",
     "SessionState",
     "Setpoint",
+    "SimulatedBeside",
     "Status",
     "StepResult",
     "SweepResult",

@@ -89,3 +89,18 @@ class UploadedLog(Body):
     name: str = Field(description="the file's name in logs/uploads (a number added if the name was taken)")
     path: str = Field(description="where it is, relative to logs/ (what POST /api/logs/overlay takes)")
     bytes: int = Field(description="its size (bytes)")
+
+
+class SimulatedBeside(Body):
+    """The log under review flown again in the simulator, on the console's vehicle and preset
+    (what the Logs tab's "Fly this in the simulator" shows, without its picture)."""
+
+    vehicle: str = Field(description="the vehicle file flown")
+    controller: str = Field(description="the controller preset flown")
+    problems: list[str] = Field(description="why the comparison does not hold; empty when it does")
+    offset_s: Number = Field(description="log time = sim time + this (s)")
+    residuals: dict[str, dict[str, Number]] = Field(
+        description="per signal, log - sim: rmse, mean, max_abs (m, m/s, %, rad by signal) and the samples compared"
+    )
+    coverage: Number = Field(description="share of the log's airborne time compared (0..1)")
+    notes: list[str] = Field(description="what was assumed or left out")
