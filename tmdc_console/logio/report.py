@@ -71,12 +71,7 @@ def plot_log(log: FlightLog, path: Path) -> Path:
     axes[3].set_xlabel(f"time (s; {log.clock})" if log.clock else "time (s)")
     for ax in axes:
         label_empty(ax)  # before the phase and event marks
-        for ph in log.phases:
-            ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.12, lw=0)
-        for ev in log.events:
-            if ev.kind in MARKS:
-                colour, ls = MARKS[ev.kind]
-                ax.axvline(ev.t, color=colour, ls=ls, lw=0.9)
+        _mark_phases_and_events(ax, log, alpha=0.12)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     for ev in log.events:  # a parameter change is named where it happened
@@ -92,6 +87,16 @@ def plot_log(log: FlightLog, path: Path) -> Path:
     return path
 
 
+def _mark_phases_and_events(ax: Any, log: FlightLog, alpha: float) -> None:
+    """Shade ``log``'s phases (their colours at ``alpha``) and draw its marked events as vertical lines."""
+    for ph in log.phases:
+        ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=alpha, lw=0)
+    for ev in log.events:
+        if ev.kind in MARKS:
+            colour, ls = MARKS[ev.kind]
+            ax.axvline(ev.t, color=colour, ls=ls, lw=0.9)
+
+
 def review_image(log: FlightLog, width_in: float = 9.0) -> np.ndarray:
     """The whole flight on one time axis for the console's review: z and thrust, the phases
     shaded, take-off/touchdown/event and parameter-change marks, one legend. RGB uint8 (H, W, 3)."""
@@ -104,12 +109,7 @@ def review_image(log: FlightLog, width_in: float = 9.0) -> np.ndarray:
     axes[1].set_xlabel("time (s, from the log's first pose sample)")
     for ax in axes:
         label_empty(ax)
-        for ph in log.phases:
-            ax.axvspan(ph.start, ph.end, color=PHASE_COLOURS.get(ph.kind, "0.9"), alpha=0.15, lw=0)
-        for ev in log.events:
-            if ev.kind in MARKS:
-                colour, ls = MARKS[ev.kind]
-                ax.axvline(ev.t, color=colour, ls=ls, lw=0.9)
+        _mark_phases_and_events(ax, log, alpha=0.15)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7)
     _phase_legend(fig, sorted({ph.kind for ph in log.phases}))
