@@ -1,6 +1,7 @@
 """The house rules between the console's floors, read from the source: the live session knows no
-web framework, the UI knows no web server, only the assembly (started by ``tmdc_console.serve``)
-knows every part; and the row types the loops build agree with what reads them."""
+web framework, the UI knows no web server, the access rules know no server, only the assembly
+(started by ``tmdc_console.serve``) knows every part; and the row types the loops build agree
+with what reads them."""
 
 from __future__ import annotations
 
@@ -61,6 +62,12 @@ def test_the_ui_imports_the_live_session_never_the_web_server():
 
 def test_the_web_server_knows_neither_the_ui_nor_the_assembly():
     assert offenders("server", ("tmdc_console.ui", "tmdc_console.assembly", "tmdc_console.serve")) == {}
+
+
+def test_the_access_rules_sit_below_every_server_that_applies_them():
+    """The web server and the Foxglove stream (served by ``hil fly`` too) both import them."""
+    forbidden = ("fastapi", "starlette", "uvicorn", "websockets", "tmdc_console.server", "tmdc_console.foxglove")
+    assert offenders("access", (*forbidden, "tmdc_console.hil", "tmdc_console.live")) == {}
 
 
 def test_the_tabs_of_the_gui_never_import_the_panels_that_hold_them():

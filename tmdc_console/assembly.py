@@ -12,6 +12,8 @@ from pathlib import Path
 
 from fastapi import FastAPI
 
+from .access.credentials import Credentials
+from .access.rules import GuardPolicy
 from .core import Gains
 from .foxglove.address import StreamAddress
 from .isolated import ChildLimits
@@ -19,8 +21,7 @@ from .live.session import Session
 from .profiles import user_profiles_dir
 from .server import viser_page, viser_proxy
 from .server.app import REPO_ROOT, create_api
-from .server.credentials import Credentials, download_path
-from .server.guard import GuardPolicy
+from .server.routes.telemetry import download_path
 from .sweep.jobs import JobRunner
 from .vehicle import DEFAULT_VEHICLE
 

@@ -91,12 +91,12 @@ def serve(args: argparse.Namespace) -> int:
     print("TMDC Console: starting (the URL follows once it answers) ...", flush=True)
     import uvicorn
 
+    from .access.rules import GuardPolicy, is_loopback, new_token
     from .assembly import ConsoleConfig, create_app
     from .foxglove.address import parse_address
     from .profiles import load_profile
     from .server.connection_gate import ConnectionGate, gated_http_protocol
     from .server.fd_limit import raise_fd_limit
-    from .server.guard import GuardPolicy, is_loopback, new_token
     from .server.kill_socket import KillSocket, KillSocketError
     from .server.kill_switch import kill_now
     from .vehicle import load_vehicle

@@ -67,13 +67,13 @@ asyncio.run(main())
 
 def child(case: str, seconds: float) -> dict:
     sys.path.insert(0, str(REPO))
+    from tmdc_console.access.credentials import Credentials
+    from tmdc_console.access.rules import GuardPolicy
     from tmdc_console.foxglove.address import StreamAddress
     from tmdc_console.foxglove.stream import FoxgloveStream
     from tmdc_console.loop.runner import SimRun
     from tmdc_console.recording import Recorder
     from tmdc_console.scenarios import scenario_from_mapping
-    from tmdc_console.server.credentials import Credentials
-    from tmdc_console.server.guard import GuardPolicy
     from tmdc_console.vehicle import load_vehicle
 
     sc = scenario_from_mapping({"name": "bench", "phases": [{"takeoff": {"z": 0.5}}, {"hover": {"duration": seconds}}]}, "bench")

@@ -15,13 +15,13 @@ import websockets
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from tmdc_console.access.credentials import Credentials
+from tmdc_console.access.rules import GuardPolicy
 from tmdc_console.foxglove.address import StreamAddress
 from tmdc_console.foxglove.stream import FoxgloveStream
 from tmdc_console.loop.runner import SimRun
 from tmdc_console.recording import Recorder
 from tmdc_console.scenarios import scenario_from_mapping
-from tmdc_console.server.credentials import Credentials
-from tmdc_console.server.guard import GuardPolicy
 from tmdc_console.vehicle import load_vehicle
 
 SUBPROTOCOL = "foxglove.websocket.v1"

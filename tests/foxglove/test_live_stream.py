@@ -23,9 +23,9 @@ from tests.foxglove.flights import (
     wait_for,
 )
 from tests.server.raw_clients import StalledClient
+from tmdc_console.access.credentials import Credentials
+from tmdc_console.access.rules import GuardPolicy
 from tmdc_console.recording import TOPICS, make_typestore
-from tmdc_console.server.credentials import Credentials
-from tmdc_console.server.guard import GuardPolicy
 
 
 def test_a_subscribed_client_gets_the_recording_message_for_message(tmp_path):

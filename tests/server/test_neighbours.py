@@ -24,8 +24,8 @@ from pathlib import Path
 import pytest
 import uvicorn
 
+from tmdc_console.access import peer
 from tmdc_console.assembly import ConsoleConfig, create_app
-from tmdc_console.server import peer
 
 from .browser import ARGS, CHROMIUM
 from .sites import other_site

@@ -19,8 +19,8 @@ import uvicorn
 import viser
 import websockets
 
+from tmdc_console.access.rules import GuardPolicy, normalise_origin, split_host
 from tmdc_console.assembly import ConsoleConfig, create_app
-from tmdc_console.server.guard import GuardPolicy, normalise_origin, split_host
 
 from .clients import LOCAL, local_client
 from .test_live_server import free_port

@@ -8,9 +8,9 @@ import pytest
 from starlette.websockets import WebSocketDisconnect
 
 from tests.server.clients import local_client
+from tmdc_console.access.credentials import LINK_TTL_S, TICKET_IDLE_S, Credentials
+from tmdc_console.access.rules import is_loopback
 from tmdc_console.assembly import ConsoleConfig, create_app
-from tmdc_console.server.credentials import LINK_TTL_S, TICKET_IDLE_S, Credentials
-from tmdc_console.server.guard import is_loopback
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..server.guard import split_host
+from ..access.rules import split_host
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765  # the port Foxglove's "Foxglove WebSocket" connection offers first

@@ -2,11 +2,11 @@
 
 The stream is served by ``foxglove-websocket`` on ``websockets``' server, whose protocol class
 answers each upgrade request in ``process_request`` before the handshake completes. There the
-request is put in the shape of an ASGI websocket scope and handed to the console's own
-:class:`~tmdc_console.server.guard.RequestGuard`: the same Host check (DNS rebinding), the same
-local-user check without a token, the same token or ticket with one, the same Origin check
-(``--allowed-origin``). A refused request gets the guard's status and reason as a plain HTTP
-response, and no websocket.
+request is put in the shape of an ASGI websocket scope and checked by the console's own
+:class:`~tmdc_console.access.rules.AccessRules`, which the web server's request guard applies
+too: the same Host check (DNS rebinding), the same local-user check without a token, the same
+token or ticket with one, the same Origin check (``--allowed-origin``). A refused request gets
+the rules' status and reason as a plain HTTP response, and no websocket.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from http import HTTPStatus
 from typing import Any
 from urllib.parse import urlsplit
 
-from ..server.credentials import Credentials
-from ..server.guard import GuardPolicy, Refused, RequestGuard
+from ..access.credentials import Credentials
+from ..access.rules import AccessRules, GuardPolicy, Refused
 
 with warnings.catch_warnings():  # the legacy server is the one foxglove-websocket runs on
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -32,15 +32,11 @@ def _address(value: Any) -> tuple[str, int] | None:
     return (str(value[0]), int(value[1])) if isinstance(value, tuple) and len(value) >= 2 else None
 
 
-async def _unreachable_app(scope: Any, receive: Any, send: Any) -> None:
-    raise RuntimeError("the handshake guard only checks requests")  # pragma: no cover - never called
-
-
 class HandshakeGuard:
     """Checks one upgrade request with the console's rules (see the module doc)."""
 
     def __init__(self, policy: GuardPolicy, credentials: Credentials) -> None:
-        self._guard = RequestGuard(_unreachable_app, policy, credentials)
+        self._rules = AccessRules(policy, credentials)
 
     def refusal(
         self, path: str, headers: Headers, client: tuple[str, int] | None, server: tuple[str, int] | None
@@ -57,7 +53,7 @@ class HandshakeGuard:
             "server": server,
         }
         try:
-            self._guard.admit(scope)
+            self._rules.admit(scope)
         except Refused as r:
             body = json.dumps({"detail": r.detail}).encode()
             return HTTPStatus(r.status), [("Content-Type", "application/json")], body

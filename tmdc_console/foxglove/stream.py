@@ -33,9 +33,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ..access.credentials import Credentials
+from ..access.rules import GuardPolicy
 from ..recording.writer import Recorder
-from ..server.credentials import Credentials
-from ..server.guard import GuardPolicy
 from .address import StreamAddress
 from .channels import LiveChannel, live_channels, split_records
 from .handshake import HandshakeGuard, guarded_protocol

@@ -17,11 +17,12 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
+from ..access.credentials import Credentials
+from ..access.rules import GuardPolicy
 from ..jsonio import plain
 from . import viser_proxy
-from .credentials import Credentials
 from .docs_pages import mount_docs
-from .guard import GuardPolicy, RequestGuard
+from .guard import RequestGuard
 from .routes import access, flight, gains, link, logs, references, scenario, session, sweeps, telemetry
 
 log = logging.getLogger(__name__)

@@ -1,12 +1,12 @@
 """/api/session/ticket: what a browser tab needs to open viser's page in token mode (see
-:mod:`..credentials`): a ticket for the page's path and a signed link to the recordings."""
+:mod:`tmdc_console.access.credentials`): a ticket for the page's path and a signed link to the recordings."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
 from pydantic import BaseModel, Field
 
-from ..credentials import TICKET_IDLE_S, Credentials
+from ...access.credentials import TICKET_IDLE_S, Credentials
 
 router = APIRouter(prefix="/api/session", tags=["session"])
 

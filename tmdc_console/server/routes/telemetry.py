@@ -7,6 +7,7 @@ import contextlib
 import math
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from fastapi import APIRouter, HTTPException, Query, Response, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, StreamingResponse
@@ -80,6 +81,11 @@ def _live_recorder(session: Session, path: Path) -> Any | None:
     """The recorder writing ``path`` right now, if it is this session's."""
     rec = session.run.live_recorder()
     return rec if rec is not None and rec.mcap_path == path else None
+
+
+def download_path(name: str) -> str:
+    """The download route of a recording, percent-encoded as a browser sends it."""
+    return f"/api/recordings/{quote(name, safe='')}/download"
 
 
 @router.get("/recordings/{name}/download", summary="A flight's MCAP file (opens in Foxglove, PlotJuggler, rosbags)")

@@ -29,7 +29,7 @@ import secrets
 import threading
 import time
 from collections.abc import Callable
-from urllib.parse import parse_qs, quote
+from urllib.parse import parse_qs
 
 TICKET_IDLE_S = 600.0
 LINK_TTL_S = 3600.0
@@ -88,8 +88,3 @@ class Credentials:
         except (KeyError, ValueError, IndexError):
             return False
         return exp >= self._wall() and hmac.compare_digest(sig, self._sig(raw_path, exp))
-
-
-def download_path(name: str) -> str:
-    """The download route of a recording, percent-encoded as a browser sends it."""
-    return f"/api/recordings/{quote(name, safe='')}/download"
