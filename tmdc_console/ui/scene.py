@@ -14,30 +14,23 @@ import viser
 
 from ..live.session import SceneState
 from ..vehicle import VehicleSpec
+from ..vehicle_shapes import (
+    DISC_LIFT,
+    FINGER_BROWN,
+    FINGER_SPREAD_CLOSED,
+    FINGER_SPREAD_OPEN,
+    Shape,
+    finger_frame,
+    finger_tip,
+    frame_shapes,
+    gripper_shapes,
+    quat_about,
+)
 
 TRAIL = 160  # samples (at the 30 Hz scene rate: about 5 s)
-FRAME_GREY = (60, 64, 72)
-ROTOR_BLUE = (90, 150, 230)
-ARM_ORANGE = (230, 140, 40)
 PAYLOAD_GREEN = (40, 180, 90)
 BACKGROUND = np.array([255, 255, 255])
 TRAIL_COLOUR = np.array([230, 90, 20])
-
-
-def _quat_about(axis: str, angle: float) -> tuple[float, float, float, float]:
-    c, s = math.cos(angle / 2), math.sin(angle / 2)
-    return {"x": (c, s, 0.0, 0.0), "y": (c, 0.0, s, 0.0), "z": (c, 0.0, 0.0, s)}[axis]
-
-
-def _quat_between(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float, float]:
-    """Rotation (w, x, y, z) taking unit vector a to unit vector b."""
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    v = np.cross(a, b)
-    w = 1.0 + float(a @ b)
-    if w < 1e-9:  # opposite: any perpendicular axis
-        return (0.0, 1.0, 0.0, 0.0)
-    q = np.array([w, *v])
-    return tuple(float(x) for x in q / np.linalg.norm(q))  # type: ignore[return-value]
 
 
 #: where a tab's camera starts: close enough that a 0.15 kg payload in the jaw is more than a
@@ -114,43 +107,13 @@ class SceneView:
                     opacity=0.25,
                 )
         self.vehicle = sc.add_frame("/vehicle", show_axes=False)
-        sx, sy, _ = spec.airframe.size
-        sc.add_box("/vehicle/body", color=FRAME_GREY, dimensions=(0.30, 0.30, 0.10), position=(0.0, 0.0, 0.02))
-        gear = spec.airframe.gear_height
-        for s in (1, -1):
-            sc.add_box(
-                f"/vehicle/skid_{'l' if s > 0 else 'r'}",
-                color=FRAME_GREY,
-                dimensions=(0.50, 0.025, 0.025),
-                position=(0.0, s * 0.2, -gear + 0.0125),
-            )
-            sc.add_box(
-                f"/vehicle/leg_{'l' if s > 0 else 'r'}",
-                color=FRAME_GREY,
-                dimensions=(0.025, 0.025, gear),
-                position=(0.0, s * 0.2, -gear / 2),
-            )
+        for shape in frame_shapes(spec) + (gripper_shapes(spec.gripper) if spec.gripper is not None else []):
+            if self.light and shape.opacity < 1.0:
+                continue  # translucent discs are the costliest thing a CPU renderer draws here
+            self._add_shape(shape)
         self.blades = []
         for i, (x, y, z) in enumerate(spec.rotor_positions):
-            hub = np.array([x, y, z])
-            length = float(np.linalg.norm(hub[:2]))
-            sc.add_box(
-                f"/vehicle/arm{i}",
-                color=FRAME_GREY,
-                dimensions=(length, 0.03, 0.03),
-                position=tuple(hub / 2),
-                wxyz=_quat_about("z", math.atan2(y, x)),
-            )
-            if not self.light:  # translucent discs are the costliest thing a CPU renderer draws here
-                sc.add_cylinder(
-                    f"/vehicle/rotor{i}/disc",
-                    radius=spec.rotors.radius,
-                    height=0.004,
-                    color=ROTOR_BLUE,
-                    position=(x, y, z + 0.03),
-                    opacity=0.25,
-                )
-            spin = sc.add_frame(f"/vehicle/rotor{i}/spin", show_axes=False, position=(x, y, z + 0.035))
+            spin = sc.add_frame(f"/vehicle/rotor{i}/spin", show_axes=False, position=(x, y, z + DISC_LIFT + 0.005))
             sc.add_box(
                 f"/vehicle/rotor{i}/spin/blade", color=(40, 60, 120), dimensions=(2 * spec.rotors.radius * 0.95, 0.03, 0.006)
             )
@@ -158,35 +121,10 @@ class SceneView:
         self.fingers = []
         if spec.gripper is not None:
             g = spec.gripper
-            root, jaw = np.array(g.root), np.array(g.jaw)
-            axis = jaw - root
-            sc.add_cylinder(
-                "/vehicle/gripper/arm",
-                radius=g.arm_radius,
-                height=float(np.linalg.norm(axis)),
-                color=ARM_ORANGE,
-                position=tuple((root + jaw) / 2),
-                wxyz=_quat_between(np.array([0.0, 0.0, 1.0]), axis),
-            )
-            sc.add_box(
-                "/vehicle/gripper/palm",
-                color=ARM_ORANGE,
-                dimensions=(0.05, 0.08, 0.08),
-                position=tuple(jaw - np.array([0.04, 0.0, 0.0])),
-            )
+            size, centre = finger_tip(g)
             for k in range(3):
-                frame = sc.add_frame(
-                    f"/vehicle/gripper/finger{k}",
-                    show_axes=False,
-                    position=tuple(jaw),
-                    wxyz=_quat_about("x", 2 * math.pi * k / 3),
-                )
-                sc.add_box(
-                    f"/vehicle/gripper/finger{k}/tip",
-                    color=(150, 90, 30),
-                    dimensions=(g.finger_length, 0.015, 0.015),
-                    position=(g.finger_length / 2, 0.0, 0.035),
-                )
+                frame = sc.add_frame(f"/vehicle/gripper/finger{k}", show_axes=False, position=g.jaw)
+                sc.add_box(f"/vehicle/gripper/finger{k}/tip", color=FINGER_BROWN, dimensions=size, position=centre)
                 self.fingers.append(frame)
             self._set_jaw(False, g.finger_length)
         self.setpoint = sc.add_icosphere("/setpoint", radius=0.03, color=(20, 120, 255), opacity=0.8)
@@ -200,16 +138,30 @@ class SceneView:
             else sc.add_line_segments("/trail", points=pts, colors=self._trail_colors, thickness=2.5, thickness_units="screen")
         )
 
+    def _add_shape(self, shape: Shape) -> None:
+        name, sc = f"/vehicle/{shape.name}", self.server.scene
+        opacity = {"opacity": shape.opacity} if shape.opacity < 1.0 else {}
+        if shape.kind == "cylinder":
+            sc.add_cylinder(
+                name,
+                radius=shape.size[0] / 2,
+                height=shape.size[2],
+                color=shape.rgb,
+                position=shape.position,
+                wxyz=shape.wxyz,
+                **opacity,
+            )
+        else:
+            sc.add_box(name, color=shape.rgb, dimensions=shape.size, position=shape.position, wxyz=shape.wxyz, **opacity)
+
     def _set_jaw(self, closed: bool, finger_length: float) -> None:
-        """Three fingers about the jaw: spread 35 deg open, 8 deg closed around the payload."""
+        """Three fingers about the jaw: spread open, or closed around the payload."""
         if closed == self._jaw_closed:
             return
         self._jaw_closed = closed
-        spread = math.radians(8 if closed else 35)
+        spread = FINGER_SPREAD_CLOSED if closed else FINGER_SPREAD_OPEN
         for k, f in enumerate(self.fingers):
-            roll = _quat_about("x", 2 * math.pi * k / 3)
-            tilt = _quat_about("y", -spread)
-            f.wxyz = _qmul(roll, tilt)
+            f.wxyz = finger_frame(k, spread)
 
     # ---- per frame --------------------------------------------------------------------------
     def update(self, st: SceneState, dt: float) -> None:
@@ -224,7 +176,7 @@ class SceneView:
             for i, blade in enumerate(self.blades):
                 share = st.rotor_thrust[i] / max(spec.rotors.max_thrust, 1e-6)
                 self._spin[i] = (self._spin[i] + spec.rotor_spin[i] * 12.0 * math.sqrt(max(share, 0.0)) * dt) % (2 * math.pi)
-                blade.wxyz = _quat_about("z", self._spin[i])
+                blade.wxyz = quat_about("z", self._spin[i])
             self.setpoint.position = st.p_sp
             self._trail.append(p.astype(np.float32))
             hist = np.array(self._trail)
@@ -288,14 +240,3 @@ class SceneView:
         p = np.array(st.p)
         client.camera.position = tuple(p + np.array([-2.2, -2.2, 1.4]))
         client.camera.look_at = tuple(p)
-
-
-def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
