@@ -1,7 +1,7 @@
 """Recorder write speed on the simulator's message mix (not a pytest module).
 
 Run: ``.venv/bin/python tests/recording/bench_recorder.py [seconds_of_flight]``. One 80 Hz step
-writes truth (3 msgs), estimate (3), imu (1), setpoint (3), command + diagnostics (2).
+writes truth (3 msgs and /tf), estimate (3), imu (1), setpoint (3), command + diagnostics (2).
 Inputs are built before timing, so only the Recorder is measured (open to close).
 """
 
@@ -20,7 +20,7 @@ from tmdc_console.plants.base import TruthState
 from tmdc_console.recording import Recorder
 
 RATE = 80.0
-MSGS_PER_STEP = 12
+MSGS_PER_STEP = 13
 REPEATS = 5
 
 

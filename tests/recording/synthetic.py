@@ -11,6 +11,7 @@ from tmdc_console.core import AxisMode, Command, Estimate, Gains, Setpoint
 from tmdc_console.core.types import Diagnostics
 from tmdc_console.plants.base import TruthState
 from tmdc_console.recording import Recorder
+from tmdc_console.vehicle import load_vehicle
 
 RATE = 80.0
 RUN_INFO = {"version": "0.1.0", "git_commit": "056b8fd", "vehicle": "x500", "scenario": "hover", "seed": 7, "controller": "tmdc"}
@@ -89,6 +90,7 @@ class Run:
         """Write the run; with ``stop_after``, raise ``exc`` in the loop after that many steps.
         combined: each step's truth, estimate, set point and command in one Recorder.call."""
         with Recorder(path, RUN_INFO, **kwargs) as rec:
+            rec.model(0.0, load_vehicle("paper_quad"))
             gains = list(self.gains)
             events = list(EVENTS)
             for i, t in enumerate(self.t):

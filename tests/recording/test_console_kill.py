@@ -25,7 +25,7 @@ from tmdc_console.cli import main as cli
 from tmdc_console.recording import TOPICS
 
 pytestmark = pytest.mark.slow
-PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/rosout", "/tmdc/gains")]
+PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/rosout", "/tmdc/gains", "/tmdc/model")]
 
 
 def free_port() -> int:

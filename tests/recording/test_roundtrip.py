@@ -23,7 +23,7 @@ from tmdc_console.recording import TOPICS, Recorder, RecorderError, load_recordi
 from .synthetic import EVENTS, RUN_INFO, Run, modes_of
 
 STEPS = 240  # 3 s at 80 Hz
-PER_STEP = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/rosout", "/tmdc/gains")]
+PER_STEP = [t for t in TOPICS if t not in ("/tmdc/run_info", "/tmdc/events", "/rosout", "/tmdc/gains", "/tmdc/model")]
 
 pytestmark = pytest.mark.filterwarnings("error")  # a fast-CDR fallback warning fails the test
 
@@ -49,6 +49,7 @@ def test_every_topic_present_with_counts(bag: tuple[Path, Recorder]) -> None:
     r = load_recording(path)
     expected = {t: STEPS for t in PER_STEP} | {
         "/tmdc/run_info": 1,
+        "/tmdc/model": 1,
         "/tmdc/events": len(EVENTS),
         "/rosout": len(EVENTS),
         "/tmdc/gains": 3,

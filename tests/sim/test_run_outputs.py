@@ -8,7 +8,7 @@ from rosbags.highlevel import AnyReader
 from tmdc_console.cli import main as cli
 from tmdc_console.recording import TOPICS, load_recording
 
-PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/imu", "/tmdc/events", "/rosout", "/tmdc/gains")]
+PER_CALL = [t for t in TOPICS if t not in ("/tmdc/run_info", "/imu", "/tmdc/events", "/rosout", "/tmdc/gains", "/tmdc/model")]
 
 
 def test_a_run_records_every_topic_with_the_right_counts_and_rosbags_reads_it(tmp_path):
@@ -36,6 +36,7 @@ def test_a_run_records_every_topic_with_the_right_counts_and_rosbags_reads_it(tm
     assert all(counts[t] == calls for t in PER_CALL)
     assert abs(counts["/imu"] - duration * 80.0) <= 2
     assert counts["/tmdc/events"] == 1 and counts["/tmdc/run_info"] == 1 and counts["/tmdc/gains"] >= 1
+    assert counts["/tmdc/model"] == 1  # the vehicle drawn once, at the start
     rec = load_recording(out / "recording")
     assert rec.events[0][1] == "push"
 

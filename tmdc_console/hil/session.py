@@ -61,7 +61,7 @@ class AsyncRecorder:
                     self.error = exc
 
     def __getattr__(self, name: str) -> Any:
-        if name not in ("truth", "estimate", "setpoint", "command", "imu", "event", "gains"):
+        if name not in ("truth", "estimate", "setpoint", "command", "imu", "event", "gains", "model"):
             raise AttributeError(name)
         return lambda *args: self._q.put((name, args))
 

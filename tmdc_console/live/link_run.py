@@ -25,6 +25,7 @@ from ..loop.trace_window import TraceWindow
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event
+from ..vehicle import VehicleSpec
 from .pilot import ManualPilot
 from .runs import Capabilities, Conditions, FanView, PayloadView
 
@@ -57,7 +58,9 @@ class LinkRun:
         run_info: dict[str, Any],
         pilot: ManualPilot,
         trace_window: float = 600.0,
+        vehicle: VehicleSpec | None = None,
     ) -> None:
+        """``vehicle``: the airframe on the link, drawn in the recording's model (None: no model)."""
         self.folder = folder
         tlog = folder / "session.tlog" if folder else None
         would = folder / "would_send.tlog" if folder else None
@@ -67,8 +70,11 @@ class LinkRun:
         self.preset = preset
         self.base_gains = gains
         self.plan = pilot
-        self.recorder = AsyncRecorder(Recorder(folder / "recording", run_info)) if folder else None
+        # no ground truth on a link: /tf follows the estimate
+        self.recorder = AsyncRecorder(Recorder(folder / "recording", run_info, tf_from="estimate")) if folder else None
         if self.recorder is not None:
+            if vehicle is not None:
+                self.recorder.model(0.0, vehicle)
             self.recorder.gains(0.0, gains, preset)
         self.call_period = 1.0 / CALL_HZ
         self.last_step_dt = self.call_period

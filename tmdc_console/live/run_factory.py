@@ -31,7 +31,7 @@ def build_run(
     if link is not None:
         from .link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
 
-        return LinkRun(link, preset, gains, folder, run_info, pilot, trace_window=trace_window)
+        return LinkRun(link, preset, gains, folder, run_info, pilot, trace_window=trace_window, vehicle=vehicle)
     from .sim_run import ConsoleSimRun  # noqa: PLC0415 - PyBullet only when the simulator flies
 
     return ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, run_info, pilot, trace_window)

@@ -196,6 +196,7 @@ class SimRun:
         #: why the recording stopped early (the recorder failed), or None
         self.recorder_error: str | None = None
         if recorder is not None:
+            recorder.model(0.0, vehicle)
             recorder.gains(0.0, self.controller.gains, preset)
 
     # ---- controls -----------------------------------------------------------------------

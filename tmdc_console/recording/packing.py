@@ -80,6 +80,12 @@ def _base(typ: str, value: Any, path: tuple, pos: int, leaves: list[list], group
     return pos + size
 
 
+def _path(dotted: str) -> tuple:
+    """``"transforms.0.header.stamp"`` -> ("transforms", 0, "header", "stamp"): the keys
+    :func:`_walk` builds (an item's index as a number)."""
+    return tuple(int(k) if k.isdigit() else k for k in dotted.split("."))
+
+
 def _set(msg: Any, path: tuple, value: Any) -> None:
     for key in path[:-1]:
         msg = msg[key] if isinstance(key, int) else getattr(msg, key)
@@ -93,16 +99,17 @@ class Layout:
     """One message layout: its CDR bytes made by rosbags from ``sample``, and where the numbers
     of ``groups`` sit in them.
 
-    ``groups``: tuples of dotted field paths, in the order they come in the message; their
-    primitives (in message-definition order, e.g. Quaternion is x, y, z, w) are the values
-    :meth:`slow` and a :class:`Group` take. Strings and sequence lengths are those of
+    ``groups``: tuples of dotted field paths, in the order they come in the message (an item of
+    a sequence or an array by its index: ``"transforms.0.transform"``); their primitives (in
+    message-definition order, e.g. Quaternion is x, y, z, w) are the values :meth:`slow` and a
+    :class:`Group` take. Strings and sequence lengths are those of
     ``sample`` and stay constant. ``sample`` must not share mutable parts between fields (the
     rosbags fallback sets leaves on a deep copy of it).
     """
 
     def __init__(self, ts: Typestore, sample: Any, groups: Sequence[Sequence[str]]) -> None:
         self._ts, self._sample, self.msgtype = ts, sample, sample.__msgtype__
-        where = {tuple(path.split(".")): gi for gi, paths in enumerate(groups) for path in paths}
+        where = {_path(path): gi for gi, paths in enumerate(groups) for path in paths}
         leaves: list[list] = [[] for _ in groups]
         _walk(ts, sample, (), 0, where, leaves, None)
         self.cdr = bytes(ts.serialize_cdr(sample, self.msgtype))

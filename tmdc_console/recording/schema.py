@@ -144,7 +144,22 @@ TOPICS: dict[str, TopicInfo] = {
         "msg = kind and JSON parameters; stamp as the event's.",
     ),
     "/tmdc/gains": TopicInfo(f"{PACKAGE}/msg/GainSet", "Full gain set and preset; at start and on every change."),
+    # topics added later come last: the channel ids of the ones above stay what they were
+    "/tf": TopicInfo(
+        "tf2_msgs/msg/TFMessage",
+        "The vehicle's transform world -> base_link, one per pose sample: the ground truth where the run has one "
+        "(simulator, HIL world; with each /truth/odom), else the estimate (a vehicle on a link; with each /estimate/odom).",
+    ),
+    "/tmdc/model": TopicInfo(
+        "visualization_msgs/msg/MarkerArray",
+        "The vehicle drawn from its vehicle file for 3D panels: frame, rotor discs, gripper (m, in base_link, "
+        "frame_locked); once, at the run's start.",
+    ),
 }
+
+#: Topics whose last message holds until the next (a state, not a stream of samples): the live
+#: stream sends a new subscriber the current one (ROS 2 would offer them "transient local").
+LATCHED = frozenset({"/tmdc/run_info", "/tmdc/gains", "/tmdc/model"})
 
 
 def make_typestore() -> Typestore:

@@ -4,7 +4,10 @@
 
 Every method takes plant time ``t`` in seconds (float, >= 0) and stores it as integer
 nanoseconds, rounded, both as the bag time stamp and in the message header. Frames: world
-"world" FLU/ENU (z up), body "base_link" FLU; SI units; thrust in % of max thrust.
+"world" FLU/ENU (z up), body "base_link" FLU; SI units; thrust in % of max thrust. The
+transform world -> base_link (``/tf``) goes with each pose of the source the recorder was
+made with (``tf_from``: the ground truth, or the estimate of a run that has none), in the same
+buffer as that pose's odometry.
 
 Crash-safe: the MCAP is written in small chunks flushed as they close (half a second, see
 :mod:`.mcapfile`), schemas and channels first, so a killed process loses at most the last
@@ -12,7 +15,7 @@ chunk and the calls kept for it (:meth:`Recorder.call` and :meth:`Recorder.imu` 
 to 128 at a time, at most 0.1 s of wall time later), and ``tmdc-console logs recover`` (or
 the console at its next start) closes the file.
 
-Speed: the simulator writes ~12 messages per 80 Hz step at >= 50x real time. Each call's
+Speed: the simulator writes ~13 messages per 80 Hz step at >= 50x real time. Each call's
 messages are one :class:`~.packing.Group` (templates serialised once by rosbags, filled by one
 struct call, checked against rosbags' own serializer; see :mod:`.packing`); this module chooses
 the topics and the messages of each call, and keeps the frequent calls to write them in batches.
@@ -37,12 +40,16 @@ from ..core.gains import GRAVITY, Gains
 from ..core.types import Command, Estimate, Setpoint
 from ..jsonio import json_default
 from ..plants.base import TruthState
+from ..vehicle import VehicleSpec
 from .bagfolder import bag_metadata, write_metadata_yaml
 from .mcapfile import DEFAULT_CHUNK_BYTES, DEFAULT_FLUSH_S, MESSAGE_HEADER, ChunkedMcap, RecordSet
+from .model import vehicle_model
 from .packing import Group, Layout, joined
-from .schema import AXIS_MODE_CODES, EVENTS_LOGGER, LOG_INFO, TOPICS, make_typestore, message_schema
+from .schema import AXIS_MODE_CODES, EVENTS_LOGGER, LATCHED, LOG_INFO, TOPICS, make_typestore, message_schema
 
 WORLD, BODY = "world", "base_link"
+#: what ``/tf`` follows: the ground truth (the simulator, a HIL world) or the estimate (a vehicle on a link)
+TF_SOURCES = ("truth", "estimate")
 
 # zstd chunk compression: tests/recording/bench_recorder.py on the 2-core dev box measured no
 # difference in write time beyond noise (< 3 %: one compress call per 1 MiB chunk) and a file
@@ -113,15 +120,20 @@ def specific_force_body(a_world: Any, quat: Any) -> np.ndarray:
 
 
 # ---- the recorder -------------------------------------------------------------------------------
-# The numbers of each kind of message after its stamp, in layout order (see Recorder._setup_layouts).
-def _truth_values(s: TruthState) -> tuple:
+# The numbers of each kind of message after its stamp, in layout order (see Recorder._setup_layouts);
+# with ``tf``, the pose once more for /tf (translation, rotation x y z w), whose record comes last.
+def _truth_values(s: TruthState, tf: bool) -> tuple:
     qw, qx, qy, qz = _xyz(s.quat)
-    return (*_xyz(s.p), qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega), *_xyz(s.a), *_xyz(s.rotor_thrust), float(s.mass))
+    p = _xyz(s.p)
+    head = (*p, qx, qy, qz, qw, *_xyz(s.v), *_xyz(s.omega), *_xyz(s.a), *_xyz(s.rotor_thrust), float(s.mass))
+    return (*head, *p, qx, qy, qz, qw) if tf else head
 
 
-def _estimate_values(e: Estimate) -> tuple:
+def _estimate_values(e: Estimate, tf: bool) -> tuple:
     qw, qx, qy, qz = euler_to_quat_wxyz(e.roll, e.pitch, e.yaw)
-    return (*_xyz(e.p), qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground))
+    p = _xyz(e.p)
+    head = (*p, qx, qy, qz, qw, *_xyz(e.v), *_xyz(e.omega), *_xyz(e.a), bool(e.on_ground))
+    return (*head, *p, qx, qy, qz, qw) if tf else head
 
 
 def _setpoint_values(sp: Setpoint) -> tuple:
@@ -150,7 +162,10 @@ class Recorder:
     and the MCAP's summary are written on close, and ``__exit__`` closes even on an exception
     or KeyboardInterrupt. Until then the file holds every closed chunk (see :mod:`.mcapfile`);
     a killed run's file is closed by :func:`~.recovery.recover`.
-    Not thread-safe: call it from one thread (:meth:`request_flush` excepted).
+    ``tf_from`` (one of :data:`TF_SOURCES`): the poses ``/tf`` follows -- ``"truth"`` for a run
+    with a ground truth, ``"estimate"`` for one without (a vehicle on a link).
+    Not thread-safe: call it from one thread (:meth:`request_flush`, :meth:`tap` and
+    :meth:`latest` excepted).
     """
 
     def __init__(
@@ -161,7 +176,12 @@ class Recorder:
         compression: bool = DEFAULT_COMPRESSION,
         chunk_bytes: int = DEFAULT_CHUNK_BYTES,
         flush_s: float = DEFAULT_FLUSH_S,
+        tf_from: str = "truth",
     ) -> None:
+        if tf_from not in TF_SOURCES:
+            raise RecorderError(f"tf_from must be one of {', '.join(TF_SOURCES)}, got {tf_from!r}")
+        self.tf_from = tf_from
+        self._tf_truth, self._tf_est = tf_from == "truth", tf_from == "estimate"
         self.path = Path(path)
         if self.path.exists():
             raise RecorderError(f"{self.path}: already exists; a recording is never overwritten, choose a new path")
@@ -183,6 +203,7 @@ class Recorder:
         self._kept_at = 0.0
         self._flush_asked = False
         self._singles: dict[int, RecordSet] = {}
+        self._latest: dict[str, tuple[int, bytes]] = {}  # LATCHED topic -> its last (log ns, CDR)
         self._stamp = self._first_stamp  # swapped for _ns once run_info is written
         try:
             schemas: dict[str, int] = {}
@@ -237,9 +258,13 @@ class Recorder:
         modes = T["tmdc_msgs/msg/AxisModes"](self._hdr(0, WORLD), 0, 0, 0, 0.0)
         self._l_odom = lay(odom, ("pose.pose",), ("twist.twist",))  # truth and estimate alike
         self._l_accel = lay(accel, ("accel.linear",))
+        transform = T["geometry_msgs/msg/Transform"](v3(), Q(0.0, 0.0, 0.0, 1.0))
+        tf = T["tf2_msgs/msg/TFMessage"]([T["geometry_msgs/msg/TransformStamped"](self._hdr(0, WORLD), BODY, transform)])
+        self._tf_part = (c["/tf"], Layout(ts, tf, (("transforms.0.header.stamp",), ("transforms.0.transform",))))
         extra = lay(T["tmdc_msgs/msg/EstimateExtra"](self._hdr(0, WORLD), False), ("on_ground",))
         self._g_est = Group(
             [(c["/estimate/odom"], self._l_odom), (c["/estimate/accel"], self._l_accel), (c["/estimate/extra"], extra)]
+            + ([self._tf_part] if self._tf_est else [])
         )
         self._g_imu = Group([(c["/imu"], lay(imu, ("angular_velocity",), ("linear_acceleration",)))])
         self._g_sp = Group(
@@ -299,8 +324,10 @@ class Recorder:
         return ns
 
     def _single(self, topic: str, ns: int, msg: Any) -> None:
-        """One message serialised by rosbags (the rare, variable ones: run info, events, gains)."""
+        """One message serialised by rosbags (the rare, variable ones: run info, events, gains, the model)."""
         cdr = bytes(self._ts.serialize_cdr(msg, msg.__msgtype__))
+        if topic in LATCHED:  # kept before it is written: a tap under way sees it twice at most, never not
+            self._latest[topic] = (ns, cdr)
         cid = self._conns[topic]
         rs = self._singles.get(cid)
         if rs is None:
@@ -333,6 +360,12 @@ class Recorder:
         """The MCAP channel id of each topic (the ids in :data:`TapSink`'s records)."""
         return dict(self._conns)
 
+    def latest(self, topic: str) -> tuple[int, bytes] | None:
+        """The last message written on ``topic``, one of :data:`~.schema.LATCHED` (run info,
+        gains, model): its log time (ns, plant time) and CDR bytes; None if none yet. Any thread
+        may call this, also once the recording is closed."""
+        return self._latest.get(topic)
+
     def tap(self, sink: TapSink | None) -> None:
         """Hand every buffer of message records written from now on to ``sink`` too, after it
         went to the file (the same bytes: nothing is encoded twice); None stops it, and then a
@@ -357,10 +390,11 @@ class Recorder:
 
     # ---- public API: each call packs all its messages into one buffer, then appends it -------
     def truth(self, s: TruthState) -> None:
-        """Ground truth -> /truth/odom, /truth/accel, /truth/rotors (see TOPICS for frames)."""
+        """Ground truth -> /truth/odom, /truth/accel, /truth/rotors (and /tf when the recorder
+        follows the truth; see TOPICS for frames)."""
         ns = self._stamp(s.t)
         group = self._truth_group(s)
-        self._append(ns, group.records, group.stamped(ns, *divmod(ns, 1_000_000_000), *_truth_values(s)))
+        self._append(ns, group.records, group.stamped(ns, *divmod(ns, 1_000_000_000), *_truth_values(s, self._tf_truth)))
 
     def _truth_group(self, s: TruthState) -> Group:
         key = (len(s.rotor_thrust), s.contact)
@@ -370,13 +404,15 @@ class Recorder:
         c = self._conns
         msg = self._ts.types["tmdc_msgs/msg/Rotors"](self._hdr(0, WORLD), np.zeros(n), 0.0, contact)
         rotors = Layout(self._ts, msg, (("header.stamp",), ("thrust", "mass")))
-        return [(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)]
+        parts = [(c["/truth/odom"], self._l_odom), (c["/truth/accel"], self._l_accel), (c["/truth/rotors"], rotors)]
+        return parts + [self._tf_part] if self._tf_truth else parts
 
     def estimate(self, e: Estimate) -> None:
-        """State estimate -> /estimate/odom (quaternion from roll/pitch/yaw ZYX), /estimate/accel, /estimate/extra."""
+        """State estimate -> /estimate/odom (quaternion from roll/pitch/yaw ZYX), /estimate/accel,
+        /estimate/extra (and /tf when the recorder follows the estimate)."""
         ns = self._stamp(e.t)
         g = self._g_est
-        self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_estimate_values(e)))
+        self._append(ns, g.records, g.stamped(ns, *divmod(ns, 1_000_000_000), *_estimate_values(e, self._tf_est)))
 
     def imu(self, t: float, accel_body: Any, gyro_body: Any) -> None:
         """IMU sample -> /imu. accel_body: specific force incl. gravity, as an accelerometer reads
@@ -434,8 +470,8 @@ class Recorder:
         rs = self._rs_call.get((tg, cg)) or self._keyed(self._rs_call, (tg, cg), lambda: joined(tg, eg, sg, cg))
         buf = b"".join(
             (
-                tg.stamped(ns, sec, nsec, *_truth_values(s)),
-                eg.stamped(ns, sec, nsec, *_estimate_values(e)),
+                tg.stamped(ns, sec, nsec, *_truth_values(s, self._tf_truth)),
+                eg.stamped(ns, sec, nsec, *_estimate_values(e, self._tf_est)),
                 sg.stamped(ns, sec, nsec, *_setpoint_values(sp)),
                 cg.stamped(ns, sec, nsec, *_command_values(cmd)),
             )
@@ -451,6 +487,12 @@ class Recorder:
         line = f"{kind} {params_json}" if params else str(kind)
         log = self._ts.types["rcl_interfaces/msg/Log"](self._hdr(ns, WORLD).stamp, LOG_INFO, EVENTS_LOGGER, line, "", "", 0)
         self._single("/rosout", ns, log)
+
+    def model(self, t: float, vehicle: VehicleSpec) -> None:
+        """The vehicle drawn for 3D panels -> /tmdc/model (a MarkerArray in base_link, see
+        :mod:`.model`). Call once, at the run's start."""
+        ns = self._stamp(t)
+        self._single("/tmdc/model", ns, vehicle_model(self._ts, vehicle, ns))
 
     def gains(self, t: float, gains: Gains, preset: str) -> None:
         """The full gain set in force from ``t`` -> /tmdc/gains. Call at start and on every change."""
