@@ -13,6 +13,12 @@ Threads and cost:
 - On the server's loop each buffer is cut into its messages, and only those of channels someone
   subscribed to are sent: the recorder's CDR bytes with the record's log time (plant time, ns)
   as the message time. Nothing is encoded twice.
+- The protocol has no latching, so the state topics (:data:`~tmdc_console.recording.schema.LATCHED`:
+  the run's provenance, its gains, the vehicle's model) are sent as the recorder holds them
+  (:meth:`Recorder.latest`) to each new subscriber of their channel, and to every subscriber
+  when a new run's recorder is followed: a viewer that connects mid-flight has the vehicle, the
+  gains and the run info at once (a message written just as a client subscribes may reach it
+  twice, never not at all).
 - A client whose socket buffer holds more than ``client_buffer`` bytes (it stopped reading)
   is skipped until it drains: its messages are dropped, the others' are not delayed, and its
   memory stays bounded. ``websockets``' keep-alive pings close a connection that stays stuck.
@@ -29,12 +35,13 @@ import collections
 import logging
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
 from ..access.credentials import Credentials
 from ..access.rules import GuardPolicy
+from ..recording.schema import LATCHED
 from ..recording.writer import Recorder
 from .address import StreamAddress
 from .channels import LiveChannel, live_channels, split_records
@@ -68,10 +75,13 @@ class StreamStats:
 
 
 class _Server(FoxgloveServer):
-    """foxglove-websocket's server, with a fan-out that skips a client that stopped reading."""
+    """foxglove-websocket's server, with a fan-out that skips a client that stopped reading, and
+    a word on each client's new subscriptions (the library tells only a channel's first)."""
 
     client_buffer = CLIENT_BUFFER
     stats: StreamStats
+    #: ``(client, channel ids)`` after a client subscribed to those channels
+    on_subscribed: Callable[[Any, list[ChannelId]], Awaitable[None]] | None = None
 
     @property
     def clients(self) -> tuple[Any, ...]:
@@ -82,22 +92,33 @@ class _Server(FoxgloveServer):
         super().start()
         self.task: asyncio.Task[None] = self._task  # fails with the reason when it cannot listen
 
+    async def _handle_client_text_message(self, client: Any, message: Any) -> None:
+        before = set(client.subscriptions_by_channel)
+        await super()._handle_client_text_message(client, message)
+        new = [c for c in client.subscriptions_by_channel if c not in before]
+        if new and self.on_subscribed is not None:
+            await self.on_subscribed(client, new)
+
     async def send_message(self, chan_id: ChannelId, timestamp: int, payload: bytes) -> None:
         for client in self.clients:
-            sub_id = client.subscriptions_by_channel.get(chan_id)
-            if sub_id is None:
-                continue
-            transport = client.connection.transport
-            if transport is None or transport.get_write_buffer_size() > self.client_buffer:
-                self.stats.skipped += 1
-                continue
-            # one frame (the library's header and opcode, then the CDR), not the two fragments
-            # of _send_message_data: half the frames, and the websocket's per-send work once
-            try:
-                await client.connection.send(MessageDataHeader.pack(BinaryOpcode.MESSAGE_DATA, sub_id, timestamp) + payload)
-            except ConnectionClosed:
-                continue
-            self.stats.sent += 1
+            await self.send_to(client, chan_id, timestamp, payload)
+
+    async def send_to(self, client: Any, chan_id: ChannelId, timestamp: int, payload: bytes) -> None:
+        """One message to ``client`` if it subscribes to ``chan_id`` (timestamp: ns) and reads."""
+        sub_id = client.subscriptions_by_channel.get(chan_id)
+        if sub_id is None:
+            return
+        transport = client.connection.transport
+        if transport is None or transport.get_write_buffer_size() > self.client_buffer:
+            self.stats.skipped += 1
+            return
+        # one frame (the library's header and opcode, then the CDR), not the two fragments
+        # of _send_message_data: half the frames, and the websocket's per-send work once
+        try:
+            await client.connection.send(MessageDataHeader.pack(BinaryOpcode.MESSAGE_DATA, sub_id, timestamp) + payload)
+        except ConnectionClosed:
+            return
+        self.stats.sent += 1
 
 
 class FoxgloveStream:
@@ -229,6 +250,7 @@ class FoxgloveStream:
             },
         )
         server.client_buffer, server.stats = self._client_buffer, self.stats
+        server.on_subscribed = lambda client, ids: self._send_latest((client,), ids)
         self._server = server
         server.set_listener(_Listener(self))
         server.start()
@@ -262,9 +284,11 @@ class FoxgloveStream:
         (self._wanted_topics.add if on else self._wanted_topics.discard)(topic)
         self._retap()
 
-    def _retap(self) -> None:
-        """Tap the live recorder while someone subscribes, and only then."""
+    def _retap(self) -> bool:
+        """Tap the live recorder while someone subscribes, and only then; True if it tapped a
+        recorder it did not tap before."""
         rec = self._recorder() if self._wanted_topics else None
+        switched = rec is not self._tapped and rec is not None
         if rec is not self._tapped:
             self._untap()
             if rec is not None:
@@ -275,6 +299,20 @@ class FoxgloveStream:
                 rec.tap(self._sink)
         ids = self._tapped.channel_ids if self._tapped is not None else {}
         self._wanted = frozenset(ids[t] for t in self._wanted_topics if t in ids)
+        return switched
+
+    async def _send_latest(self, clients: Iterable[Any], fox_ids: Iterable[ChannelId]) -> None:
+        """The tapped recorder's current message of each latched channel of ``fox_ids``, to those
+        of ``clients`` that subscribe to it (the protocol has no latching of its own)."""
+        rec, server = self._tapped, self._server
+        if rec is None or server is None:
+            return
+        for fox_id in fox_ids:
+            topic = self._topic_of_fox.get(fox_id)
+            latest = rec.latest(topic) if topic in LATCHED else None
+            if latest is not None:
+                for client in clients:
+                    await server.send_to(client, fox_id, *latest)
 
     def _untap(self) -> None:
         rec, self._tapped = self._tapped, None
@@ -284,7 +322,8 @@ class FoxgloveStream:
     async def _follow(self) -> None:
         while True:
             await asyncio.sleep(FOLLOW_S)
-            self._retap()
+            if self._retap() and self._server is not None:  # a new run: its state topics to whoever subscribes
+                await self._send_latest(self._server.clients, list(self._topic_of_fox))
 
     async def _pump(self, server: _Server) -> None:
         queue, wake = self._queue, self._wake
