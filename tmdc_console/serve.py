@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from .core.preset_names import PRESET_NAMES
+from .foxglove.address import add_option as add_foxglove_option
 
 DEFAULT_PORT = 8000
 
@@ -50,15 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="URL",
         help="also accept browser requests and websockets from this origin (scheme://host[:port]); others are refused",
     )
-    p.add_argument(
-        "--foxglove",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="[HOST:]PORT",
-        help="also stream the live flight to Foxglove (Foxglove WebSocket protocol; the recording's topics and schemas; "
-        "read-only; default 127.0.0.1:8765; same Host/Origin/token rules as the console)",
-    )
+    add_foxglove_option(p, "the live flight")
     p.add_argument("--logs-dir", default=None, help="where sessions are recorded (default: logs/)")
     p.add_argument(
         "--profiles-dir",
@@ -93,7 +86,7 @@ def serve(args: argparse.Namespace) -> int:
 
     from .access.rules import GuardPolicy, is_loopback, new_token
     from .assembly import ConsoleConfig, create_app
-    from .foxglove.address import parse_address
+    from .foxglove.address import parse_address, viewer_url
     from .profiles import load_profile
     from .server.connection_gate import ConnectionGate, gated_http_protocol
     from .server.fd_limit import raise_fd_limit
@@ -144,8 +137,9 @@ def serve(args: argparse.Namespace) -> int:
             print(f"  listening on {args.host}: every request needs the token above (Authorization: Bearer {token})", flush=True)
         fox = app.state.foxglove
         if fox is not None:
-            fox_host = "127.0.0.1" if fox.address.host in ("0.0.0.0", "::") else fox.address.host
-            print(f"  Foxglove: open a Foxglove WebSocket connection to ws://{fox_host}:{fox.port} (read-only)", flush=True)
+            print(
+                f"  Foxglove: open a Foxglove WebSocket connection to {viewer_url(fox.address, fox.port)} (read-only)", flush=True
+            )
         if args.link:
             print(
                 f"  flying the vehicle on {args.link} in DRY RUN: nothing is sent or armed until you say so in the Link tab",

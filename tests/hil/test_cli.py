@@ -47,6 +47,7 @@ def test_user_errors_are_one_line_exit_2(tmp_path, capsys):
         ["hil", "fly"],
         ["hil", "fly", "--profile", "no_such_profile"],
         ["hil", "watch", "--link", "/dev/no-such-tty"],
+        ["hil", "fly", "--link", "udpout:127.0.0.1:9", "--foxglove", "localhost"],  # refused before it connects
     ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip()

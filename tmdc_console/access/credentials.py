@@ -38,10 +38,18 @@ MAX_TICKETS = 256  # each tab draws one per load; the oldest go first
 
 class Credentials:
     """Tickets and signed links of one console process. ``clock``: seconds, monotonic for
-    tickets; links use wall time (their expiry is written in the link)."""
+    tickets; links use wall time (their expiry is written in the link). ``ticket_idle_s``: how
+    long a ticket lives unused (s; a process that prints one ticket for its whole run, such as
+    ``hil fly --foxglove``, gives ``math.inf``)."""
 
-    def __init__(self, clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time) -> None:
+    def __init__(
+        self,
+        clock: Callable[[], float] = time.monotonic,
+        wall: Callable[[], float] = time.time,
+        ticket_idle_s: float = TICKET_IDLE_S,
+    ) -> None:
         self._key = secrets.token_bytes(32)
+        self._idle_s = ticket_idle_s
         self._tickets: dict[str, float] = {}  # ticket -> last use (clock)
         self._lock = threading.Lock()
         self._clock, self._wall = clock, wall
@@ -67,7 +75,7 @@ class Credentials:
 
     def _expire(self) -> None:
         now = self._clock()
-        for t in [t for t, used in self._tickets.items() if now - used > TICKET_IDLE_S]:
+        for t in [t for t, used in self._tickets.items() if now - used > self._idle_s]:
             del self._tickets[t]
 
     # ---- signed links -----------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from typing import NamedTuple
 
 from ..access.rules import split_host
@@ -18,6 +19,27 @@ class StreamAddress(NamedTuple):
 
     def __str__(self) -> str:
         return f"[{self.host}]:{self.port}" if ":" in self.host else f"{self.host}:{self.port}"
+
+
+def viewer_url(address: StreamAddress, port: int, ticket: str | None = None) -> str:
+    """What a viewer connects to: ``ws://HOST:PORT`` (a wildcard bind shown as 127.0.0.1), with
+    ``?ticket=`` when the stream needs a credential and the viewer cannot send a header."""
+    host = "127.0.0.1" if address.host in ("0.0.0.0", "::") else address.host
+    shown = f"[{host}]" if ":" in host else host
+    return f"ws://{shown}:{port}" + (f"/?ticket={ticket}" if ticket else "")
+
+
+def add_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--foxglove [HOST:]PORT`` on a command that streams ``what`` (for its help text)."""
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="[HOST:]PORT",
+        help=f"also stream {what} to Foxglove (Foxglove WebSocket protocol; the recording's topics and schemas; "
+        f"read-only; default {DEFAULT_HOST}:{DEFAULT_PORT}; same Host/Origin/token rules as the console)",
+    )
 
 
 def parse_address(text: str) -> StreamAddress:

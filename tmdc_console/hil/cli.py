@@ -10,15 +10,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import secrets
 import sys
 import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..jsonio import json_default
+
+if TYPE_CHECKING:
+    from ..access.rules import GuardPolicy
+    from ..foxglove.address import StreamAddress
+    from ..foxglove.stream import FoxgloveStream
 
 LOGS_DIR = Path(__file__).resolve().parent.parent.parent / "logs"
 
@@ -65,11 +71,48 @@ def _provenance(profile: Any, scenario: Any, preset: str, gains: Any, arm: bool,
     }
 
 
+def _foxglove_rules(args: argparse.Namespace) -> tuple[StreamAddress, GuardPolicy] | None:
+    """Where ``hil fly --foxglove`` streams and who may watch (None without the option), checked
+    before anything connects. The console's rules: loopback unless told, a token beyond it."""
+    if args.foxglove is None:
+        return None
+    from ..access.rules import GuardPolicy, is_loopback, new_token
+    from ..foxglove.address import parse_address
+
+    address = parse_address(args.foxglove)
+    token = None if is_loopback(address.host) else new_token()
+    return address, GuardPolicy.build(token, address.host, allowed_origins=args.allowed_origin)
+
+
+def _foxglove(rules: tuple[StreamAddress, GuardPolicy] | None, recorder: Any) -> FoxgloveStream | None:
+    """The live stream of ``recorder``'s flight, started and announced (None: not asked for). With
+    a token, a ticket for viewers that cannot send a header is printed too: it lasts this run."""
+    if rules is None:
+        return None
+    from ..access.credentials import Credentials
+    from ..foxglove.address import viewer_url
+    from ..foxglove.stream import FoxgloveStream, StreamError
+
+    address, policy = rules
+    credentials = Credentials(ticket_idle_s=math.inf)
+    stream = FoxgloveStream(address, lambda: recorder.recorder, policy, credentials, name="TMDC Console hil fly")
+    try:
+        port = stream.start()
+    except StreamError as exc:
+        raise HilCliError(str(exc)) from None
+    url = viewer_url(address, port, credentials.new_ticket() if policy.token else None)
+    print(f"hil fly: Foxglove: open a Foxglove WebSocket connection to {url} (read-only)", file=sys.stderr)
+    if policy.token:
+        print(f"hil fly: listening on {address.host}: scripts send Authorization: Bearer {policy.token}", file=sys.stderr)
+    return stream
+
+
 def _fly(args: argparse.Namespace) -> int:
     from ..core import Gains
     from ..profiles import load_profile as load_gains
     from ..recording import Recorder
     from ..scenarios import load_scenario
+    from ..vehicle import load_vehicle
     from .plant import MavlinkPlant
     from .session import AsyncRecorder, HilSession
     from .world import HilWorld
@@ -80,8 +123,10 @@ def _fly(args: argparse.Namespace) -> int:
     prof = _profile(args, **overrides)
     if args.hil_sim and prof.hil is None:
         prof = prof.with_updates(hil={})
+    fox_rules = _foxglove_rules(args)
     scenario = load_scenario(args.scenario)
     gains = load_gains(args.gains)[0] if args.gains else Gains()
+    vehicle = load_vehicle(args.vehicle or (prof.hil.vehicle if args.hil_sim else "paper_quad"))
     out = Path(args.out) if args.out else LOGS_DIR / "hil" / f"{datetime.now():%Y%m%d-%H%M%S}-{scenario.name}"
     if (out / "recording").exists():
         raise HilCliError(f"{out / 'recording'} already exists: choose another --out folder")
@@ -99,9 +144,16 @@ def _fly(args: argparse.Namespace) -> int:
         if world is not None:
             world.stop()
         raise
-    recorder = AsyncRecorder(
-        Recorder(out / "recording", _provenance(prof, scenario, args.controller, gains, args.arm, args.hil_sim))
-    )
+    # /tf follows the HIL world's ground truth; a vehicle on a link has none: its estimate
+    info = _provenance(prof, scenario, args.controller, gains, args.arm, args.hil_sim)
+    recorder = AsyncRecorder(Recorder(out / "recording", info, tf_from="truth" if args.hil_sim else "estimate"))
+    recorder.model(0.0, vehicle)
+    try:
+        stream = _foxglove(fox_rules, recorder)
+    except BaseException:
+        recorder.close()
+        plant.close()
+        raise
     mode = "ARMED FLIGHT" if args.arm else "dry run (nothing is armed or sent)"
     print(f"hil fly: {scenario.name} over {prof.url} -- {mode}; recording to {out}", file=sys.stderr)
     session = HilSession(
@@ -122,8 +174,12 @@ def _fly(args: argparse.Namespace) -> int:
             print("interrupted: AUTO.LAND requested, streaming stopped (tmdc-console hil kill cuts the motors)", file=sys.stderr)
         raise
     finally:
-        recorder.close()
-        plant.close()
+        try:
+            recorder.close()
+            plant.close()
+        finally:
+            if stream is not None:
+                stream.stop()
     summary = result.summary()
     summary["status"] = result.status.as_dict()
     if result.world is not None:
@@ -220,6 +276,7 @@ def _profiles(args: argparse.Namespace) -> int:
 def register(subparsers: Any) -> None:
     """Add ``hil`` and its subcommands to the main CLI."""
     from ..core.preset_names import PRESET_NAMES
+    from ..foxglove.address import add_option as add_foxglove_option
 
     hil = subparsers.add_parser("hil", help="hardware in the loop over MAVLink: fly, watch, kill, test vehicle")
     sub = hil.add_subparsers(dest="hil_command", required=True)
@@ -235,6 +292,19 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-time", type=float, default=600.0, help="hard stop (s)")
     p.add_argument("--hil-sim", action="store_true", help="HIL simulation: this console's PyBullet world feeds the FC's sensors")
     p.add_argument("--test-hooks", action="store_true", help="allow the test vehicle's push hook (scenario push events)")
+    p.add_argument(
+        "--vehicle",
+        default=None,
+        help="vehicle file or name in sim/vehicles/ drawn in the recording's model (default: the HIL world's, else paper_quad)",
+    )
+    add_foxglove_option(p, "the flight")
+    p.add_argument(
+        "--allowed-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="with --foxglove: also accept browser pages from this origin (scheme://host[:port]), e.g. https://app.foxglove.dev",
+    )
     p.set_defaults(func=_fly)
 
     p = sub.add_parser("watch", help="connect in dry run and print the link status once a second")
