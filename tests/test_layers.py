@@ -14,11 +14,11 @@ import pytest
 
 from tmdc_console.analysis.metrics import Trace, TraceRow
 from tmdc_console.core import Gains
-from tmdc_console.live.link_run import LinkRun
+from tmdc_console.hil.link_run import LinkRun
 from tmdc_console.live.pilot import ManualPilot
-from tmdc_console.live.runs import Capabilities, Run
 from tmdc_console.live.sim_run import ConsoleSimRun
 from tmdc_console.live.telemetry import FIELDS, TelemetryRow
+from tmdc_console.loop.runs import Capabilities, Run
 from tmdc_console.scenarios import scenario_from_mapping
 from tmdc_console.vehicle import DEFAULT_VEHICLE, load_vehicle
 

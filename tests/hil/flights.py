@@ -8,15 +8,19 @@ from tmdc_console.hil.session import HilResult, HilSession
 from tmdc_console.scenarios import scenario_from_mapping
 
 
-def short_scenario(hover: float = 5.0, push_at: float | None = None, z: float = 0.5, name: str = "hil_test") -> Any:
+def short_scenario(
+    hover: float = 5.0, push_at: float | None = None, z: float = 0.5, name: str = "hil_test", events: tuple[dict, ...] = ()
+) -> Any:
     """Take off to z (m), hover ``hover`` s (a 15 N downward push for 0.3 s ``push_at`` s into
-    the hover), land at 0.2 m/s. Short, so the whole module stays within minutes."""
+    the hover, and any other ``events``, as a scenario file writes them), land at 0.2 m/s.
+    Short, so the whole module stays within minutes."""
     data: dict[str, Any] = {
         "name": name,
         "phases": [{"takeoff": {"z": z}}, {"hover": {"z": z, "duration": hover}}, {"land": {"vz": -0.2}}],
     }
+    data["events"] = list(events)
     if push_at is not None:
-        data["events"] = [{"at": {"phase": "hover", "after": push_at}, "push": {"force": [0, 0, -15], "duration": 0.3}}]
+        data["events"].append({"at": {"phase": "hover", "after": push_at}, "push": {"force": [0, 0, -15], "duration": 0.3}})
     return scenario_from_mapping(data, "<test>")
 
 
@@ -31,7 +35,7 @@ def trace_text(res: HilResult, every: float = 1.0) -> str:
         if t >= next_t:
             next_t = t + every
             lines.append(f"{t:6.1f} s z {p[2]:+.3f} z* {zsp:.2f} thrust {thr:5.1f} % {'plan' if live else 'idle'}")
-    ev = [f"{t:6.1f} s {k} {p}" for t, k, p in res.events if k != "statustext"]
+    ev = [f"{t:6.1f} s {k} {p}" for t, k, p in res.events if k != "link_statustext"]
     phases = [(r.kind, round(r.start, 1), r.end and round(r.end, 1), r.reached and round(r.reached, 1)) for r in res.plan.phases]
     crash = [f"world crash: {res.world['crash']}"] if res.world and res.world.get("crash") else []
     return "\n".join([*lines, *ev, f"phases {phases}", *crash])

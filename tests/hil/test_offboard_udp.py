@@ -8,9 +8,10 @@ import time
 
 import pytest
 
+from tmdc_console.hil.async_recorder import AsyncRecorder
 from tmdc_console.hil.link import read_tlog
 from tmdc_console.hil.plant import ArmingRefused, LinkState
-from tmdc_console.hil.session import AsyncRecorder, HilSession
+from tmdc_console.hil.session import HilSession
 from tmdc_console.hil.state import TlogReplay
 from tmdc_console.recording import Recorder, load_recording
 
@@ -74,7 +75,7 @@ def test_takeoff_hover_through_a_15N_push_and_land(procs, plants, tmp_path):
     assert len(r.estimate["t"]) == len(r.command["t"]) > 1000
     assert len(r.imu["t"]) > 1000 and abs(r.imu["accel"][:50, 2].mean() - 9.81) < 0.5  # FLU specific force, on the ground
     kinds = {kind for _, kind, _ in r.events}
-    assert {"connected", "arming", "armed", "event:push"} <= kinds, kinds
+    assert {"link_connected", "link_arming", "link_armed", "push"} <= kinds, kinds
     pl.flush_logs()
     frames = read_tlog(tmp_path / "session.tlog")
     kinds = {m.get_type() for _, m in frames}

@@ -21,10 +21,11 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from .async_recorder import AsyncRecorder
     from .link import LinkError, MavLink, TlogWriter, read_tlog
     from .plant import MavlinkPlant
     from .profile import LinkProfile, ProfileError, load_profile, resolve_profile
-    from .session import AsyncRecorder, HilResult, HilSession
+    from .session import HilResult, HilSession
     from .state import StateDecoder, TlogReplay
     from .status import ArmingRefused, Failsafe, LinkState, LinkStatus
     from .world import HilWorld
@@ -38,7 +39,8 @@ __getattr__, __dir__ = lazy_exports(
         "MavlinkPlant": ".plant",
         **dict.fromkeys(("LinkProfile", "ProfileError", "load_profile", "resolve_profile"), ".profile"),
         **dict.fromkeys(("StateDecoder", "TlogReplay"), ".state"),
-        **dict.fromkeys(("HilSession", "HilResult", "AsyncRecorder"), ".session"),
+        **dict.fromkeys(("HilSession", "HilResult"), ".session"),
+        "AsyncRecorder": ".async_recorder",
         "HilWorld": ".world",
     },
 )

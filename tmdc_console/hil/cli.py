@@ -113,8 +113,9 @@ def _fly(args: argparse.Namespace) -> int:
     from ..recording import Recorder
     from ..scenarios import load_scenario
     from ..vehicle import load_vehicle
+    from .async_recorder import AsyncRecorder
     from .plant import MavlinkPlant
-    from .session import AsyncRecorder, HilSession
+    from .session import HilSession
     from .world import HilWorld
 
     overrides: dict[str, Any] = {}

@@ -1,5 +1,9 @@
 """A headless HIL flight: a scenario's flight plan flown through a :class:`MavlinkPlant`.
 
+The flight is a :class:`~.link_run.LinkRun`, the run the console flies on a link, with the
+scenario's plan in place of the console's pilot; this module adds what a flight without a
+console needs: when to step, when the plan may start, when the flight is over.
+
 The loop is the companion computer's: it wakes on each sample of the trigger stream (the IMU
 by default), builds the estimate, runs TMDC, and hands the command to the plant, which sends
 it (armed) or logs it as "would send" (dry run). At most ``rates.setpoint`` calls per second;
@@ -18,59 +22,23 @@ that would have been sent (``would_send.tlog``).
 from __future__ import annotations
 
 import json
-import queue
+import math
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from ..core import Controller, Gains, make_controller
+from ..analysis.metrics import Trace
+from ..core import Gains
 from ..core.types import Estimate, Setpoint
-from ..loop.runner import apply_event
-from ..recording import Recorder
-from ..scenarios.engine import FlightPlan
+from ..scenarios.engine import FlightPlan, PhaseRecord
 from ..scenarios.model import Event, Scenario
+from .async_recorder import AsyncRecorder
+from .link_run import LinkRun
 from .plant import LinkState, MavlinkPlant
-
-
-class AsyncRecorder:
-    """Runs a :class:`Recorder` in its own thread so the control loop never waits for a write
-    (an MCAP chunk's compression takes tens of ms). Calls are queued in order; the recorder
-    itself is only ever touched by that one thread, as it requires."""
-
-    def __init__(self, recorder: Recorder) -> None:
-        self.recorder = recorder
-        self._q: queue.SimpleQueue = queue.SimpleQueue()
-        self.error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="hil-recorder", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while True:
-            item = self._q.get()
-            if item is None:
-                return
-            name, args = item
-            if self.error is None:
-                try:
-                    getattr(self.recorder, name)(*args)
-                except BaseException as exc:  # noqa: BLE001 - reported by close()
-                    self.error = exc
-
-    def __getattr__(self, name: str) -> Any:
-        if name not in ("truth", "estimate", "setpoint", "command", "imu", "event", "gains", "model"):
-            raise AttributeError(name)
-        return lambda *args: self._q.put((name, args))
-
-    def close(self) -> None:
-        self._q.put(None)
-        self._thread.join()
-        self.recorder.close()
-        if self.error is not None:
-            raise self.error
 
 
 @dataclass
@@ -151,11 +119,37 @@ class HilResult:
         return out
 
 
+class UntilLive:
+    """A scenario's plan that starts only when told (``live``): before, and once it is done, the
+    vehicle is asked to stay where it is on the ground (TMDC holds idle thrust and its integrators)
+    and no event fires."""
+
+    def __init__(self, plan: FlightPlan) -> None:
+        self.flight = plan
+        self.live = False
+
+    @property
+    def phases(self) -> list[PhaseRecord]:
+        return self.flight.phases
+
+    def setpoint(self, t: float, est: Estimate) -> Setpoint:
+        if self.live:
+            return self.flight.setpoint(t, est)
+        return Setpoint.vertical_velocity(0.0, float(est.p[0]), float(est.p[1]), float(est.yaw))
+
+    def due_events(self, t: float) -> list[Event]:
+        return self.flight.due_events(t) if self.live else []
+
+    def record_event(self, t: float, ev: Event) -> None:
+        self.flight.record_event(t, ev)
+
+
 class HilSession:
     """Fly ``scenario`` through ``plant`` with a TMDC controller (``preset``/``gains``).
 
     ``arm``: arm and fly (the plant must be out of dry run: the session turns dry run off only
     when ``arm`` is given -- the CLI's ``--arm`` flag). Without it the session is a dry run.
+    ``recorder``: where the flight is written (the caller closes it, and the plant).
     """
 
     def __init__(
@@ -166,70 +160,47 @@ class HilSession:
         gains: Gains | None = None,
         *,
         arm: bool = False,
-        recorder: Recorder | AsyncRecorder | None = None,
+        recorder: AsyncRecorder | None = None,
         duration: float | None = None,
         connect_timeout: float = 10.0,
         log: Any = None,
     ) -> None:
         self.plant = plant
         self.scenario = scenario
-        self.preset = preset
-        self.gains = gains or Gains()
-        self.controller: Controller = make_controller(preset, self.gains)
         self.plan = FlightPlan(scenario)
+        self._gate = UntilLive(self.plan)
         self.arm = arm
-        self.recorder = recorder
         self.duration = duration
         self.connect_timeout = connect_timeout
         self.log = log or (lambda *_: None)
-        self._rows: list[HilSample] = []
         self._events: list[tuple[float, str, dict[str, Any]]] = []
-        self.last_estimate: Estimate | None = None
+        #: plant times (s) the plan started and ended: the calls in between flew it
+        self._live_from: float | None = None
+        self._live_until: float | None = None
+        #: the whole flight is kept (a headless flight's result covers it from take-off on)
+        self.link_run = LinkRun(plant, preset, gains or Gains(), self._gate, recorder, trace_window=math.inf)
+        self.link_run.on_link_event = self._link_event
+        self.link_run.on_event = lambda t, ev: self._events.append((t, ev.kind, ev.params.model_dump()))
+        self.link_run.on_fault = self._skipped
 
-    def _idle(self, est: Estimate) -> Setpoint:
-        # on the ground, no climb demand: TMDC holds idle thrust and its integrators
-        return Setpoint.vertical_velocity(0.0, float(est.p[0]), float(est.p[1]), float(est.yaw))
+    def _link_event(self, t: float, kind: str, params: dict[str, Any]) -> None:
+        self._events.append((t, f"link_{kind}", params))
+        if kind in ("connected", "arming", "armed", "failsafe", "arm_failed", "disarmed", "kill", "reconnect"):
+            self.log(f"{t:7.2f} s  {kind} {json.dumps(params) if params else ''}".rstrip())
 
-    def _apply(self, ev: Event, t: float) -> None:
-        pl = self.plant
-        try:
-            if ev.kind == "push":
-                pl.push(tuple(ev.params.force), ev.params.duration)
-            elif pl.world is not None and ev.kind != "rates":
-                with pl.world._lock:  # noqa: SLF001 - the world's physics lock
-                    apply_event(ev, pl.world.plant)
-            else:
-                raise ValueError(f"a {ev.kind!r} event cannot be applied to a real vehicle")
-            self._record_event(t, f"event:{ev.kind}", ev.params.model_dump())
-        except ValueError as exc:
-            self._record_event(t, "event_skipped", {"kind": ev.kind, "reason": str(exc)})
-            self.log(f"event {ev.kind} skipped: {exc}")
-
-    def _record_event(self, t: float, kind: str, params: dict[str, Any]) -> None:
-        self._events.append((t, kind, params))
-        if self.recorder is not None:
-            self.recorder.event(t, kind, params)
-
-    def _drain(self) -> None:
-        for t, kind, params in self.plant.drain_events():
-            self._record_event(t, kind, params)
-            if kind in ("connected", "arming", "armed", "failsafe", "arm_failed", "disarmed", "kill", "reconnect"):
-                self.log(f"{t:7.2f} s  {kind} {json.dumps(params) if params else ''}".rstrip())
-        if self.recorder is not None:
-            for t_imu, acc, gyro in self.plant.drain_imu():
-                self.recorder.imu(t_imu, acc, gyro)
-        else:
-            self.plant.drain_imu()
+    def _skipped(self, t: float, stage: str, message: str) -> None:
+        self._events.append((t, "event_skipped", {"stage": stage, "reason": message}))
+        if self.link_run.recorder is not None:
+            self.link_run.recorder.event(t, "event_skipped", {"stage": stage, "reason": message})
+        self.log(message)
 
     def run(self, max_time: float = 600.0) -> HilResult:
         """Fly until the plan is done (armed: and the vehicle disarmed), a failsafe or kill, the
         ``duration``, or ``max_time`` s. Returns what happened."""
         pl = self.plant
         rate = pl.profile.rates.setpoint
-        if self.recorder is not None:
-            self.recorder.gains(max(pl.time, 0.0), self.controller.gains, self.preset)
         ok = pl.wait_until(lambda s: s.vehicle_seen and s.state_age is not None and s.state_age < 0.5, self.connect_timeout)
-        self._drain()
+        self.link_run.drain()  # what the link said while connecting, recorded
         if not ok:
             return self._result("no_vehicle")
         if self.arm:
@@ -265,7 +236,7 @@ class HilSession:
         if self.arm and pl.state == LinkState.ARMED:
             pl.disarm()
             pl.wait_until(lambda s: not s.vehicle_armed, 3.0)
-        self._drain()
+        self.link_run.drain()  # the disarm's events, recorded
         return self._result(self._reason or "max_time")
 
     def _finish(self, reason: str) -> None:
@@ -279,12 +250,12 @@ class HilSession:
             if self._done.is_set():
                 return
             try:
-                self._step(timer)
+                self._step()
             except BaseException as exc:  # noqa: BLE001 - handed to run(), which re-raises
                 self._error = exc
                 self._finish("error")
 
-    def _step(self, timer: bool) -> None:
+    def _step(self) -> None:
         pl = self.plant
         rate = pl.profile.rates.setpoint
         now = pl.time
@@ -293,7 +264,6 @@ class HilSession:
             return  # the trigger stream is faster than the declared set-point rate
         self._tokens -= 1.0
         self._last_tick = now
-        self._drain()
         state = pl.state
         if state in (LinkState.FAILSAFE, LinkState.KILLED):
             self._finish(state.value)
@@ -311,18 +281,13 @@ class HilSession:
                 if pl.status().last_error:
                     self._finish("arm_failed")
                     return
-        est = pl.estimate()
-        self.last_estimate = est
         live = self._started and not self.plan.done
-        if live:
-            sp = self.plan.setpoint(now, est)
-            for ev in self.plan.due_events(now):
-                self._apply(ev, now)
-        else:
-            sp = self._idle(est)
-        cmd = self.controller.update(est, sp)
-        pl.command(cmd)
-        self._sample(now, est, sp, cmd, live)
+        if live and self._live_from is None:
+            self._live_from = now
+        elif not live and self._live_from is not None and self._live_until is None:
+            self._live_until = now
+        self._gate.live = live
+        self.link_run.step()
         if self.plan.done:
             if not self.arm:
                 self._finish("plan_done")
@@ -333,54 +298,27 @@ class HilSession:
         if self.duration is not None and now - self._t_start >= self.duration:
             self._finish("duration")
 
-    def _sample(self, t: float, est: Estimate, sp: Setpoint, cmd: Any, live: bool) -> None:
-        tr = self.plant.truth()
-        self._rows.append(
-            HilSample(t, tr.p.copy() if tr is not None else est.p.copy(), est.p.copy(), float(sp.p[2]), cmd.thrust, live)
-        )
-        rec = self.recorder
-        if rec is not None:
-            if tr is not None:
-                rec.truth(tr)
-            rec.estimate(est)
-            rec.setpoint(t, sp)
-            rec.command(cmd, self.preset)
-
     def _result(self, reason: str) -> HilResult:
-        rows = self._rows
-        cols = (
-            {f: np.array(c) for f, c in zip(HilSample._fields, zip(*rows, strict=True), strict=True)}
-            if rows
-            else {f: np.zeros((0, 3) if f in ("p", "p_est") else 0) for f in HilSample._fields}
-        )
+        tr: Trace = self.link_run.trace()
+        t = tr.t
+        live = np.zeros(t.size, bool)
+        if self._live_from is not None:
+            live = (t >= self._live_from) & (t < (self._live_until if self._live_until is not None else np.inf))
         world = self.plant.world.stats() if self.plant.world is not None else None
         return HilResult(
             reason=reason,
             status=self.plant.status(),
-            t=cols["t"],
-            p=cols["p"],
-            p_est=cols["p_est"],
-            z_sp=cols["z_sp"],
-            thrust=cols["thrust"],
-            live=cols["live"].astype(bool),
+            t=t,
+            p=tr.p,
+            p_est=tr.p_est,
+            z_sp=tr.p_sp[:, 2] if t.size else np.zeros(0),
+            thrust=tr.thrust,
+            live=live,
             plan=self.plan,
             source="truth" if self.plant.world is not None else "estimate",
             events=list(self._events),
             world=world,
         )
-
-
-class HilSample(NamedTuple):
-    """One controller call of a HIL flight: sim time (s), the position shown (m, ENU: the HIL
-    world's truth, else the estimate), the estimate, the z set point (m), the thrust command
-    (%), and whether set points were going out (armed, not dry run)."""
-
-    t: float
-    p: np.ndarray
-    p_est: np.ndarray
-    z_sp: float
-    thrust: float
-    live: bool
 
 
 def wait_for_vehicle(plant: MavlinkPlant, timeout: float) -> bool:

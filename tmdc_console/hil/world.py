@@ -29,8 +29,10 @@ import numpy as np
 from ..core.frames import quat_to_matrix
 from ..core.gains import GRAVITY
 from ..estimation.vibration import RotorVibration
+from ..loop.runner import apply_event
 from ..plants.base import TruthState
 from ..plants.pybullet_plant import PyBulletPlant, Workspace
+from ..scenarios.model import Event
 from ..vehicle import load_vehicle
 from .frames import enu_to_ned, flu_to_frd, ned_to_geodetic, pressure_hpa, quat_enu_flu_to_ned_frd
 from .profile import HilOptions
@@ -113,6 +115,15 @@ class HilWorld:
         """External force (N, world ENU) for ``duration`` s."""
         with self._lock:
             self.plant.push(force, duration)
+
+    def apply(self, ev: Event) -> None:
+        """A scenario event in this world (grasp, release, fan, gusts, battery, sensor, push):
+        the simulator's own :func:`~tmdc_console.loop.runner.apply_event`, under the physics lock.
+        ValueError if it cannot be (a rates event: the vehicle's loops are not the console's)."""
+        if ev.kind == "rates":
+            raise ValueError("a rates event changes the simulator's own loops: a HIL vehicle runs its own")
+        with self._lock:
+            apply_event(ev, self.plant)
 
     def truth(self) -> TruthState | None:
         with self._lock:

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from ..core import PRESETS, Gains
+from ..loop.runs import Run
 from ..profiles import PROFILE_NAME, SHIPPED_PROFILES, ProfileError, check_profile_name, load_profile, save_profile
-from .runs import Run
 from .timeline import Timeline, TimelineEvent
 
 #: s between two updates of one slider within which they are one gesture (viser's slider sends

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from .runs import Run
+from ..loop.runs import Run
 
 FALL_BEHIND_S = 0.25  # behind the wall clock by more (slow machine, debugger): catch up, do not spiral
 SPIN_S = 0.0008  # the last part of a wait is spun, not slept: an exact tick

@@ -1,4 +1,4 @@
-"""Which :class:`~.runs.Run` flies: the factory the live session builds its runs with."""
+"""Which :class:`~tmdc_console.loop.runs.Run` flies: the factory the live session builds its runs with."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core import Gains
+from ..loop.runs import Run
 from ..scenarios.model import Scenario
 from ..vehicle import VehicleSpec
 from .pilot import ManualPilot
-from .runs import Run
 
 
 def build_run(
@@ -29,9 +29,9 @@ def build_run(
     ``scenario`` -- with the console's ``pilot`` when ``manual``. ``folder``: where it records
     (None: no recording)."""
     if link is not None:
-        from .link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
+        from ..hil.link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
 
-        return LinkRun(link, preset, gains, folder, run_info, pilot, trace_window=trace_window, vehicle=vehicle)
+        return LinkRun.open(link, preset, gains, folder, run_info, pilot, trace_window=trace_window, vehicle=vehicle)
     from .sim_run import ConsoleSimRun  # noqa: PLC0415 - PyBullet only when the simulator flies
 
     return ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, run_info, pilot, trace_window)

@@ -18,7 +18,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from .runs import Run
+from ..loop.runs import Run
 from .status import Fault, LoopView, SafeState
 
 log = logging.getLogger(__name__)

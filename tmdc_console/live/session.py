@@ -1,7 +1,7 @@
 """The console's one live session: a flight -- simulated, or a vehicle on a link -- flown in its
 own thread, paced to the wall clock (or clocked by the vehicle's state stream).
 
-One thread owns the run (a :class:`~tmdc_console.live.runs.Run`: plant, controller, flight
+One thread owns the run (a :class:`~tmdc_console.loop.runs.Run`: plant, controller, flight
 plan, recorder). Everything else -- REST handlers, viser callbacks, the tuning assistant --
 hands it work through :meth:`Session.submit`, which the loop executes between two controller
 ticks, so nothing ever races the controller. Telemetry leaves through a ring buffer that
@@ -41,6 +41,7 @@ from ..hil.status import LinkStatus as LinkSnapshot
 from ..isolated import ChildLimits
 from ..loop.headless import provenance
 from ..loop.runner import check_scenario
+from ..loop.runs import Run
 from ..loop.supervisor import Supervisor
 from ..profiles import user_profiles_dir
 from ..scenarios import EVENTS, Scenario, load_scenario, scenario_from_mapping
@@ -54,7 +55,6 @@ from .gain_book import GainBook
 from .loop import LoopThread, Pace
 from .pilot import ManualPilot
 from .run_factory import build_run
-from .runs import Run
 from .safety import LoopHealth, Safety
 from .sim_run import SPEEDS
 from .status import LoopView, Status, status_of

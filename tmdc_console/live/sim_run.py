@@ -1,4 +1,4 @@
-"""The simulator as a :class:`~tmdc_console.live.runs.Run`: a :class:`SimRun` (PyBullet plant,
+"""The simulator as a :class:`~tmdc_console.loop.runs.Run`: a :class:`SimRun` (PyBullet plant,
 the controller, the recorder) with what the live session asks of any plant."""
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ from typing import Any
 from ..core import Gains
 from ..hil.status import LinkStatus
 from ..loop.runner import SimRun
+from ..loop.runs import Capabilities, Conditions, FanView, PayloadView
 from ..plants.base import TruthState
 from ..recording import Recorder
 from ..scenarios.model import Event, Scenario
 from ..vehicle import VehicleSpec
 from .pilot import ManualPilot
-from .runs import Capabilities, Conditions, FanView, PayloadView
 from .script import Script, ScriptEntry
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)

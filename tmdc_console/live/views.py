@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .runs import FanView, PayloadView
+from ..loop.runs import FanView, PayloadView
 from .steps import StepResult
 from .telemetry import INDEX, TelemetryRing
 from .timeline import Timeline

@@ -4,22 +4,29 @@ MAVLink link -- and what each kind can do.
 Everything the session does differently for a kind of plant is asked of the run (what it can
 do, :class:`Capabilities`) or done by it (arm, KILL, the safe state, what the 3D view shows):
 nothing above this interface checks which kind it has. A new kind of plant is a class that
-implements :class:`Run`, and a branch in :func:`~.run_factory.build_run`.
+implements :class:`Run`, and a branch in :func:`tmdc_console.live.run_factory.build_run`.
+
+It sits below both the live session (``tmdc_console.live``) and the link (``tmdc_console.hil``):
+the simulator's run lives with the session, the link's run with the link, and the headless HIL
+flight (``tmdc-console hil fly``) drives the same link run the console does.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from ..analysis.metrics import Trace
 from ..core import Gains
 from ..core.types import Command, Estimate, Setpoint
-from ..hil.status import LinkStatus
 from ..plants.base import TruthState
-from ..recording import Recorder
+from ..scenarios.engine import PhaseRecord
 from ..scenarios.model import Event
+
+if TYPE_CHECKING:  # annotations only: the link and the recorder import this module's neighbours
+    from ..hil.status import LinkStatus
+    from ..recording import Recorder
 
 
 @dataclass(frozen=True)
@@ -72,12 +79,29 @@ class FanView:
     radius: float
 
 
+class Plan(Protocol):
+    """What produces a run's set points and timed events: a scenario's
+    :class:`~tmdc_console.scenarios.engine.FlightPlan` or the console's pilot."""
+
+    #: the phases flown so far, the one in force last
+    phases: list[PhaseRecord]
+
+    def setpoint(self, t: float, est: Estimate) -> Setpoint:
+        """The set point in force at ``t`` (s); may advance the plan."""
+
+    def due_events(self, t: float) -> list[Event]:
+        """Scheduled events due at ``t`` (s), each returned once."""
+
+    def record_event(self, t: float, ev: Event) -> None:
+        """An event injected from outside the plan, counted as fired at ``t`` (s)."""
+
+
 class Run(Protocol):
     """One flight the live session steps, tick by tick, on its loop thread."""
 
     caps: Capabilities
     #: what produces set points: the console's pilot, or a scenario's flight plan
-    plan: Any
+    plan: Plan
     #: the stage of the step running now ("" between steps), for fault reports
     stage: str
     last_step_dt: float
