@@ -16,12 +16,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "tmdc_console"
 #: (importer, imported) -> why a circle may run through this in-function import. None today.
 LAZY_CIRCLES: dict[tuple[str, str], str] = {}
 
-#: circles between subpackages that stand today, each to be untangled in its own part; a new one fails
-KNOWN_PACKAGE_CIRCLES = (
-    {"tmdc_console.logio", "tmdc_console.loop", "tmdc_console.recording"},
-    # `tmdc-console hil vehicle` starts the test vehicle (in-function imports in hil/cli.py only)
-    {"tmdc_console.hil", "tmdc_console.testvehicle"},
-)
+#: circles between subpackages that stand today; a new one fails. None is left.
+KNOWN_PACKAGE_CIRCLES: tuple[set[str], ...] = ()
 
 #: subpackage -> subpackages it must never import (directly or through an in-function import)
 BELOW = {

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 
 #: modules that add subcommands: each defines register(subparsers)
-SUBCOMMAND_MODULES = (".serve", ".hil.cli", ".logio.cli", ".bench.cli", ".sweep.cli")
+SUBCOMMAND_MODULES = (".serve", ".hil.cli", ".testvehicle.command", ".logio.cli", ".bench.cli", ".sweep.cli")
 
 
 class CliError(Exception):

@@ -238,18 +238,6 @@ def _kill(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _vehicle_arguments(p: argparse.ArgumentParser) -> None:
-    from ..testvehicle.cli import add_arguments
-
-    add_arguments(p)
-
-
-def _vehicle(args: argparse.Namespace) -> int:
-    from ..testvehicle.cli import run
-
-    return run(args)
-
-
 def _keygen(args: argparse.Namespace) -> int:
     path = Path(args.path).expanduser()
     if path.exists():
@@ -281,6 +269,7 @@ def register(subparsers: Any) -> None:
 
     hil = subparsers.add_parser("hil", help="hardware in the loop over MAVLink: fly, watch, kill, test vehicle")
     sub = hil.add_subparsers(dest="hil_command", required=True)
+    hil.commands = sub  # the test vehicle adds `hil vehicle` here (tmdc_console.testvehicle.command)
 
     p = sub.add_parser("fly", help="fly a scenario through a MAVLink link (dry run unless --arm)")
     _add_link(p)
@@ -317,10 +306,6 @@ def register(subparsers: Any) -> None:
     _add_link(p)
     p.add_argument("--timeout", type=float, default=3.0)
     p.set_defaults(func=_kill)
-
-    p = sub.add_parser("vehicle", help="run the PX4-style MAVLink test vehicle (sim or hil mode)")
-    p.defer(_vehicle_arguments)  # the test vehicle's module loads PyBullet and pymavlink: only for this command
-    p.set_defaults(func=_vehicle)
 
     p = sub.add_parser("keygen", help="write a new MAVLink 2 signing key file (hex)")
     p.add_argument("path")

@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .chunkguard import compressed_storage, guard_mcap, guard_ros1
+from ..recording.chunkguard import compressed_storage, guard_mcap, guard_ros1
+from ..recording.inflate import InflateError
 from .errors import LogError
-from .inflate import InflateError
 from .mapping import NO_HEADER, Assignment, Mapping, assign_roles
 from .model import TopicStat
 from .rawdecode import CHECKS, Group, Layout, Node, Unsupported, Want, read_u32

@@ -18,7 +18,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Header, Metadata, MetadataIndex, Schema
 
-from ..logio.inflate import InflateError, inflate
+from .inflate import InflateError, inflate
 from .mcapfile import CHUNK_FIXED, MAGIC, MESSAGE_HEADER, RECORD_HEAD, McapContents, McapScanError, message_index, tail_for
 
 

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-from ..logio.chunkguard import compressed_storage, guard_mcap
-from ..logio.inflate import InflateError
+from .chunkguard import compressed_storage, guard_mcap
+from .inflate import InflateError
 from .schema import AXIS_MODE_CODES, TOPICS
 
 Arrays = dict[str, Any]  # name -> np.ndarray (or list[str] for text fields)

@@ -1,5 +1,8 @@
 """Bounded decompression of a log's chunks: never more bytes than the chunk declares.
 
+Every bag the console reads goes through it -- its own recordings (:mod:`.reader`, :mod:`.mcapscan`)
+and other teams' logs (:mod:`tmdc_console.logio.rosbag`) -- so it sits here, below both.
+
 A log file's chunks (MCAP: zstd or lz4; ROS 1 bags: bz2 or lz4) say how large they are
 uncompressed. A hostile file can say little and inflate to gigabytes (zeros compress a
 thousand-fold and more), or say gigabytes. :func:`inflate` refuses a declared size above
