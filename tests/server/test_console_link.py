@@ -62,10 +62,12 @@ def test_dry_run_is_the_default_and_nothing_is_armed_or_sent(console):
 
 
 def test_armed_offboard_take_off_hover_push_and_land_through_the_link(console):
+    wait_for(lambda: link(console)["vehicle_seen"] or None, timeout=30)  # also when run on its own
     assert console.put("/api/link/dry_run", json={"on": False}).json()["dry_run"] is False
     r = console.post("/api/flight/arm", json={})
     assert r.status_code == 409 and "confirmation" in r.json()["detail"]
-    assert console.post("/api/flight/arm", json={"confirm": True}).status_code == 200
+    r = console.post("/api/flight/arm", json={"confirm": True})
+    assert r.status_code == 200, r.json()
     wait_for(lambda: link(console)["state"] == "armed" and link(console)["vehicle_mode"] == "OFFBOARD", timeout=30)
     assert console.post("/api/flight/takeoff", json={"z": 0.5}).status_code == 200
     wait_for(

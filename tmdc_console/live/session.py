@@ -27,7 +27,6 @@ telemetry publication is counted; none of them stops the flight.
 from __future__ import annotations
 
 import logging
-import shutil
 import threading
 import time
 from collections.abc import Callable
@@ -39,8 +38,6 @@ from ..analysis.metrics import Trace
 from ..core import Gains
 from ..hil.status import LinkStatus as LinkSnapshot
 from ..isolated import ChildLimits
-from ..loop.headless import provenance
-from ..loop.runner import check_scenario
 from ..loop.runs import Run
 from ..loop.supervisor import Supervisor
 from ..profiles import user_profiles_dir
@@ -54,7 +51,7 @@ from .flight_ab import ab_metrics, keep_flight
 from .gain_book import GainBook
 from .loop import LoopThread, Pace
 from .pilot import ManualPilot
-from .run_factory import build_run
+from .run_factory import open_run
 from .safety import LoopHealth, Safety
 from .sim_run import SPEEDS
 from .status import LoopView, Status, status_of
@@ -272,26 +269,19 @@ class Session:
         )
         if self.link is not None and scenario is not None:
             raise ValueError("scenario files fly the simulator; on a link use the Fly controls (or `tmdc-console hil fly`)")
-        if self.link is None:
-            check_scenario(sc, self.vehicle, self.gains)  # refused before any file is made
-        folder = None
         pilot = ManualPilot(on_setpoint=self._on_setpoint)
-        try:
-            if self.record:
-                stamp = datetime.now().strftime("%Y%m%d-%H%M%S-%f")[:-3]
-                kind = "link" if self.link is not None else sc.name
-                folder = self.logs_dir / f"{stamp}_{kind}_{self.preset}"
-                folder.mkdir(parents=True, exist_ok=True)
-            info = provenance(sc, self.vehicle, self.preset, self.gains, seed) | {"source": "console"}
-            if self.link is not None:
-                info["link"] = str(self.link)
-            run = build_run(
-                self.link, sc, scenario is None, self.vehicle, self.preset, self.gains, seed, folder, info, pilot, TRACE_WINDOW
-            )
-        except BaseException:
-            if folder is not None:
-                shutil.rmtree(folder, ignore_errors=True)
-            raise
+        run, folder = open_run(
+            self.link,
+            sc,
+            scenario is None,
+            self.vehicle,
+            self.preset,
+            self.gains,
+            seed,
+            self.logs_dir if self.record else None,
+            pilot,
+            TRACE_WINDOW,
+        )
         run.on_event = self._on_event
         run.on_fault = self._on_run_fault
         run.set_motors(scenario is not None)  # a manual flight starts disarmed: its status says so at once
