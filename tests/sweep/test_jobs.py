@@ -196,7 +196,8 @@ def test_an_auto_tune_shows_its_best_so_far_and_a_cancelled_one_leaves_it_to_loa
     assert job["state"] == "running" and "best" not in job  # no trial finished yet
     st = wait_for(lambda: (lambda s: s if s.get("best") else None)(job_state(console, job["id"])))
     best = st["best"]
-    assert best["trial"] == 0 and set(best["params"]) == {"tmaf.alpha_z"} and best["cost"] > 0
+    # the best of the trials finished when it was read (on a loaded machine, more than the first)
+    assert 0 <= best["trial"] < st["done"] and set(best["params"]) == {"tmaf.alpha_z"} and best["cost"] > 0
     panel = tune_panel(console)
     panel.refresh_job()
     assert re.search(r"best so far: trial \d+, cost [0-9.e-]+ — alpha\\_z", panel.job_md.content), panel.job_md.content

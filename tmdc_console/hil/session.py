@@ -275,8 +275,8 @@ class HilSession:
             if state == LinkState.ARMED:
                 self._was_armed = self._started = True
             elif state == LinkState.CONNECTED:
-                if self._was_armed:
-                    self._finish("plan_done" if self.plan.done else "vehicle_disarmed")
+                if self._was_armed:  # disarmed on the ground (in the air it is a failsafe)
+                    self._finish("plan_done" if self.plan.done or self._on_final_landing() else "vehicle_disarmed")
                     return
                 if pl.status().last_error:
                     self._finish("arm_failed")
@@ -297,6 +297,12 @@ class HilSession:
                 pl.disarm()  # idle keeps streaming until the vehicle reports disarmed
         if self.duration is not None and now - self._t_start >= self.duration:
             self._finish("duration")
+
+    def _on_final_landing(self) -> bool:
+        """The plan is in its last phase, a landing: a vehicle that disarms itself on the ground
+        then (PX4's COM_DISARM_LAND) has ended the landing, whichever land detector said so first."""
+        phases = self.plan.phases
+        return bool(phases) and phases[-1].kind == "land" and len(phases) == len(self.scenario.phases)
 
     def _result(self, reason: str) -> HilResult:
         tr: Trace = self.link_run.trace()
