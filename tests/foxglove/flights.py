@@ -137,6 +137,14 @@ class FoxgloveClient:
                 out.append(self.decode(frame))
 
 
+async def receive_flight(client: FoxgloveClient, rec: Recorder) -> tuple[list[Received], float]:
+    """Fly into ``rec`` (in a thread) while ``client`` receives, until the stream goes quiet: what
+    it got, and the flight's last plant time (s)."""
+    flown = asyncio.create_task(asyncio.to_thread(fly, rec))
+    got = await client.receive_until_quiet()
+    return got, await flown
+
+
 def advertised_typestore(channels: dict[int, dict[str, Any]]) -> Any:
     """A typestore knowing only what the server advertised (its ros2msg schemas)."""
     store = get_typestore(Stores.EMPTY)

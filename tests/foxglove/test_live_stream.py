@@ -18,6 +18,7 @@ from tests.foxglove.flights import (
     async_wait_for,
     fly,
     new_recorder,
+    receive_flight,
     recorded,
     start_stream,
     wait_for,
@@ -36,9 +37,7 @@ def test_a_subscribed_client_gets_the_recording_message_for_message(tmp_path):
         client = await FoxgloveClient.connect(port)
         await client.subscribe()
         await async_wait_for(lambda: stream.tapped is rec, "the stream taps the recorder")
-        flown = asyncio.create_task(asyncio.to_thread(fly, rec))
-        got = await client.receive_until_quiet()
-        await flown
+        got, _ = await receive_flight(client, rec)
         await client.ws.close()
         return client, got
 
@@ -82,9 +81,7 @@ def test_only_what_is_subscribed_is_sent_and_nothing_is_tapped_without_a_subscri
         assert stream.tapped is None  # connected, not subscribed: the recorder writes as before
         await client.subscribe(["/truth/odom", "/tmdc/events"])
         await async_wait_for(lambda: stream.tapped is rec, "the stream taps the recorder")
-        flown = asyncio.create_task(asyncio.to_thread(fly, rec))
-        got = await client.receive_until_quiet()
-        await flown
+        got, _ = await receive_flight(client, rec)
         await client.ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": list(client.topic_of_sub)}))
         await async_wait_for(lambda: stream.tapped is None, "the last unsubscription takes the tap off")
         await client.ws.close()
@@ -116,9 +113,8 @@ def test_a_client_that_never_reads_is_skipped_and_the_others_get_everything(tmp_
     async def watch() -> list:
         client = await FoxgloveClient.connect(port)
         await client.subscribe()
-        flown = asyncio.create_task(asyncio.to_thread(fly, rec))
-        got = await client.receive_until_quiet()
-        assert await flown > 2.0  # the flight flew to its end
+        got, t_end = await receive_flight(client, rec)
+        assert t_end > 2.0  # the flight flew to its end
         await client.ws.close()
         return got
 

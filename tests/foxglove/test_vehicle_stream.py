@@ -21,6 +21,7 @@ from tests.foxglove.flights import (
     async_wait_for,
     fly,
     new_recorder,
+    receive_flight,
     recorded,
     recorded_file,
     start_stream,
@@ -60,9 +61,7 @@ def test_a_client_gets_the_transform_tree_and_the_model_of_the_recorded_flight(t
         client = await FoxgloveClient.connect(port)
         await client.subscribe(["/tf", "/tmdc/model"])
         await async_wait_for(lambda: stream.tapped is rec, "the stream taps the recorder")
-        flown = asyncio.create_task(asyncio.to_thread(fly, rec))
-        got = await client.receive_until_quiet()
-        await flown
+        got, _ = await receive_flight(client, rec)
         await client.ws.close()
         return client, got
 

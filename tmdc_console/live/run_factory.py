@@ -6,7 +6,7 @@ from __future__ import annotations
 import shutil
 from datetime import datetime
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 from ..core import Gains
 from ..loop.headless import provenance
@@ -52,33 +52,15 @@ def open_run(
         info = provenance(scenario, vehicle, preset, gains, seed) | {"source": "console"}
         if link is not None:
             info["link"] = str(link)
-        run = build_run(link, scenario, manual, vehicle, preset, gains, seed, folder, info, pilot, trace_window)
+            from ..hil.link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
+
+            run: Run = LinkRun.open(link, preset, gains, folder, info, pilot, trace_window=trace_window, vehicle=vehicle)
+        else:
+            from .sim_run import ConsoleSimRun  # noqa: PLC0415 - PyBullet only when the simulator flies
+
+            run = ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, info, pilot, trace_window)
     except BaseException:
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
         raise
     return OpenedRun(run, folder)
-
-
-def build_run(
-    link: str | None,
-    scenario: Scenario,
-    manual: bool,
-    vehicle: VehicleSpec,
-    preset: str,
-    gains: Gains,
-    seed: int,
-    folder: Path | None,
-    run_info: dict[str, Any],
-    pilot: ManualPilot,
-    trace_window: float,
-) -> Run:
-    """The run for ``link`` or the simulator (see :func:`open_run`), recording into ``folder``
-    (None: no recording) with ``run_info`` as its provenance."""
-    if link is not None:
-        from ..hil.link_run import LinkRun  # noqa: PLC0415 - pymavlink only when a link is asked for: a quick start otherwise
-
-        return LinkRun.open(link, preset, gains, folder, run_info, pilot, trace_window=trace_window, vehicle=vehicle)
-    from .sim_run import ConsoleSimRun  # noqa: PLC0415 - PyBullet only when the simulator flies
-
-    return ConsoleSimRun.build(scenario, manual, vehicle, preset, gains, seed, folder, run_info, pilot, trace_window)

@@ -4,7 +4,7 @@ MAVLink link -- and what each kind can do.
 Everything the session does differently for a kind of plant is asked of the run (what it can
 do, :class:`Capabilities`) or done by it (arm, KILL, the safe state, what the 3D view shows):
 nothing above this interface checks which kind it has. A new kind of plant is a class that
-implements :class:`Run`, and a branch in :func:`tmdc_console.live.run_factory.build_run`.
+implements :class:`Run`, and a branch in :func:`tmdc_console.live.run_factory.open_run`.
 
 It sits below both the live session (``tmdc_console.live``) and the link (``tmdc_console.hil``):
 the simulator's run lives with the session, the link's run with the link, and the headless HIL
