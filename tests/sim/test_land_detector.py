@@ -1,15 +1,20 @@
-"""The land detector: it says "landed" only for a vehicle at rest on the ground, and lets go
-once it has clearly left -- also after a touch-down in a hover just above the ground."""
+"""The land detector: it says "landed" only for a vehicle at rest on the ground -- never for one
+holding itself up, however low its height estimate reads -- and lets go once it has clearly
+left, also after a touch-down in a hover just above the ground."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tmdc_console.estimation import LandDetector
+from tmdc_console.logio import load_log
 from tmdc_console.loop.headless import run_headless
 
 DT = 1 / 80
+REAL = Path(__file__).resolve().parents[2] / "logs" / "fixtures" / "real-logs"
 
 
 def feed(det: LandDetector, t0: float, zs, vz: float = 0.0) -> list[bool]:
@@ -38,6 +43,63 @@ def test_a_touch_in_a_low_hover_does_not_latch_landed():
     out = feed(det, 2.0, np.full(40, 0.06))
     assert out[10] is True and out[-1] is False
     assert feed(det, 3.0, np.full(40, 0.03))[-1] is False  # and it is not "landed" again at 3 cm while flying
+
+
+def test_low_and_still_on_its_flown_thrust_is_flying():
+    """Hovering 0.5 m below the take-off point (it took off from a stand) on the thrust it flew
+    on: low and still, but holding itself up -- never "landed" (that would idle the motors)."""
+    det = LandDetector()
+    det.command(60.0)
+    feed(det, 0.0, np.linspace(0, 0.5, 40), vz=0.4)
+    det.command(50.0)
+    feed(det, 1.0, np.linspace(0.5, 1.0, 80), vz=0.4)  # the flown thrust follows the hover's
+    out = []
+    for k in range(8000):  # 100 s below the take-off point, thrust within 10 % of the hover's
+        det.command(50.0 * (1 + 0.1 * np.sin(k / 40)))
+        out.append(det.update(3.0 + k * DT, -0.5, 0.0))
+    assert not any(out)
+
+
+def test_touch_down_lands_once_the_thrust_winds_down():
+    det = LandDetector()
+    det.command(50.0)
+    feed(det, 0.0, np.linspace(0, 0.5, 40), vz=0.4)
+    feed(det, 0.5, np.linspace(0.5, 0.0, 400), vz=-0.1)  # 5 s descent at 0.1 m/s on 50 %
+    out = []
+    for k, thrust in enumerate(np.linspace(50.0, 20.0, 160)):  # on the ground, winding down over 2 s
+        det.command(float(thrust))
+        out.append(det.update(5.5 + k * DT, 0.0, 0.0))
+    below = int(np.argmax(np.linspace(50.0, 20.0, 160) < 0.85 * 50.0))
+    assert not any(out[: below + int(0.3 / DT) - 2]) and out[-1]
+
+
+@pytest.mark.parametrize("drift", [0.0, 0.5, 0.9, 1.2, 2.0])
+def test_a_real_flight_with_a_drifting_height_is_never_landed_in_the_air(drift):
+    """A PX4 flight (hover at 0.84 m, landing at 60.4 s by PX4's own detector), its height
+    estimate drifting down by ``drift`` m over the flight, as a barometer does: fed what the
+    flight's estimate and thrust were, the detector never says "landed" in the air, and says it
+    on the ground. Height alone would have cut the motors in the 0.84 m hover (checked)."""
+    log = load_log(REAL / "yuneec_parameterchange.ulg")
+    pose = log["pose"]
+    t, z, vz = pose.t, pose["p"][:, 2] - pose["p"][0, 2], pose["v"][:, 2]
+    thrust = np.interp(t, log["thrust"].t, log["thrust"]["thrust"])
+    up, down = 18.0, 60.4  # PX4's land detector (the fixtures' README)
+    z = z - drift * np.clip((t - up) / (down - up), 0.0, 1.0)
+
+    def landed(weigh_thrust: bool) -> np.ndarray:
+        det, out = LandDetector(), np.zeros(len(t), dtype=bool)
+        for k in range(len(t)):
+            out[k] = det.update(float(t[k]), float(z[k]), float(vz[k]))
+            if weigh_thrust:
+                det.command(float(thrust[k]))
+        return out
+
+    out = landed(True)
+    aloft = (t > up + 0.5) & (t < down - 0.2)
+    assert not out[aloft].any(), t[aloft][out[aloft]][:3]
+    assert out[-1]  # and on the ground at the end of the log
+    if drift >= 0.9:  # the hazard is real in this input: the height rule alone lands it aloft
+        assert landed(False)[aloft].any()
 
 
 @pytest.mark.parametrize("controller, seed", [("tmdc", 2), ("tmdc", 4), ("da", 4)])

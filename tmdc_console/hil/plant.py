@@ -198,6 +198,8 @@ class MavlinkPlant(Plant):
         """Hand a TMDC command to the vehicle after the safety checks (module docstring)."""
         now = self._clock.monotonic()
         with self._lock:
+            # what the controller asks for, sent or not: the land detector weighs it
+            self._dec.land.command(cmd.thrust, cmd.diag.v_sp[2])
             state = self._sup.state
             if state in STOPPED:
                 self._sp.held += 1

@@ -242,4 +242,5 @@ class TlogReplay(Plant):
         return self.dec.estimate(self._t)
 
     def command(self, cmd: Command) -> None:
+        self.dec.land.command(cmd.thrust, cmd.diag.v_sp[2])
         self.commands.append(cmd)

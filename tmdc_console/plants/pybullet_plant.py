@@ -256,6 +256,7 @@ class PyBulletPlant(Plant):
         return int(round((t - self.dyn.t) / self.dt))
 
     def command(self, cmd: Command) -> None:
+        self.dyn.land.command(cmd.thrust, cmd.diag.v_sp[2])
         self.fc.set_command(cmd.thrust, cmd.roll, cmd.pitch, cmd.yaw_rate)
 
     def estimate(self) -> Estimate:
