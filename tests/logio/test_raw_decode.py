@@ -11,7 +11,7 @@ import pytest
 import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from tmdc_console.logio import LogError, load_log, normalize, rawdecode, rosbag
+from tmdc_console.logio import LogError, extract, load_log, normalize, rawdecode, rosbag
 from tmdc_console.logio.mapping import load_mapping
 
 from . import writers as W
@@ -74,7 +74,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path
 
 
 def _read(path: Path, mapping: Path | None, monkeypatch: pytest.MonkeyPatch, raw: bool) -> rosbag.BagContents:
-    monkeypatch.setattr(rosbag, "RAW_DECODE", raw)
+    monkeypatch.setattr(extract, "RAW_DECODE", raw)
     return rosbag.read_bag(path, load_mapping(mapping) if mapping else None)
 
 
@@ -119,13 +119,13 @@ def test_a_layout_that_does_not_check_out_is_left_to_rosbags(bags, monkeypatch: 
     path, _ = bags["mcap"]
     ref = _read(path, None, monkeypatch, raw=False)
     groups: list[rawdecode.Group] = []
-    finish = rosbag._Extractor.finish  # noqa: SLF001 - spies on the extractor's finish
+    finish = extract.Extractor.finish
 
     def spy(self):
         groups.extend(self.layout.groups if self.layout else ())
         return finish(self)
 
-    monkeypatch.setattr(rosbag._Extractor, "finish", spy)  # noqa: SLF001 - spies on the extractor's finish
+    monkeypatch.setattr(extract.Extractor, "finish", spy)
     monkeypatch.setattr(rawdecode.Layout, "_align", lambda self, p, a: p)  # forget CDR alignment: wrong offsets
     got = _read(path, None, monkeypatch, raw=True)
     assert sum(g.slow for g in groups) >= 5 and sum(g.hot for g in groups) >= 1  # (some frame ids leave no padding)
@@ -182,7 +182,7 @@ def test_damaged_messages_as_rosbags_reports_them(tmp_path: Path, damage: str, m
     bag = _damaged_bag(tmp_path, damage)
     out = {}
     for raw in (False, True):
-        monkeypatch.setattr(rosbag, "RAW_DECODE", raw)
+        monkeypatch.setattr(extract, "RAW_DECODE", raw)
         try:
             log = load_log(bag, detect=False)
             out[raw] = (log.notes, log["pose"].t.tobytes(), log["pose"]["p"].tobytes(), log["pose"]["quat"].tobytes())

@@ -17,9 +17,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import frames
+from .extract import RawSeries
 from .frames import GRAVITY
 from .model import LogEvent, Series
-from .rosbag import RawSeries
 
 CLOCK_TOLERANCE = 0.5  # s: header clocks closer than this to the reference are the same clock
 MAX_GAP = 0.5  # s: grid samples farther than this from any source sample are NaN

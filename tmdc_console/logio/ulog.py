@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import LogError
+from .extract import RawSeries
 from .mapping import Assignment, Mapping, load_mapping
 from .model import ROLE_SIGNALS, TopicStat
-from .rosbag import BagContents, RawSeries
+from .rosbag import BagContents
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 ULOG_MAPPING = Path(__file__).resolve().parent / "mappings" / "px4_ulog.yaml"
