@@ -67,5 +67,5 @@ meta:
   score_tuned_m: 0.028722896765716485
   score_paper_gains_m: 0.028722896765716485
   paper_gains_feasible: true
-  date_utc: '2026-12-24'
-  git_commit: 40155eef3b26ae71717c5d6c6a2da4ea64024442
+  date_utc: '2026-12-25'
+  git_commit: 943c574f2bd4224911bf91fd973b0d6af943e115+dirty

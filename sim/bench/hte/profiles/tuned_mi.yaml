@@ -56,8 +56,8 @@ meta:
   score_tuned_m: 0.09403572754756373
   score_paper_gains_m: null
   paper_gains_feasible: false
-  date_utc: '2026-12-24'
-  git_commit: 40155eef3b26ae71717c5d6c6a2da4ea64024442
+  date_utc: '2026-12-25'
+  git_commit: 943c574f2bd4224911bf91fd973b0d6af943e115+dirty
 pid_p:
   kp_x: 4.6
   kp_y: 4.6

@@ -5,8 +5,8 @@ meta:
   identical_to_paper: false
   trial_outcomes:
     crashed: 4
-    over_chatter_limit: 6
-    feasible_not_better: 9
+    over_chatter_limit: 5
+    feasible_not_better: 10
     better_than_paper: 4
     best_feasible_other_m: 0.07163646223532452
   method: 'seeded random search: trial 0 = paper gains, 1/2 uniform in the box, 1/4
@@ -64,8 +64,8 @@ meta:
   score_tuned_m: 0.07163646223532452
   score_paper_gains_m: 0.11033901364005738
   paper_gains_feasible: true
-  date_utc: '2026-12-24'
-  git_commit: 40155eef3b26ae71717c5d6c6a2da4ea64024442
+  date_utc: '2026-12-25'
+  git_commit: 943c574f2bd4224911bf91fd973b0d6af943e115+dirty
 pid_p:
   kp_x: 3.2
   kp_y: 3.2
