@@ -149,7 +149,9 @@ class Velocity(_M):
 
 
 class Land(_M):
-    """x, y position mode; z velocity mode at ``vz`` (< 0) until landed."""
+    """x, y position mode; z velocity mode at ``vz`` (< 0) until landed. Slower than 0.05 m/s,
+    the land detector sees the touchdown only once the controller's thrust has wound down
+    (:mod:`tmdc_console.estimation.land_detector`)."""
 
     vz: float = Field(-0.10, lt=0, ge=-2.0)
     timeout: Seconds = 30.0
