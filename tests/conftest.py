@@ -2,11 +2,12 @@
 
 Most of the suite's time is spent waiting on the wall clock -- MAVLink and HIL flights beside
 their real-time peers, browsers at the console's pace -- and two workers leave about half of the
-CPU idle. Three fill it, but a file that starts its own pool of worker processes fills both cores
-by itself, and two of those at once starve the real-time peers beside them. So those files share
-one group (``--dist loadgroup`` runs a group in one worker, one file after another) and every
-other file is a group of its own: a file's tests and fixtures stay in one worker, as with
-``--dist loadfile``.
+CPU idle. Three fill it, but three without rules starved those peers in one run of three (a
+link lost, a landing raced), and the likeliest culprit is a file that starts its own pool of
+worker processes: it fills both cores by itself. So those files share one group (``--dist
+loadgroup`` runs a group in one worker, one file after another) and run niced; every other file
+is a group of its own: a file's tests and fixtures stay in one worker, as with ``--dist
+loadfile``.
 
 The longest groups start first (``tests/run`` passes ``--no-loadscope-reorder`` so the workers
 take them in this order): by default the one- and two-test files came last, and the suite ended

@@ -66,11 +66,6 @@ class LandDetector:
         self._thrust = float(thrust)
         self._vz_sp = float(vz_sp)
 
-    @property
-    def flown_thrust(self) -> float:
-        """The thrust flown on (the unit of :meth:`command`), NaN before any flight."""
-        return self._flown
-
     def _follow_flown(self, t: float) -> None:
         thrust = self._thrust
         if not math.isfinite(thrust):
