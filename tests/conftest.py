@@ -62,8 +62,9 @@ LONGEST: dict[str, float] = {
 }
 
 
-def group_of(item: pytest.Item) -> str:
-    path = item.nodeid.split("::", 1)[0]
+def group_of(nodeid: str) -> str:
+    """The xdist group of a test or module node: its file, or the pool group."""
+    path = nodeid.split("::", 1)[0]
     return POOL_GROUP if path in PROCESS_POOLS else path
 
 
@@ -72,16 +73,16 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if gone:
         raise pytest.UsageError(f"tests/conftest.py names test files that are gone: {', '.join(gone)}")
     for item in items:
-        item.add_marker(pytest.mark.xdist_group(group_of(item)))
+        item.add_marker(pytest.mark.xdist_group(group_of(item.nodeid)))
     # a stable sort: each file's tests stay together and in their order, the rest in theirs
-    items.sort(key=lambda item: -LONGEST.get(group_of(item), 0.0))
+    items.sort(key=lambda item: -LONGEST.get(group_of(item.nodeid), 0.0))
 
 
 @pytest.fixture(autouse=True, scope="module")
 def _process_pools_yield_the_cores(request: pytest.FixtureRequest) -> Iterator[None]:
     """A pool file runs niced, as ``tmdc-console bench --nice`` on a shared machine: its worker
     processes take what the real-time peers of the other test workers leave."""
-    if request.node.nodeid.split("::", 1)[0] not in PROCESS_POOLS:
+    if group_of(request.node.nodeid) != POOL_GROUP:
         yield
         return
     before = os.getpriority(os.PRIO_PROCESS, 0)

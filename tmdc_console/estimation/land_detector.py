@@ -70,7 +70,7 @@ class LandDetector:
         thrust = self._thrust
         if not math.isfinite(thrust):
             return
-        if self._t_flown is None or not math.isfinite(self._flown):
+        if self._t_flown is None:  # the first command aloft (the average is only ever kept with its time)
             self._flown = thrust
         else:
             k = min(1.0, max(0.0, t - self._t_flown) / self.tau)
